@@ -1,0 +1,1 @@
+"""The syrepoe services, one package each."""

@@ -1,0 +1,107 @@
+/*  Action effects, paper Eq. (1)-(5).
+    The action intent and result (from haptics) come in; the effect on the
+    objects is concluded here.
+*/
+:- module(effects, [push_effect/5, place_effect/4, sideways_push_effect/5]).
+:- use_module(world_model).
+:- use_module(spatial).
+
+%!  push_effect(+X, +Y, +Distance, +Success, +T)
+%   A backward push (along +y) started at the object at (X, Y).
+push_effect(X, Y, Delta, Success, T) :-
+    (   object_at(X, Y, O)
+    ->  true
+    ;   throw(error(existence_error(object_at, [X, Y]),
+                    context(push_effect/5, 'no known object within the pose error margin of the push start')))
+    ),
+    (   Success == false
+    ->  % Eq. (2): the pose stays, the object is not manipulable.
+        set_asserted_manipulability(O, false)
+    ;   % Eq. (3)-(5): the pushed object and every object it reaches move.
+        push_chain(O, Delta, T, Moved),
+        keep_behind_back(Moved),
+        set_asserted_manipulability(O, true)
+    ).
+
+%!  object_at(+X, +Y, -O)  the known object nearest to (X, Y), within the margin.
+object_at(X, Y, O) :-
+    margins(MX, MY),
+    findall(Dist-O0,
+            ( has_pose(O0, XO, YO),
+              abs(XO - X) =< MX, abs(YO - Y) =< MY,
+              Dist is (XO - X)**2 + (YO - Y)**2 ),
+            L),
+    L \== [],
+    min_member(_-O, L).
+
+%   push(O, Delta) of Eq. (4)/(5): O moves by Delta; an object P behind O that the
+%   front face of O would pass (y + d + Delta > Y_p) is pushed by y + d + Delta - Y_p.
+%   Moved lists the objects moved so far (each moves once: a pusher that has
+%   passed its old place must not be found behind the object it pushes).
+push_chain(O, Delta, T, Moved) :-
+    push_chain(O, Delta, T, [], Moved).
+
+push_chain(O, Delta, T, Moved0, Moved) :-
+    has_pose(O, X, Y),
+    Y1 is Y + Delta,
+    set_pose(O, X, Y1),
+    add_detection(O, action, T),
+    findall(YP-P, (behind_at(O, X, Y, P), \+ memberchk(P, Moved0), has_pose(P, _, YP)), Ps0),
+    keysort(Ps0, Ps),
+    object_dims(_, D),
+    push_reached(Ps, Y1, D, T, [O|Moved0], Moved).
+
+behind_at(O, X, Y, P) :-
+    has_pose(P, XP, YP), P \== O, YP > Y,
+    object_dims(W, _), margins(MX, _), abs(XP - X) < W - MX.
+
+push_reached([], _, _, _, Moved, Moved).
+push_reached([_-P|Ps], Y1, D, T, Moved0, Moved) :-
+    (   memberchk(P, Moved0)
+    ->  Moved1 = Moved0                 % already moved further down the chain
+    ;   has_pose(P, _, YP),
+        Y1 + D > YP
+    ->  Delta is Y1 + D - YP,
+        push_chain(P, Delta, T, Moved0, Moved1),
+        set_asserted_manipulability(P, true)
+    ;   Moved1 = Moved0
+    ),
+    push_reached(Ps, Y1, D, T, Moved1, Moved).
+
+%   The world reported success, so the chain fits: an object that the intent would
+%   take past the back stops there, and the ones in front of it close up.
+keep_behind_back(Moved) :-
+    shelf(_, SD, _, _), object_dims(_, D),
+    findall(YM-M, (member(M, Moved), has_pose(M, _, YM)), L0),
+    sort(0, @>=, L0, L),
+    Limit is SD - D/2,
+    clamp_chain(L, Limit, D).
+
+clamp_chain([], _, _).
+clamp_chain([Y-M|T], Limit, D) :-
+    (   Y > Limit
+    ->  has_pose(M, X, _), set_pose(M, X, Limit), Next is Limit - D
+    ;   Next is Y - D
+    ),
+    clamp_chain(T, Next, D).
+
+%!  place_effect(+X, +Y, +Success, +T)  a new object from the supply at (X, Y).
+place_effect(X, Y, Success, T) :-
+    (   Success == false -> true
+    ;   new_object(X, Y, action, T, _)
+    ).
+
+%!  sideways_push_effect(+X, +Y, +DX, +Success, +T)  moves the object along x.
+sideways_push_effect(X, Y, DX, Success, T) :-
+    (   object_at(X, Y, O)
+    ->  true
+    ;   throw(error(existence_error(object_at, [X, Y]),
+                    context(sideways_push_effect/5, 'no known object within the pose error margin of the push start')))
+    ),
+    (   Success == false -> true
+    ;   has_pose(O, XO, YO), X1 is XO + DX,
+        set_pose(O, X1, YO),
+        add_detection(O, action, T),
+        % its lane changed: what was known about pushing it back no longer holds
+        clear_asserted_manipulability(O)
+    ).

@@ -1,0 +1,38 @@
+/*  Occluded-object inference, paper Eq. (9)-(10).
+    A non-manipulable object O that is not at the back and has no object directly
+    behind it must be blocked by something unseen: a block between O's back face
+    and the next thing behind it in its lane. The paper takes that to be the back
+    of the shelf; here it is also a known object further back (the case the
+    paper's simplified equations leave out). If the block fits an integer number
+    N >= 1 of objects (within the pose error margin), N objects are asserted in
+    it, in contact, with an 'inference' detection.
+*/
+:- module(inference, [infer_occluded/2]).
+:- use_module(world_model).
+:- use_module(spatial).
+
+%!  infer_occluded(+T, -Added)  asserts the inferred objects; Added is how many.
+infer_occluded(T, Added) :-
+    findall(O-N, block_behind(O, N), Blocks),
+    foldl(fill_block(T), Blocks, 0, Added).
+
+block_behind(O, N) :-
+    has_manipulability(O, false),
+    \+ at_back(O),
+    \+ directly_behind(O, _),
+    has_pose(O, _, Y),
+    object_dims(_, D), margins(_, MY), shelf(_, SD, _, _),
+    (   aggregate_all(min(YQ), (behind(O, Q), has_pose(Q, _, YQ)), YNext)
+    ->  Limit is YNext - D/2
+    ;   Limit = SD
+    ),
+    Gap is Limit - (Y + D/2),
+    N is round(Gap / D),
+    N >= 1,
+    abs(Gap - N*D) =< MY.
+
+fill_block(T, O-N, A0, A) :-
+    has_pose(O, X, Y), object_dims(_, D),
+    forall(between(1, N, K),
+           ( YK is Y + K*D, new_object(X, YK, inference, T, _) )),
+    A is A0 + N.

@@ -1,0 +1,110 @@
+/*  The reasoner's entry points, called from Python through janus.
+    Every update ends with the same analysis of the whole world model (paper
+    Sec. III-B): remove geometric conflicts, propagate manipulability, infer
+    occluded objects, repeated until nothing more is inferred.
+*/
+:- module(reasoner,
+          [ configure_shelf/7, apply_push/5, apply_place/4, apply_sideways_push/5,
+            apply_observation/2, analyse/1, world_state/1, rows/1, done/1,
+            suggestions/1, relation/3, load_object/6, finish_load/0
+          ]).
+:- use_module(world_model).
+:- use_module(spatial).
+:- use_module(effects).
+:- use_module(observation).
+:- use_module(manipulability).
+:- use_module(inference).
+:- use_module(shelf).
+
+configure_shelf(W, D, C, G, Type, Dims, Margin) :- configure(W, D, C, G, Type, Dims, Margin).
+
+apply_push(X, Y, Delta, Success, T) :- push_effect(X, Y, Delta, Success, T), analyse(T).
+apply_place(X, Y, Success, T) :- place_effect(X, Y, Success, T), analyse(T).
+apply_sideways_push(X, Y, DX, Success, T) :- sideways_push_effect(X, Y, DX, Success, T), analyse(T).
+apply_observation(Poses, T) :- observe(Poses, T), analyse(T).
+
+%!  analyse(+T)  T is the time given to inferred objects.
+analyse(T) :-
+    remove_conflicts,
+    analyse_loop(T, 0).
+
+analyse_loop(T, Round) :-
+    lane_pairs(Pairs),
+    propagate_manipulability(Pairs),
+    infer_occluded(T, Added),
+    (   Added > 0, Round < 1000
+    ->  Round1 is Round + 1, analyse_loop(T, Round1)
+    ;   true
+    ).
+
+%!  remove_conflicts
+%   Of two intersecting objects the better-founded one stays: the one detected
+%   most recently, at equal times sight before action before inference, then the
+%   older identity.
+remove_conflicts :-
+    lane_pairs(Pairs),
+    include(conflicting, Pairs, Conflicts),
+    (   Conflicts == []
+    ->  true
+    ;   findall(O, (member(A-B, Conflicts), (O = A ; O = B)), Os0), sort(Os0, Os),
+        map_list_to_pairs(precedence, Os, Keyed), keysort(Keyed, Asc), reverse(Asc, Desc),
+        pairs_values(Desc, Ordered),
+        keep_best(Ordered, Conflicts, [])
+    ).
+
+conflicting(A-B) :- intersect(A, B).
+
+precedence(O, key(T, R, Neg)) :-
+    latest_detection(O, M, T), method_rank(M, R),
+    object_number(O, N), Neg is -N.
+
+keep_best([], _, _).
+keep_best([O|Os], Conflicts, Kept) :-
+    (   member(K, Kept), ( memberchk(O-K, Conflicts) ; memberchk(K-O, Conflicts) )
+    ->  remove_object(O), keep_best(Os, Conflicts, Kept)
+    ;   keep_best(Os, Conflicts, [O|Kept])
+    ).
+
+%!  world_state(-Objects)
+%   [[Id, X, Y, Manipulability, LatestMethod, LatestT, Asserted, Detections], ...]
+world_state(Objects) :-
+    object_list(L),
+    findall([O, X, Y, M, Method, T, A, Ds],
+            ( member(O-X-Y, L),
+              has_manipulability(O, M),
+              latest_detection(O, Method, T),
+              ( asserted_manipulability(O, A) -> true ; A = unknown ),
+              findall([DM, DT], has_detection(O, DM, DT), Ds) ),
+            Objects).
+
+rows(Rows) :-
+    row_states(Rs),
+    findall([I, X, N, C, Occ, Blk], member(row(I, X, N, C, Occ, Blk), Rs), Rows).
+
+done(B) :- ( shelf_done -> B = true ; B = false ).
+
+suggestions(S) :-
+    sideways_suggestions(S0),
+    findall([O, X, Y, DX], member(push_sideways(O, X, Y, DX), S0), S).
+
+%!  relation(+Name, +A, -Bs)  spatial queries: right_of, behind, in_contact.
+relation(Name, A, Bs) :-
+    must_be(oneof([right_of, behind, in_contact]), Name),
+    (   has_pose(A, _, _) -> true
+    ;   throw(error(existence_error(object, A), context(relation/3, 'no such object in the world model')))
+    ),
+    findall(B, (has_pose(B, _, _), call(Name, A, B)), Bs0), sort(Bs0, Bs).
+
+%!  load_object(+Id, +X, +Y, +Asserted, +Detections, -Ok)  restores a snapshot object.
+load_object(Id, X, Y, Asserted, Detections, true) :-
+    assertz(has_pose(Id, X, Y)),
+    forall(member([M, T], Detections), add_detection(Id, M, T)),
+    ( Asserted == unknown -> true ; set_asserted_manipulability(Id, Asserted) ),
+    assertz(has_manipulability(Id, unknown)).
+
+%   After loading: ids continue after the highest one, derived manipulability is recomputed.
+finish_load :-
+    findall(N, (has_pose(O,_,_), object_number(O, N)), Ns),
+    max_list([0|Ns], Max), Next is Max + 1,
+    retractall(world_model:next_object_id(_)), assertz(world_model:next_object_id(Next)),
+    lane_pairs(Pairs), propagate_manipulability(Pairs).

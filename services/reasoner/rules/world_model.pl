@@ -1,0 +1,100 @@
+/*  The world model of the shelf currently worked on (thesis Sec. 3.2.2).
+
+    Every object is an individual of the ontology class Object; the dynamic
+    predicates below mirror its properties (ontology/syrepoe.ttl):
+      has_pose/3             hasPose -> Pose(hasXCoordinate, hasYCoordinate)
+      has_detection/3        hasDetection -> Detection(hasDetectionMethod, hasTimePoint)
+      asserted_manipulability/2  what an action showed (a failed push: false,
+                             a successful one: true); the evidence
+      has_manipulability/2   hasManipulability -> Manipulability(hasBackManipulability),
+                             derived from the evidence by the rules after every update
+    Units are metres and seconds; shelf frame: origin at the front-left corner,
+    x to the right, y from the open front to the back; a pose is the object's
+    geometric centre.
+*/
+:- module(world_model,
+          [ shelf/4, object_type/4, pose_margin/1,
+            has_pose/3, has_detection/3, asserted_manipulability/2,
+            has_manipulability/2,
+            configure/7, clear_objects/0,
+            object_dims/2, margins/2, shelf_rows/1, row_capacity/1, row_pitch/1,
+            new_object/5, remove_object/1, set_pose/3, add_detection/3,
+            set_asserted_manipulability/2, clear_asserted_manipulability/1,
+            latest_detection/3, method_rank/2, object_number/2, object_list/1, object_count/1
+          ]).
+
+:- dynamic shelf/4.                    % shelf(Width, Depth, Capacity, InterRowDistance)
+:- dynamic object_type/4.              % object_type(Name, Width, Depth, Height)
+:- dynamic pose_margin/1.              % fraction of the object dimensions
+:- dynamic has_pose/3.                 % has_pose(Object, X, Y)
+:- dynamic has_detection/3.            % has_detection(Object, Method, Time), latest per method
+:- dynamic asserted_manipulability/2.  % asserted_manipulability(Object, true|false)
+:- dynamic has_manipulability/2.       % has_manipulability(Object, true|false|unknown)
+:- dynamic next_object_id/1.
+
+%!  configure(+W, +D, +Capacity, +Gap, +TypeName, +ObjW-ObjD-ObjH, +Margin)
+%   Starts a new world model for a shelf: the thesis keeps no memory of
+%   objects when it (re)starts on a shelf.
+configure(W, D, C, G, Type, OW-OD-OH, Margin) :-
+    retractall(shelf(_,_,_,_)), retractall(object_type(_,_,_,_)),
+    retractall(pose_margin(_)),
+    assertz(shelf(W, D, C, G)),
+    assertz(object_type(Type, OW, OD, OH)),
+    assertz(pose_margin(Margin)),
+    clear_objects.
+
+clear_objects :-
+    retractall(has_pose(_,_,_)), retractall(has_detection(_,_,_)),
+    retractall(asserted_manipulability(_,_)), retractall(has_manipulability(_,_)),
+    retractall(next_object_id(_)), assertz(next_object_id(1)).
+
+object_dims(W, D) :- object_type(_, W, D, _).
+
+%!  margins(-MX, -MY)  the pose error margin along x and y, in metres.
+margins(MX, MY) :- pose_margin(F), object_dims(W, D), MX is F*W, MY is F*D.
+
+%   Rows are lanes of width w + G; row N is centred at x = (N + 0.5)(w + G).
+row_pitch(P) :- object_dims(W, _), shelf(_, _, _, G), P is W + G.
+shelf_rows(K) :- shelf(SW, _, _, _), row_pitch(P), K is max(1, floor(SW/P + 1.0e-9)).
+row_capacity(R) :- shelf(_, SD, _, _), object_dims(_, D), R is floor(SD/D + 1.0e-9).
+
+new_object(X, Y, Method, T, O) :-
+    retract(next_object_id(N)), N1 is N + 1, assertz(next_object_id(N1)),
+    format(atom(O), 'object_~d', [N]),
+    assertz(has_pose(O, X, Y)),
+    assertz(has_detection(O, Method, T)),
+    assertz(has_manipulability(O, unknown)).
+
+remove_object(O) :-
+    retractall(has_pose(O,_,_)), retractall(has_detection(O,_,_)),
+    retractall(asserted_manipulability(O,_)), retractall(has_manipulability(O,_)).
+
+set_pose(O, X, Y) :- retract(has_pose(O,_,_)), !, assertz(has_pose(O, X, Y)).
+
+%   One detection per method is kept (the latest): enough to say how and when an
+%   object was last seen, inferred or moved, and bounded over a long episode.
+add_detection(O, Method, T) :-
+    retractall(has_detection(O, Method, _)), assertz(has_detection(O, Method, T)).
+
+set_asserted_manipulability(O, V) :-
+    retractall(asserted_manipulability(O, _)), assertz(asserted_manipulability(O, V)).
+clear_asserted_manipulability(O) :- retractall(asserted_manipulability(O, _)).
+
+method_rank(inference, 1).
+method_rank(action, 2).
+method_rank(sight, 3).
+
+%!  latest_detection(+O, -Method, -T)
+%   The latest detection; at equal times sight outranks action outranks inference.
+latest_detection(O, Method, T) :-
+    findall(T0-R0-M0, (has_detection(O, M0, T0), method_rank(M0, R0)), L),
+    max_member(T-_-Method, L).
+
+%!  object_list(-Objects)  [O-X-Y, ...] ordered by object id number.
+object_list(Os) :-
+    findall(N-(O-X-Y), (has_pose(O, X, Y), object_number(O, N)), L),
+    keysort(L, S), pairs_values(S, Os).
+
+object_number(O, N) :- atom_concat(object_, A, O), atom_number(A, N).
+
+object_count(N) :- aggregate_all(count, has_pose(_,_,_), N).

@@ -1,0 +1,210 @@
+"""The world model of the shelf currently worked on, reasoned over by the Prolog rules.
+
+:class:`WorldModel` is a thin typed facade over ``rules/*.pl``: it validates input,
+passes events to Prolog through janus, and turns the answers into message types.
+It holds no copy of the logic. janus embeds one SWI-Prolog per process, so one
+world model is live per process at a time (the thesis keeps only the shelf it
+currently works on); a superseded instance refuses to be used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, cast
+
+from shared.messages import (
+    DETECTION_METHODS,
+    ActionResult,
+    Detection,
+    DetectionMethod,
+    Event,
+    Observation,
+    ObjectState,
+    PlaceResult,
+    PushResult,
+    RowState,
+    ShelfSpec,
+    SidewaysPushResult,
+    SidewaysPushSuggestion,
+    WorldModelState,
+)
+from shared.prolog import janus
+
+RULES = Path(__file__).with_name("rules") / "reasoner.pl"
+DEFAULT_POSE_MARGIN = 0.2
+"""Pose error margin as a fraction of the object dimensions (thesis Sec. 3.3: 20% in simulation)."""
+
+Relation = Literal["right_of", "behind", "in_contact"]
+
+
+class ReasonerError(ValueError):
+    """An event the reasoner cannot apply; the world model is unchanged."""
+
+
+@dataclass(frozen=True)
+class StoredObject:
+    """An object with everything the model keeps about it (for snapshots)."""
+
+    state: ObjectState
+    asserted_manipulability: bool | None  # the evidence of the last push, if any
+    detections: tuple[Detection, ...]
+
+
+_generation = 0
+
+
+def _bool_or_none(atom: str) -> bool | None:
+    return {"true": True, "false": False, "unknown": None}[atom]
+
+
+class WorldModel:
+    """The reasoner's world model for one shelf."""
+
+    def __init__(self, shelf: ShelfSpec, pose_margin: float = DEFAULT_POSE_MARGIN) -> None:
+        if not (isinstance(pose_margin, (int, float)) and math.isfinite(pose_margin) and 0 < pose_margin < 0.5):
+            raise ValueError(f"pose_margin must be a fraction in (0, 0.5), got {pose_margin!r}")
+        global _generation
+        self._janus = janus()
+        if not self._janus.query_once("current_predicate(reasoner:apply_push/5)")["truth"]:
+            self._janus.consult(str(RULES))
+        _generation += 1
+        self._generation = _generation
+        self.shelf = shelf
+        self.pose_margin = float(pose_margin)
+        self.last_t: float | None = None
+        ot = shelf.object_type
+        self._call("reasoner:configure_shelf(W, D, C, G, Type, OW-OD-OH, M)",
+                   W=shelf.width, D=shelf.depth, C=shelf.capacity, G=shelf.inter_row_distance,
+                   Type=ot.name, OW=ot.width, OD=ot.depth, OH=ot.height, M=self.pose_margin)
+
+    # --- Prolog calls -------------------------------------------------------------------
+
+    def _call(self, goal: str, **inputs: Any) -> dict[str, Any]:
+        if self._generation != _generation:
+            raise RuntimeError("this WorldModel was superseded by a newer one: janus embeds one SWI-Prolog "
+                               "per process, which holds one world model")
+        try:
+            answer: dict[str, Any] = self._janus.query_once(goal, inputs)
+        except self._janus.PrologError as e:
+            raise ReasonerError(str(e)) from None
+        if not answer["truth"]:
+            raise ReasonerError(f"the rules found no answer to {goal.split('(')[0]}")
+        return answer
+
+    # --- input checks ---------------------------------------------------------------------
+
+    def _check_time(self, t: float, what: str) -> None:
+        if self.last_t is not None and t < self.last_t:
+            raise ReasonerError(f"{what}: t={t} is earlier than the previous event's t={self.last_t}")
+
+    def _check_pose(self, x: float, y: float, what: str) -> None:
+        s = self.shelf
+        if not (0.0 <= x <= s.width and 0.0 <= y <= s.depth):
+            raise ReasonerError(f"{what}: pose ({x}, {y}) is outside the shelf (0..{s.width} x 0..{s.depth} m)")
+
+    # --- updates ----------------------------------------------------------------------------
+
+    def apply(self, event: Event) -> None:
+        """Applies an observation or an action result (a shelf starts a new model instead)."""
+        if isinstance(event, Observation):
+            self.observe(event)
+        elif isinstance(event, (PushResult, PlaceResult, SidewaysPushResult)):
+            self.apply_action(event)
+        else:
+            raise ReasonerError("a shelf event starts a new world model; it cannot be applied to one")
+
+    def apply_action(self, a: ActionResult) -> None:
+        """Paper Eq. (2)-(5) for pushes; a place adds an object; a sideways push moves one along x."""
+        kind = type(a).__name__
+        self._check_time(a.t, kind)
+        self._check_pose(a.x, a.y, kind)
+        if isinstance(a, PushResult):
+            self._call("reasoner:apply_push(X, Y, D, S, T)", X=a.x, Y=a.y, D=a.distance,
+                       S="true" if a.success else "false", T=a.t)
+        elif isinstance(a, PlaceResult):
+            self._call("reasoner:apply_place(X, Y, S, T)", X=a.x, Y=a.y, S="true" if a.success else "false", T=a.t)
+        else:
+            self._check_pose(a.x + a.dx, a.y, f"{kind} target")
+            self._call("reasoner:apply_sideways_push(X, Y, DX, S, T)", X=a.x, Y=a.y, DX=a.dx,
+                       S="true" if a.success else "false", T=a.t)
+        self.last_t = a.t
+
+    def observe(self, o: Observation) -> None:
+        """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""
+        self._check_time(o.t, "observation")
+        for i, (x, y) in enumerate(o.poses):
+            self._check_pose(x, y, f"observation pose {i}")
+        self._call("reasoner:apply_observation(P, T)", P=[[x, y] for x, y in o.poses], T=o.t)
+        self.last_t = o.t
+
+    # --- queries -------------------------------------------------------------------------------
+
+    def stored_objects(self) -> list[StoredObject]:
+        """Every object with its evidence and all its kept detections, by id."""
+        rows = self._call("reasoner:world_state(L)")["L"]
+        out = []
+        for oid, x, y, m, method, t, asserted, dets in rows:
+            state = ObjectState(id=oid, x=float(x), y=float(y), manipulable=_bool_or_none(m),
+                                detection=_method(method), t=float(t))
+            out.append(StoredObject(state=state, asserted_manipulability=_bool_or_none(asserted),
+                                    detections=tuple(sorted((Detection(_method(dm), float(dt)) for dm, dt in dets),
+                                                            key=lambda d: (d.t, d.method)))))
+        return out
+
+    def objects(self) -> list[ObjectState]:
+        """The objects, ordered by row (x) and then from front to back."""
+        objs = [s.state for s in self.stored_objects()]
+        pitch = self.shelf.row_pitch
+        return sorted(objs, key=lambda o: (min(self.shelf.rows - 1, max(0, math.floor(o.x / pitch))), o.y, o.id))
+
+    def rows(self) -> list[RowState]:
+        """The row abstraction for the planner, left to right."""
+        return [RowState(index=i, x=float(x), count=n, capacity=c, front_occupied=occ == "true",
+                         front_blocked=blk == "true")
+                for i, x, n, c, occ, blk in self._call("reasoner:rows(R)")["R"]]
+
+    def done(self) -> bool:
+        """Thesis Eq. (3.1): full, or no action can change the shelf any more."""
+        return bool(self._call("reasoner:done(B)")["B"] == "true")
+
+    def suggestions(self) -> list[SidewaysPushSuggestion]:
+        """Thesis Eq. (3.2): sideways pushes that bring objects onto a row."""
+        return [SidewaysPushSuggestion(object_id=o, x=float(x), y=float(y), dx=float(dx))
+                for o, x, y, dx in self._call("reasoner:suggestions(S)")["S"]]
+
+    def related(self, relation: Relation, object_id: str) -> list[str]:
+        """Spatial queries: the objects right of / behind / in contact with ``object_id``."""
+        if relation not in ("right_of", "behind", "in_contact"):
+            raise ValueError(f"unknown relation {relation!r}: expected right_of, behind or in_contact")
+        return cast(list[str], self._call("reasoner:relation(R, A, Bs)", R=relation, A=object_id)["Bs"])
+
+    def state(self) -> WorldModelState:
+        """The whole conclusion as one message."""
+        return WorldModelState(objects=tuple(self.objects()), rows=tuple(self.rows()), done=self.done(),
+                               suggestions=tuple(self.suggestions()))
+
+    # --- snapshots ------------------------------------------------------------------------------
+
+    def load_objects(self, objects: list[StoredObject]) -> None:
+        """Replaces the objects with ``objects`` (a snapshot's), keeping the shelf."""
+        for s in objects:
+            self._check_pose(s.state.x, s.state.y, f"snapshot object {s.state.id}")
+        ot = self.shelf.object_type
+        self._call("reasoner:configure_shelf(W, D, C, G, Type, OW-OD-OH, M)",
+                   W=self.shelf.width, D=self.shelf.depth, C=self.shelf.capacity, G=self.shelf.inter_row_distance,
+                   Type=ot.name, OW=ot.width, OD=ot.depth, OH=ot.height, M=self.pose_margin)
+        for s in objects:
+            asserted = {True: "true", False: "false", None: "unknown"}[s.asserted_manipulability]
+            self._call("reasoner:load_object(I, X, Y, A, Ds, _)", I=s.state.id, X=s.state.x, Y=s.state.y,
+                       A=asserted, Ds=[[d.method, d.t] for d in s.detections])
+        self._call("reasoner:finish_load")
+        times = [d.t for s in objects for d in s.detections]
+        self.last_t = max(times) if times else None
+
+
+def _method(atom: str) -> DetectionMethod:
+    if atom not in DETECTION_METHODS:
+        raise ReasonerError(f"unknown detection method {atom!r} from the rules")
+    return cast(DetectionMethod, atom)

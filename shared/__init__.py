@@ -1,0 +1,1 @@
+"""Code every syrepoe service uses: message types, validation, SWI-Prolog set-up."""

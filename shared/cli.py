@@ -1,0 +1,52 @@
+"""The ``syrepoe`` command: one entry point, a sub-command per job."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from shared.prolog import PrologUnavailable
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+DEMO_LOG = EXAMPLES / "real_robot_partly_full.jsonl"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command."""
+    from services.reasoner import cli as reasoner_cli
+
+    parser = argparse.ArgumentParser(prog="syrepoe", description="SyRePOE: symbolic reasoning about unseen objects "
+                                     "on a shelf, from what a robot sees and feels.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    reasoner_cli.add_parser(sub)
+    demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
+                          "world model")
+    demo.add_argument("--json", action="store_true", help="print the world model as JSON")
+    demo.set_defaults(func=run_demo)
+    return parser
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """The main job until the stack exists: the paper's real-robot run, replayed through the reasoner."""
+    from services.reasoner import cli as reasoner_cli
+
+    print(f"Replaying {DEMO_LOG.name}: the paper's partly full shelf (three cartons, two visible; the third is "
+          "inferred after a blocked push).", file=sys.stderr)
+    ns = argparse.Namespace(events=DEMO_LOG, json=args.json, pose_margin=reasoner_cli.DEFAULT_POSE_MARGIN,
+                            snapshot=None)
+    return reasoner_cli.run_replay(ns)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``syrepoe`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except PrologUnavailable as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

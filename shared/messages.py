@@ -1,0 +1,363 @@
+"""Message types exchanged between the services and read from event logs.
+
+Each message is a frozen dataclass, defined once here. ``to_dict``/``from_dict`` give
+the plain-JSON (and later msgpack) shape; ``from_dict`` validates everything and
+raises :class:`MessageError` naming the offending field. Units are metres and
+seconds; the shelf frame has its origin at the shelf's front-left corner, x to the
+right, y from the open front towards the back; an object's pose is its centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Mapping, TypeAlias
+
+SCHEMA_VERSION = 1
+"""Version of the message shapes; a message that carries another version is rejected."""
+
+DetectionMethod: TypeAlias = Literal["sight", "inference", "action"]
+DETECTION_METHODS: tuple[DetectionMethod, ...] = ("sight", "inference", "action")
+
+
+class MessageError(ValueError):
+    """A message is malformed: the text says which field and what is wrong."""
+
+
+# --- validation helpers ------------------------------------------------------------
+
+def _field(d: Mapping[str, object], key: str, where: str) -> object:
+    if key not in d:
+        raise MessageError(f"{where}: missing field '{key}'")
+    return d[key]
+
+
+def _number(value: object, where: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    # bool is an int in Python; a JSON true is no number.
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MessageError(f"{where}: expected a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise MessageError(f"{where}: expected a finite number, got {v!r}")
+    if positive and v <= 0:
+        raise MessageError(f"{where}: must be > 0, got {v!r}")
+    if nonnegative and v < 0:
+        raise MessageError(f"{where}: must be >= 0, got {v!r}")
+    return v
+
+
+def _integer(value: object, where: str, *, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MessageError(f"{where}: expected an integer, got {value!r}")
+    if value < minimum:
+        raise MessageError(f"{where}: must be >= {minimum}, got {value}")
+    return value
+
+
+def _boolean(value: object, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise MessageError(f"{where}: expected true or false, got {value!r}")
+    return value
+
+
+def _string(value: object, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise MessageError(f"{where}: expected a non-empty string, got {value!r}")
+    return value
+
+
+def _mapping(value: object, where: str) -> Mapping[str, object]:
+    if not isinstance(value, Mapping):
+        raise MessageError(f"{where}: expected an object, got {type(value).__name__}")
+    return value
+
+
+def _check_version(d: Mapping[str, object], where: str) -> None:
+    # Event logs written by hand may leave the version out; a present one must match.
+    if "schema_version" in d:
+        v = d["schema_version"]
+        if v != SCHEMA_VERSION:
+            raise MessageError(f"{where}: schema_version {v!r} is not supported (this is version {SCHEMA_VERSION})")
+
+
+def _check_keys(d: Mapping[str, object], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(d) - allowed - {"schema_version", "type"})
+    if unknown:
+        raise MessageError(f"{where}: unknown field(s) {', '.join(repr(k) for k in unknown)}")
+
+
+# --- the shelf and its object type ------------------------------------------------------
+
+@dataclass(frozen=True)
+class ObjectType:
+    """An ontology ObjectType: the dimensions every object on a shelf shares."""
+
+    name: str
+    width: float   # along x
+    depth: float   # along y
+    height: float  # along z
+
+    @staticmethod
+    def from_dict(d: object, where: str = "object_type") -> ObjectType:
+        m = _mapping(d, where)
+        _check_keys(m, {"name", "width", "depth", "height"}, where)
+        return ObjectType(
+            name=_string(_field(m, "name", where), f"{where}.name"),
+            width=_number(_field(m, "width", where), f"{where}.width", positive=True),
+            depth=_number(_field(m, "depth", where), f"{where}.depth", positive=True),
+            height=_number(_field(m, "height", where), f"{where}.height", positive=True),
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        return {"name": self.name, "width": self.width, "depth": self.depth, "height": self.height}
+
+
+@dataclass(frozen=True)
+class ShelfSpec:
+    """An ontology Shelf: its size, capacity, inter-row distance and object type.
+
+    Rows are lanes of width ``object_type.width + inter_row_distance`` side by side;
+    row N is centred at x = (N + 0.5)(w + G) (thesis Eq. 3.2).
+    """
+
+    width: float
+    depth: float
+    capacity: int
+    inter_row_distance: float
+    object_type: ObjectType
+    name: str = "shelf"
+
+    @property
+    def row_pitch(self) -> float:
+        return self.object_type.width + self.inter_row_distance
+
+    @property
+    def rows(self) -> int:
+        return max(1, math.floor(self.width / self.row_pitch + 1e-9))
+
+    @property
+    def row_capacity(self) -> int:
+        return math.floor(self.depth / self.object_type.depth + 1e-9)
+
+    def row_centre(self, row: int) -> float:
+        return (row + 0.5) * self.row_pitch
+
+    def __post_init__(self) -> None:
+        if self.row_capacity < 1:
+            raise MessageError(
+                f"shelf {self.name!r}: depth {self.depth} holds no object of depth {self.object_type.depth}")
+        if self.width + 1e-9 < self.row_pitch:
+            raise MessageError(
+                f"shelf {self.name!r}: width {self.width} is less than one row "
+                f"(object width {self.object_type.width} + inter-row distance {self.inter_row_distance})")
+        fits = self.rows * self.row_capacity
+        if self.capacity != fits:
+            raise MessageError(
+                f"shelf {self.name!r}: capacity {self.capacity} disagrees with its geometry, which holds "
+                f"{self.rows} rows x {self.row_capacity} objects = {fits}")
+
+    @staticmethod
+    def from_dict(d: object, where: str = "shelf") -> ShelfSpec:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"name", "width", "depth", "capacity", "inter_row_distance", "object_type"}, where)
+        name = _string(m["name"], f"{where}.name") if "name" in m else "shelf"
+        return ShelfSpec(
+            width=_number(_field(m, "width", where), f"{where}.width", positive=True),
+            depth=_number(_field(m, "depth", where), f"{where}.depth", positive=True),
+            capacity=_integer(_field(m, "capacity", where), f"{where}.capacity", minimum=1),
+            inter_row_distance=_number(_field(m, "inter_row_distance", where), f"{where}.inter_row_distance",
+                                       nonnegative=True),
+            object_type=ObjectType.from_dict(_field(m, "object_type", where), f"{where}.object_type"),
+            name=name,
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "shelf", "schema_version": SCHEMA_VERSION, "name": self.name, "width": self.width,
+                "depth": self.depth, "capacity": self.capacity, "inter_row_distance": self.inter_row_distance,
+                "object_type": self.object_type.to_dict()}
+
+
+# --- what the reasoner is told ------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Observation:
+    """Object poses seen at time t, without identities (markers do not identify objects)."""
+
+    t: float
+    poses: tuple[tuple[float, float], ...]
+
+    @staticmethod
+    def from_dict(d: object, where: str = "observation") -> Observation:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"t", "poses"}, where)
+        raw = _field(m, "poses", where)
+        if not isinstance(raw, list):
+            raise MessageError(f"{where}.poses: expected a list of [x, y], got {type(raw).__name__}")
+        poses = []
+        for i, p in enumerate(raw):
+            if not isinstance(p, list) or len(p) != 2:
+                raise MessageError(f"{where}.poses[{i}]: expected [x, y], got {p!r}")
+            poses.append((_number(p[0], f"{where}.poses[{i}][0]"), _number(p[1], f"{where}.poses[{i}][1]")))
+        return Observation(t=_number(_field(m, "t", where), f"{where}.t"), poses=tuple(poses))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "observation", "schema_version": SCHEMA_VERSION, "t": self.t,
+                "poses": [[x, y] for x, y in self.poses]}
+
+
+@dataclass(frozen=True)
+class PushResult:
+    """A backward push (+y) of the object at (x, y) by ``distance``; ``success`` from haptics."""
+
+    t: float
+    x: float
+    y: float
+    distance: float
+    success: bool
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "action", "schema_version": SCHEMA_VERSION, "action": "push", "t": self.t,
+                "x": self.x, "y": self.y, "distance": self.distance, "success": self.success}
+
+
+@dataclass(frozen=True)
+class PlaceResult:
+    """A new object from the supply placed at (x, y)."""
+
+    t: float
+    x: float
+    y: float
+    success: bool = True
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "action", "schema_version": SCHEMA_VERSION, "action": "place", "t": self.t,
+                "x": self.x, "y": self.y, "success": self.success}
+
+
+@dataclass(frozen=True)
+class SidewaysPushResult:
+    """The object at (x, y) pushed along x by ``dx``."""
+
+    t: float
+    x: float
+    y: float
+    dx: float
+    success: bool = True
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "action", "schema_version": SCHEMA_VERSION, "action": "push_sideways", "t": self.t,
+                "x": self.x, "y": self.y, "dx": self.dx, "success": self.success}
+
+
+ActionResult: TypeAlias = PushResult | PlaceResult | SidewaysPushResult
+
+
+def action_from_dict(d: object, where: str = "action") -> ActionResult:
+    """Parses an action result: ``action`` is push, place or push_sideways."""
+    m = _mapping(d, where)
+    _check_version(m, where)
+    kind = _field(m, "action", where)
+    t = _number(_field(m, "t", where), f"{where}.t")
+    x = _number(_field(m, "x", where), f"{where}.x")
+    y = _number(_field(m, "y", where), f"{where}.y")
+    success = _boolean(m["success"], f"{where}.success") if "success" in m else True
+    if kind == "push":
+        _check_keys(m, {"action", "t", "x", "y", "distance", "success"}, where)
+        if "success" not in m:
+            raise MessageError(f"{where}: missing field 'success' (the haptic result of the push)")
+        distance = _number(_field(m, "distance", where), f"{where}.distance", positive=True)
+        return PushResult(t=t, x=x, y=y, distance=distance, success=success)
+    if kind == "place":
+        _check_keys(m, {"action", "t", "x", "y", "success"}, where)
+        return PlaceResult(t=t, x=x, y=y, success=success)
+    if kind == "push_sideways":
+        _check_keys(m, {"action", "t", "x", "y", "dx", "success"}, where)
+        return SidewaysPushResult(t=t, x=x, y=y, dx=_number(_field(m, "dx", where), f"{where}.dx"), success=success)
+    raise MessageError(f"{where}.action: expected 'push', 'place' or 'push_sideways', got {kind!r}")
+
+
+Event: TypeAlias = ShelfSpec | Observation | ActionResult
+
+
+def event_from_dict(d: object, where: str = "event") -> Event:
+    """Parses one event of an event log by its ``type``: shelf, observation or action."""
+    m = _mapping(d, where)
+    kind = _field(m, "type", where)
+    if kind == "shelf":
+        return ShelfSpec.from_dict(m, where)
+    if kind == "observation":
+        return Observation.from_dict(m, where)
+    if kind == "action":
+        return action_from_dict(m, where)
+    raise MessageError(f"{where}.type: expected 'shelf', 'observation' or 'action', got {kind!r}")
+
+
+# --- what the reasoner concludes ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Detection:
+    """How (method) and when (t) an object was detected."""
+
+    method: DetectionMethod
+    t: float
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """An object of the world model. ``manipulable`` is None when unknown."""
+
+    id: str
+    x: float
+    y: float
+    manipulable: bool | None
+    detection: DetectionMethod  # method of the latest detection
+    t: float                    # time of the latest detection
+
+    def to_dict(self) -> dict[str, object]:
+        return {"id": self.id, "x": self.x, "y": self.y, "manipulable": self.manipulable,
+                "detection": self.detection, "t": self.t}
+
+
+@dataclass(frozen=True)
+class RowState:
+    """The row abstraction the planner works on (thesis Sec. 3.4)."""
+
+    index: int
+    x: float
+    count: int
+    capacity: int
+    front_occupied: bool
+    front_blocked: bool
+
+    def to_dict(self) -> dict[str, object]:
+        return {"index": self.index, "x": self.x, "count": self.count, "capacity": self.capacity,
+                "front_occupied": self.front_occupied, "front_blocked": self.front_blocked}
+
+
+@dataclass(frozen=True)
+class SidewaysPushSuggestion:
+    """Thesis Eq. (3.2): push the object at (x, y) by dx onto the nearest row centre."""
+
+    object_id: str
+    x: float
+    y: float
+    dx: float
+
+    def to_dict(self) -> dict[str, object]:
+        return {"action": "push_sideways", "object": self.object_id, "x": self.x, "y": self.y, "dx": self.dx}
+
+
+@dataclass(frozen=True)
+class WorldModelState:
+    """Everything the reasoner concludes about the shelf, as one message."""
+
+    objects: tuple[ObjectState, ...]
+    rows: tuple[RowState, ...]
+    done: bool
+    suggestions: tuple[SidewaysPushSuggestion, ...]
+
+    def to_dict(self) -> dict[str, object]:
+        return {"objects": [o.to_dict() for o in self.objects], "rows": [r.to_dict() for r in self.rows],
+                "done": self.done, "suggestions": [s.to_dict() for s in self.suggestions]}

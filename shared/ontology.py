@@ -1,0 +1,85 @@
+"""The ontology files and the knowledge base of shelves and object types (``ontology/``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rdflib import Graph, Literal, Namespace, URIRef
+from rdflib.namespace import RDF
+
+from shared.messages import MessageError, ObjectType, ShelfSpec
+
+ONTOLOGY_DIR = Path(__file__).resolve().parents[1] / "ontology"
+ONTOLOGY_FILE = ONTOLOGY_DIR / "syrepoe.ttl"
+KNOWLEDGE_BASE_FILE = ONTOLOGY_DIR / "knowledge_base.ttl"
+
+SYR = Namespace("https://w3id.org/syrepoe/ontology#")
+KB = Namespace("https://w3id.org/syrepoe/kb#")
+WM = Namespace("https://w3id.org/syrepoe/world#")
+SUMO = Namespace("http://www.inf.ufrgs.br/phi-group/ontologies/sumo.owl#")
+
+
+class KnowledgeBaseError(ValueError):
+    """The knowledge base (or a snapshot) lacks something or holds a bad value."""
+
+
+def load_graph(*paths: Path) -> Graph:
+    """Parses Turtle files into one graph; a syntax error names the file."""
+    g = Graph()
+    for p in paths:
+        try:
+            g.parse(p, format="turtle")
+        except Exception as e:  # rdflib raises several parser-specific types
+            raise KnowledgeBaseError(f"{p}: not valid Turtle: {e}") from None
+    return g
+
+
+def _value(g: Graph, subject: URIRef, prop: URIRef) -> object:
+    values = list(g.objects(subject, prop))
+    if len(values) != 1 or not isinstance(values[0], Literal):
+        raise KnowledgeBaseError(f"{subject}: expected exactly one literal {prop}, found {len(values)}")
+    return values[0].toPython()
+
+
+def local_name(iri: URIRef) -> str:
+    return str(iri).rsplit("#", 1)[-1]
+
+
+def object_type_from_graph(g: Graph, iri: URIRef) -> ObjectType:
+    """The ObjectType individual ``iri`` as a message type."""
+    try:
+        return ObjectType(name=local_name(iri), width=float(_value(g, iri, SYR.hasWidth)),  # type: ignore[arg-type]
+                          depth=float(_value(g, iri, SYR.hasDepth)),  # type: ignore[arg-type]
+                          height=float(_value(g, iri, SYR.hasHeight)))  # type: ignore[arg-type]
+    except (TypeError, ValueError) as e:
+        raise KnowledgeBaseError(f"object type {iri}: {e}") from None
+
+
+def shelf_from_graph(g: Graph, iri: URIRef) -> ShelfSpec:
+    """The Shelf individual ``iri`` with its object type, validated."""
+    types = list(g.objects(iri, SYR.containsType))
+    if len(types) != 1 or not isinstance(types[0], URIRef):
+        raise KnowledgeBaseError(f"shelf {iri}: expected exactly one containsType, found {len(types)}")
+    try:
+        return ShelfSpec(width=float(_value(g, iri, SYR.hasWidth)),  # type: ignore[arg-type]
+                         depth=float(_value(g, iri, SYR.hasDepth)),  # type: ignore[arg-type]
+                         capacity=int(_value(g, iri, SYR.hasCapacity)),  # type: ignore[call-overload]
+                         inter_row_distance=float(_value(g, iri, SYR.hasInterRowDistance)),  # type: ignore[arg-type]
+                         object_type=object_type_from_graph(g, types[0]), name=local_name(iri))
+    except MessageError as e:
+        raise KnowledgeBaseError(str(e)) from None
+
+
+def knowledge_base_shelves(path: Path = KNOWLEDGE_BASE_FILE) -> dict[str, ShelfSpec]:
+    """Every shelf of the knowledge base, by name (the IRI's local name)."""
+    g = load_graph(path)
+    return {local_name(s): shelf_from_graph(g, s)
+            for s in sorted(g.subjects(RDF.type, SYR.Shelf)) if isinstance(s, URIRef)}
+
+
+def knowledge_base_shelf(name: str, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSpec:
+    """One shelf of the knowledge base; an unknown name lists the known ones."""
+    shelves = knowledge_base_shelves(path)
+    if name not in shelves:
+        raise KnowledgeBaseError(f"no shelf {name!r} in {path}; known: {', '.join(sorted(shelves))}")
+    return shelves[name]
