@@ -10,8 +10,9 @@ right, y from the open front towards the back; an object's pose is its centre.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal, Mapping, TypeAlias
+from typing import Literal, TypeAlias
 
 SCHEMA_VERSION = 1
 """Version of the message shapes; a message that carries another version is rejected."""
@@ -126,6 +127,8 @@ class ShelfSpec:
     inter_row_distance: float
     object_type: ObjectType
     name: str = "shelf"
+    # Where the shelf is in the store / robot frame: (x, y, z, theta), thesis Sec. 3.2.2.
+    location: tuple[float, float, float, float] | None = None
 
     @property
     def row_pitch(self) -> float:
@@ -160,8 +163,15 @@ class ShelfSpec:
     def from_dict(d: object, where: str = "shelf") -> ShelfSpec:
         m = _mapping(d, where)
         _check_version(m, where)
-        _check_keys(m, {"name", "width", "depth", "capacity", "inter_row_distance", "object_type"}, where)
+        _check_keys(m, {"name", "width", "depth", "capacity", "inter_row_distance", "object_type", "location"}, where)
         name = _string(m["name"], f"{where}.name") if "name" in m else "shelf"
+        location = None
+        if "location" in m:
+            raw = m["location"]
+            if not isinstance(raw, list) or len(raw) != 4:
+                raise MessageError(f"{where}.location: expected [x, y, z, theta], got {raw!r}")
+            x, y, z, theta = (_number(v, f"{where}.location[{i}]") for i, v in enumerate(raw))
+            location = (x, y, z, theta)
         return ShelfSpec(
             width=_number(_field(m, "width", where), f"{where}.width", positive=True),
             depth=_number(_field(m, "depth", where), f"{where}.depth", positive=True),
@@ -170,12 +180,17 @@ class ShelfSpec:
                                        nonnegative=True),
             object_type=ObjectType.from_dict(_field(m, "object_type", where), f"{where}.object_type"),
             name=name,
+            location=location,
         )
 
     def to_dict(self) -> dict[str, object]:
-        return {"type": "shelf", "schema_version": SCHEMA_VERSION, "name": self.name, "width": self.width,
-                "depth": self.depth, "capacity": self.capacity, "inter_row_distance": self.inter_row_distance,
-                "object_type": self.object_type.to_dict()}
+        d: dict[str, object] = {
+            "type": "shelf", "schema_version": SCHEMA_VERSION, "name": self.name, "width": self.width,
+            "depth": self.depth, "capacity": self.capacity, "inter_row_distance": self.inter_row_distance,
+            "object_type": self.object_type.to_dict()}
+        if self.location is not None:
+            d["location"] = list(self.location)
+        return d
 
 
 # --- what the reasoner is told ------------------------------------------------------------
@@ -281,17 +296,21 @@ def action_from_dict(d: object, where: str = "action") -> ActionResult:
 Event: TypeAlias = ShelfSpec | Observation | ActionResult
 
 
-def event_from_dict(d: object, where: str = "event") -> Event:
-    """Parses one event of an event log by its ``type``: shelf, observation or action."""
-    m = _mapping(d, where)
-    kind = _field(m, "type", where)
+def event_from_dict(d: object, where: str | None = None) -> Event:
+    """Parses one event of an event log by its ``type``: shelf, observation or action.
+
+    Errors name the field from ``where`` (default: the event's type), e.g.
+    ``observation.poses[2][0]: expected a finite number, got nan``.
+    """
+    m = _mapping(d, where or "event")
+    kind = _field(m, "type", where or "event")
     if kind == "shelf":
-        return ShelfSpec.from_dict(m, where)
+        return ShelfSpec.from_dict(m, where or "shelf")
     if kind == "observation":
-        return Observation.from_dict(m, where)
+        return Observation.from_dict(m, where or "observation")
     if kind == "action":
-        return action_from_dict(m, where)
-    raise MessageError(f"{where}.type: expected 'shelf', 'observation' or 'action', got {kind!r}")
+        return action_from_dict(m, where or "action")
+    raise MessageError(f"{where or 'event'}.type: expected 'shelf', 'observation' or 'action', got {kind!r}")
 
 
 # --- what the reasoner concludes ----------------------------------------------------------------

@@ -41,6 +41,13 @@ def _value(g: Graph, subject: URIRef, prop: URIRef) -> object:
     return values[0].toPython()
 
 
+def _number(g: Graph, subject: URIRef, prop: URIRef) -> float:
+    v = _value(g, subject, prop)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise KnowledgeBaseError(f"{subject}: {prop} must be a number, got {v!r}")
+    return float(v)
+
+
 def local_name(iri: URIRef) -> str:
     return str(iri).rsplit("#", 1)[-1]
 
@@ -48,10 +55,9 @@ def local_name(iri: URIRef) -> str:
 def object_type_from_graph(g: Graph, iri: URIRef) -> ObjectType:
     """The ObjectType individual ``iri`` as a message type."""
     try:
-        return ObjectType(name=local_name(iri), width=float(_value(g, iri, SYR.hasWidth)),  # type: ignore[arg-type]
-                          depth=float(_value(g, iri, SYR.hasDepth)),  # type: ignore[arg-type]
-                          height=float(_value(g, iri, SYR.hasHeight)))  # type: ignore[arg-type]
-    except (TypeError, ValueError) as e:
+        return ObjectType(name=local_name(iri), width=_number(g, iri, SYR.hasWidth),
+                          depth=_number(g, iri, SYR.hasDepth), height=_number(g, iri, SYR.hasHeight))
+    except MessageError as e:
         raise KnowledgeBaseError(f"object type {iri}: {e}") from None
 
 
@@ -60,12 +66,22 @@ def shelf_from_graph(g: Graph, iri: URIRef) -> ShelfSpec:
     types = list(g.objects(iri, SYR.containsType))
     if len(types) != 1 or not isinstance(types[0], URIRef):
         raise KnowledgeBaseError(f"shelf {iri}: expected exactly one containsType, found {len(types)}")
+    location = None
+    poses = [p for p in g.objects(iri, SYR.hasPose) if isinstance(p, URIRef)]
+    if len(poses) != len(list(g.objects(iri, SYR.hasPose))) or len(poses) > 1:
+        raise KnowledgeBaseError(f"shelf {iri}: expected at most one hasPose individual")
+    for p in poses:
+        x, y, z, theta = (_number(g, p, prop) for prop in
+                          (SYR.hasXCoordinate, SYR.hasYCoordinate, SYR.hasZCoordinate, SYR.hasThetaCoordinate))
+        location = (x, y, z, theta)
     try:
-        return ShelfSpec(width=float(_value(g, iri, SYR.hasWidth)),  # type: ignore[arg-type]
-                         depth=float(_value(g, iri, SYR.hasDepth)),  # type: ignore[arg-type]
-                         capacity=int(_value(g, iri, SYR.hasCapacity)),  # type: ignore[call-overload]
-                         inter_row_distance=float(_value(g, iri, SYR.hasInterRowDistance)),  # type: ignore[arg-type]
-                         object_type=object_type_from_graph(g, types[0]), name=local_name(iri))
+        capacity = _value(g, iri, SYR.hasCapacity)
+        if isinstance(capacity, bool) or not isinstance(capacity, int):
+            raise KnowledgeBaseError(f"shelf {iri}: hasCapacity must be an integer, got {capacity!r}")
+        return ShelfSpec(width=_number(g, iri, SYR.hasWidth), depth=_number(g, iri, SYR.hasDepth),
+                         capacity=capacity, inter_row_distance=_number(g, iri, SYR.hasInterRowDistance),
+                         object_type=object_type_from_graph(g, types[0]), name=local_name(iri),
+                         location=location)
     except MessageError as e:
         raise KnowledgeBaseError(str(e)) from None
 
@@ -73,8 +89,8 @@ def shelf_from_graph(g: Graph, iri: URIRef) -> ShelfSpec:
 def knowledge_base_shelves(path: Path = KNOWLEDGE_BASE_FILE) -> dict[str, ShelfSpec]:
     """Every shelf of the knowledge base, by name (the IRI's local name)."""
     g = load_graph(path)
-    return {local_name(s): shelf_from_graph(g, s)
-            for s in sorted(g.subjects(RDF.type, SYR.Shelf)) if isinstance(s, URIRef)}
+    iris = sorted(s for s in g.subjects(RDF.type, SYR.Shelf) if isinstance(s, URIRef))
+    return {local_name(s): shelf_from_graph(g, s) for s in iris}
 
 
 def knowledge_base_shelf(name: str, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSpec:

@@ -45,8 +45,8 @@ def run_replay(args: argparse.Namespace) -> int:
         print(f"error: cannot read {path}: {e.strerror}", file=sys.stderr)
         return 2
     result = replay(text.splitlines(), args.pose_margin, source=str(path))
-    for e in result.errors:
-        print(f"error: {e}", file=sys.stderr)
+    for message in result.errors:
+        print(f"error: {message}", file=sys.stderr)
     if result.model is None:
         print(f"error: {path}: no shelf event, nothing to reason about", file=sys.stderr)
         return 2

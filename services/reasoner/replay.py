@@ -8,8 +8,8 @@ log is still processed.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 from services.reasoner.world_model import DEFAULT_POSE_MARGIN, ReasonerError, WorldModel
 from shared.messages import MessageError, ShelfSpec, WorldModelState, event_from_dict
@@ -42,20 +42,18 @@ def replay(lines: Iterable[str], pose_margin: float = DEFAULT_POSE_MARGIN, sourc
         try:
             raw = json.loads(line)
             if isinstance(raw, dict) and raw.get("type") == "shelf" and set(raw) <= {"type", "name", "schema_version"}:
-                event: object = _shelf_by_name(raw, where)
+                event: object = _shelf_by_name(raw, "shelf")
             else:
-                event = event_from_dict(raw, where)
+                event = event_from_dict(raw)
             if isinstance(event, ShelfSpec):
                 result.model = WorldModel(event, pose_margin)
             elif result.model is None:
-                raise MessageError(f"{where}: no shelf yet: the log must start with a shelf event")
+                raise MessageError("no shelf yet: the log must start with a shelf event")
             else:
                 result.model.apply(event)  # type: ignore[arg-type]
         except json.JSONDecodeError as e:
             result.errors.append(f"{where}: not JSON: {e.msg} at column {e.colno}")
-        except (MessageError, KnowledgeBaseError) as e:
-            result.errors.append(str(e) if str(e).startswith(where) else f"{where}: {e}")
-        except ReasonerError as e:
+        except (MessageError, KnowledgeBaseError, ReasonerError) as e:
             result.errors.append(f"{where}: {e}")
     return result
 

@@ -9,20 +9,33 @@ the same world model.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import cast
+from typing import Any
 
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, XSD
 
 from services.reasoner.world_model import DEFAULT_POSE_MARGIN, StoredObject, WorldModel
-from shared.messages import DETECTION_METHODS, Detection, DetectionMethod, ObjectState, ShelfSpec
+from shared.messages import DETECTION_METHODS, Detection, ObjectState, ShelfSpec
 from shared.ontology import KB, SYR, WM, KnowledgeBaseError, load_graph, local_name, shelf_from_graph
 
 SNAPSHOT_IRI = URIRef("https://w3id.org/syrepoe/world")
 
 
+class _ExactDouble(Literal):
+    """An xsd:double that Turtle writes as its exact lexical form.
+
+    rdflib 7.6 writes doubles in the short form f"{v:e}" (six significant digits),
+    which does not read back as the same float; a snapshot must restore the model
+    exactly, so these are written quoted: "0.17400000000000002"^^xsd:double.
+    """
+
+    def _literal_n3(self, use_plain: bool = False, qname_callback: Any = None) -> str:
+        return super()._literal_n3(False, qname_callback)
+
+
 def _double(v: float) -> Literal:
-    return Literal(v, datatype=XSD.double)
+    # repr is the shortest text that reads back as the same float.
+    return _ExactDouble(repr(float(v)), datatype=XSD.double)
 
 
 def shelf_graph(g: Graph, shelf: ShelfSpec, currently_worked: bool) -> URIRef:
@@ -41,6 +54,14 @@ def shelf_graph(g: Graph, shelf: ShelfSpec, currently_worked: bool) -> URIRef:
     g.add((s, SYR.hasCapacity, Literal(shelf.capacity, datatype=XSD.nonNegativeInteger)))
     g.add((s, SYR.hasInterRowDistance, _double(shelf.inter_row_distance)))
     g.add((s, SYR.isCurrentlyWorked, Literal(currently_worked)))
+    if shelf.location is not None:
+        pose = KB[f"{shelf.name}_pose"]
+        g.add((s, SYR.hasPose, pose))
+        g.add((pose, RDF.type, OWL.NamedIndividual))
+        g.add((pose, RDF.type, SYR.Pose))
+        for prop, v in zip((SYR.hasXCoordinate, SYR.hasYCoordinate, SYR.hasZCoordinate, SYR.hasThetaCoordinate),
+                           shelf.location, strict=True):
+            g.add((pose, prop, _double(v)))
     return s
 
 
@@ -145,7 +166,7 @@ def import_graph(g: Graph, pose_margin: float = DEFAULT_POSE_MARGIN) -> WorldMod
                 raise KnowledgeBaseError(f"snapshot: {oid} has unknown detection method {method!r}")
             tp = _one_iri(g, det, SYR.hasTimePoint, "detection")
             t = _float(_one(g, tp, SYR.hasUnixTime, "time point"), f"{oid} time")
-            detections.append(Detection(cast(DetectionMethod, method), t))
+            detections.append(Detection(method, t))
         if not detections:
             raise KnowledgeBaseError(f"snapshot: object {oid} has no detection")
         latest = max(detections, key=lambda d: (d.t, ("inference", "action", "sight").index(d.method)))

@@ -20,8 +20,8 @@ from shared.messages import (
     Detection,
     DetectionMethod,
     Event,
-    Observation,
     ObjectState,
+    Observation,
     PlaceResult,
     PushResult,
     RowState,
@@ -207,4 +207,4 @@ class WorldModel:
 def _method(atom: str) -> DetectionMethod:
     if atom not in DETECTION_METHODS:
         raise ReasonerError(f"unknown detection method {atom!r} from the rules")
-    return cast(DetectionMethod, atom)
+    return atom

@@ -13,10 +13,12 @@
 
 %!  infer_occluded(+T, -Added)  asserts the inferred objects; Added is how many.
 infer_occluded(T, Added) :-
-    findall(O-N, block_behind(O, N), Blocks),
+    findall(O-N-Span, block_behind(O, N, Span), Blocks),
     foldl(fill_block(T), Blocks, 0, Added).
 
-block_behind(O, N) :-
+%   Span: from O's centre to the centre of the next object behind (for the back
+%   wall, where an object touching it would stand beyond it).
+block_behind(O, N, Span) :-
     has_manipulability(O, false),
     \+ at_back(O),
     \+ directly_behind(O, _),
@@ -29,10 +31,12 @@ block_behind(O, N) :-
     Gap is Limit - (Y + D/2),
     N is round(Gap / D),
     N >= 1,
-    abs(Gap - N*D) =< MY.
+    abs(Gap - N*D) =< MY,
+    Span is Gap + D.
 
-fill_block(T, O-N, A0, A) :-
-    has_pose(O, X, Y), object_dims(_, D),
+fill_block(T, O-N-Span, A0, A) :-
+    has_pose(O, X, Y),
+    Step is Span / (N + 1),
     forall(between(1, N, K),
-           ( YK is Y + K*D, new_object(X, YK, inference, T, _) )),
+           ( YK is Y + K*Step, new_object(X, YK, inference, T, _) )),
     A is A0 + N.

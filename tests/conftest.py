@@ -1,0 +1,40 @@
+"""Shared fixtures: the knowledge-base shelves and small helpers for building scenes."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.reasoner.world_model import WorldModel
+from shared.messages import ObjectState, Observation, ShelfSpec
+from shared.ontology import knowledge_base_shelf
+
+
+@pytest.fixture
+def real_shelf() -> ShelfSpec:
+    """The paper's real shelf: 2 rows x 3 milk cartons (w = d = 0.07, G = 0.08)."""
+    return knowledge_base_shelf("real_shelf")
+
+
+@pytest.fixture
+def sim_shelf() -> ShelfSpec:
+    """The paper's simulated shelf: 2 rows x 5 boxes (w = d = 0.06, G = 0.09)."""
+    return knowledge_base_shelf("simulated_shelf")
+
+
+def slot(shelf: ShelfSpec, row: int, depth_index: int) -> tuple[float, float]:
+    """The grid pose of a slot: row from the left, depth_index from the front."""
+    return shelf.row_centre(row), (depth_index + 0.5) * shelf.object_type.depth
+
+
+def seen(model: WorldModel, t: float, *poses: tuple[float, float]) -> None:
+    model.observe(Observation(t=t, poses=tuple(poses)))
+
+
+def by_pose(model: WorldModel) -> list[tuple[float, float]]:
+    return sorted((round(o.x, 4), round(o.y, 4)) for o in model.objects())
+
+
+def at(model: WorldModel, x: float, y: float, tol: float = 1e-6) -> ObjectState:
+    matches = [o for o in model.objects() if abs(o.x - x) <= tol and abs(o.y - y) <= tol]
+    assert len(matches) == 1, f"expected one object at ({x}, {y}), found {model.objects()}"
+    return matches[0]

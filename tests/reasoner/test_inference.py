@@ -1,0 +1,79 @@
+"""Occluded-object inference, paper Eq. (9)-(10), and the paper's real-robot case."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.reasoner.world_model import WorldModel
+from shared.messages import PlaceResult, PushResult, ShelfSpec
+from tests.conftest import seen, slot
+
+
+def test_paper_real_robot_case_third_object_inferred_after_blocked_push(real_shelf: ShelfSpec) -> None:
+    # Paper Sec. IV-C / Fig. 5: three cartons, two visible; the third is inferred
+    # after the push in the second step.
+    m = WorldModel(real_shelf)
+    (x0, y01), (x1, y10) = slot(real_shelf, 0, 1), slot(real_shelf, 1, 0)
+    seen(m, 1.0, (x0, y01), (x1, y10))
+    assert len(m.objects()) == 2
+    _, y00 = slot(real_shelf, 0, 0)
+    m.apply_action(PlaceResult(t=2.0, x=x0, y=y00))                                   # step 1
+    seen(m, 3.0, (x0, y00), (x1, y10))
+    m.apply_action(PushResult(t=4.0, x=x0, y=y00, distance=0.07, success=False))      # step 2: blocked
+    inferred = [o for o in m.objects() if o.detection == "inference"]
+    assert len(inferred) == 1
+    (o,) = inferred
+    assert o.x == pytest.approx(x0) and o.y == pytest.approx(slot(real_shelf, 0, 2)[1], abs=0.002)
+    assert o.manipulable is False and o.t == 4.0
+    rows = m.rows()
+    assert [r.count for r in rows] == [3, 1]
+    assert rows[0].front_occupied and rows[0].front_blocked
+
+
+def test_blocked_front_object_of_empty_looking_row_implies_a_full_row(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    seen(m, 1.0, (x, y))
+    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.07, success=False))
+    ys = sorted(round(o.y, 4) for o in m.objects())
+    assert ys == [0.035, 0.105, 0.175]
+    assert all(o.manipulable is False for o in m.objects())
+
+
+def test_known_object_between_block_and_back(sim_shelf: ShelfSpec) -> None:
+    # The case the paper's equations leave out: blocked at slot 0 with a known
+    # object at slot 3, so the gap (slots 1-2) holds two objects. The known one is
+    # then blocked too (behind a block, in contact) with one free slot to the back,
+    # which therefore holds one more.
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(0)
+    m.apply_action(PlaceResult(t=1.0, x=x, y=slot(sim_shelf, 0, 3)[1]))
+    seen(m, 2.0, slot(sim_shelf, 0, 0))
+    m.apply_action(PushResult(t=3.0, x=x, y=slot(sim_shelf, 0, 0)[1], distance=0.06, success=False))
+    ys = sorted(round(o.y, 3) for o in m.objects())
+    assert ys == [0.03, 0.09, 0.15, 0.21, 0.27]
+    kinds = {round(o.y, 3): o.detection for o in m.objects()}
+    assert kinds[0.09] == kinds[0.15] == kinds[0.27] == "inference"
+    assert kinds[0.21] == "action"
+
+
+def test_gap_that_fits_no_whole_object_infers_nothing(sim_shelf: ShelfSpec) -> None:
+    # Blocked with half an object depth to the back: something is there, but not
+    # an object of this type, so nothing is asserted.
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(1)
+    y = sim_shelf.depth - 0.06 / 2 - 0.03 - 0.001
+    seen(m, 1.0, (x, y))
+    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.06, success=False))
+    assert len(m.objects()) == 1
+
+
+def test_object_with_a_known_object_directly_behind_infers_nothing(sim_shelf: ShelfSpec) -> None:
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(0)
+    m.apply_action(PlaceResult(t=1.0, x=x, y=0.09))
+    m.apply_action(PlaceResult(t=1.1, x=x, y=0.03))
+    m.apply_action(PushResult(t=2.0, x=x, y=0.03, distance=0.06, success=False))
+    # the one behind is blocked too (prop_front) and has a 3-object gap to the back
+    ys = sorted(round(o.y, 3) for o in m.objects())
+    assert ys == [0.03, 0.09, 0.15, 0.21, 0.27]

@@ -1,0 +1,94 @@
+"""Shelf done (thesis Eq. 3.1), the row abstraction, sideways suggestions (Eq. 3.2), spatial queries."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.reasoner.world_model import WorldModel
+from shared.messages import PlaceResult, PushResult, ShelfSpec
+from tests.conftest import at, seen, slot
+
+
+def _fill(m: WorldModel, shelf: ShelfSpec, slots: list[tuple[int, int]]) -> None:
+    t0 = m.last_t or 0.0
+    for i, (r, d) in enumerate(slots):
+        x, y = slot(shelf, r, d)
+        m.apply_action(PlaceResult(t=t0 + 1.0 + i, x=x, y=y))
+
+
+def test_empty_shelf_is_not_done(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    seen(m, 1.0)
+    assert not m.done()
+
+
+def test_done_when_count_reaches_capacity(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    _fill(m, real_shelf, [(r, d) for r in (0, 1) for d in (0, 1, 2)][:-1])
+    assert not m.done()
+    _fill(m, real_shelf, [(1, 2)])
+    assert m.done()
+
+
+def test_done_when_every_front_is_occupied_and_blocked(sim_shelf: ShelfSpec) -> None:
+    # Second case of Eq. (3.1): 4 known objects of 10, but nothing can change the
+    # shelf: both fronts are blocked. Each blocked front has a known object half an
+    # object depth behind it, a gap that fits no whole object, so nothing is inferred.
+    m = WorldModel(sim_shelf)
+    for r in (0, 1):
+        x = sim_shelf.row_centre(r)
+        m.apply_action(PlaceResult(t=1.0 + r, x=x, y=0.12))
+        m.apply_action(PlaceResult(t=1.1 + r, x=x, y=0.03))
+        m.apply_action(PushResult(t=1.2 + r, x=x, y=0.03, distance=0.06, success=False))
+    assert len(m.objects()) == 4
+    assert all(r.front_occupied and r.front_blocked for r in m.rows())
+    assert m.done()
+
+
+def test_not_done_when_one_front_is_free(sim_shelf: ShelfSpec) -> None:
+    # The text around Eq. (3.1): the second case needs every row's front occupied.
+    m = WorldModel(sim_shelf)
+    x, y = slot(sim_shelf, 0, 0)
+    seen(m, 1.0, (x, y))
+    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.06, success=False))
+    assert all(o.manipulable is False for o in m.objects())
+    assert not m.done()
+
+
+def test_row_abstraction(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    _fill(m, real_shelf, [(0, 1), (0, 2), (1, 0)])
+    r0, r1 = m.rows()
+    assert (r0.index, r0.count, r0.capacity, r0.front_occupied, r0.front_blocked) == (0, 2, 3, False, False)
+    assert (r1.index, r1.count, r1.capacity, r1.front_occupied, r1.front_blocked) == (1, 1, 3, True, False)
+    assert r0.x == pytest.approx(0.075) and r1.x == pytest.approx(0.225)
+    x, y = slot(real_shelf, 1, 0)
+    m.apply_action(PushResult(t=9.0, x=x, y=y, distance=0.07, success=False))
+    assert m.rows()[1].front_blocked
+
+
+def test_front_occupied_means_less_than_one_depth_from_the_front(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, (0.075, 0.069), (0.225, 0.071))
+    assert [r.front_occupied for r in m.rows()] == [True, False]
+
+
+def test_sideways_suggestion_for_an_object_off_its_row(real_shelf: ShelfSpec) -> None:
+    # Eq. (3.2): row centres at (N + 0.5)(w + G) = 0.075, 0.225.
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, (0.10, 0.035), (0.225 + 0.005, 0.035))  # 25 mm off; 5 mm is within the margin
+    (s,) = m.suggestions()
+    assert s.x == 0.10 and s.dx == pytest.approx(0.075 - 0.10)
+
+
+def test_spatial_queries(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    _fill(m, real_shelf, [(0, 0), (0, 1), (1, 0)])
+    a = at(m, *slot(real_shelf, 0, 0)).id
+    b = at(m, *slot(real_shelf, 0, 1)).id
+    c = at(m, *slot(real_shelf, 1, 0)).id
+    assert m.related("behind", a) == [b]
+    assert m.related("right_of", a) == [c]
+    assert m.related("in_contact", a) == [b]
+    assert m.related("in_contact", c) == []
+    assert m.related("behind", b) == []
