@@ -7,24 +7,26 @@
     N >= 1 of objects (within the pose error margin), N objects are asserted in
     it, in contact, with an 'inference' detection.
 */
-:- module(inference, [infer_occluded/2]).
+:- module(inference, [infer_occluded/3]).
 :- use_module(world_model).
 :- use_module(spatial).
 
-%!  infer_occluded(+T, -Added)  asserts the inferred objects; Added is how many.
-infer_occluded(T, Added) :-
-    findall(O-N-Span, block_behind(O, N, Span), Blocks),
+%!  infer_occluded(+T, +Pairs, -Added)  asserts the inferred objects; Added is how
+%   many. Pairs are the lane pairs of spatial:lane_pairs/1.
+infer_occluded(T, Pairs, Added) :-
+    neighbour_map(Pairs, Map),
+    findall(O-N-Span, (has_manipulability(O, false), block_behind(Map, O, N, Span)), Blocks),
     foldl(fill_block(T), Blocks, 0, Added).
 
 %   Span: from O's centre to the centre of the next object behind (for the back
 %   wall, where an object touching it would stand beyond it).
-block_behind(O, N, Span) :-
-    has_manipulability(O, false),
+block_behind(Map, O, N, Span) :-
     \+ at_back(O),
-    \+ directly_behind(O, _),
+    neighbours(Map, O, Lane),
+    \+ ( member(B, Lane), directly_behind(O, B) ),
     has_pose(O, _, Y),
     object_dims(_, D), margins(_, MY), shelf(_, SD, _, _),
-    (   aggregate_all(min(YQ), (behind(O, Q), has_pose(Q, _, YQ)), YNext)
+    (   aggregate_all(min(YQ), (member(Q, Lane), has_pose(Q, _, YQ), YQ > Y), YNext)
     ->  Limit is YNext - D/2
     ;   Limit = SD
     ),

@@ -48,8 +48,10 @@ assign([_-(I-O)|Cs], UsedI, UsedO, Ms) :-
 %   another, hence the loop.
 reject_unseen(Seen) :-
     pose_margin(F), Threshold is min(1.0, 0.5 + F),
+    object_dims(W, _), pairs_within(W, Pairs), neighbour_map(Pairs, Map),
     (   has_pose(O, _, _), \+ memberchk(O, Seen),
-        visible_fraction(O, V), V >= Threshold
+        neighbours(Map, O, Candidates),
+        visible_fraction(O, Candidates, V), V >= Threshold
     ->  remove_object(O),
         reject_unseen(Seen)
     ;   true

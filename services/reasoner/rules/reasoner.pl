@@ -31,7 +31,7 @@ analyse(T) :-
 analyse_loop(T, Round) :-
     lane_pairs(Pairs),
     propagate_manipulability(Pairs),
-    infer_occluded(T, Added),
+    infer_occluded(T, Pairs, Added),
     (   Added > 0, Round < 1000
     ->  Round1 is Round + 1, analyse_loop(T, Round1)
     ;   true

@@ -3,8 +3,8 @@
 */
 :- module(spatial,
           [ same_lane/2, directly_behind/2, behind/2, right_of/2, in_contact/2,
-            intersect/2, at_back/1, in_front/1, lane_pairs/1, lane_neighbours/3,
-            visible_fraction/2, row_of_x/2, row_centre/2
+            intersect/2, at_back/1, in_front/1, lane_pairs/1, pairs_within/2,
+            neighbour_map/2, neighbours/3, visible_fraction/3, row_of_x/2, row_centre/2
           ]).
 :- use_module(world_model).
 
@@ -59,8 +59,12 @@ in_front(O) :- has_pose(O, _, Y), object_dims(_, D), Y < D.
 %!  lane_pairs(-Pairs)  all pairs A-B (A before B in x order) that share a lane;
 %   a sweep over x so a large shelf costs n*k, not n^2.
 lane_pairs(Pairs) :-
-    findall(X-(O-Y), has_pose(O, X, Y), L0), keysort(L0, L),
     object_dims(W, _), margins(MX, _), Reach is W - MX,
+    pairs_within(Reach, Pairs).
+
+%!  pairs_within(+Reach, -Pairs)  all pairs A-B whose x differ by less than Reach.
+pairs_within(Reach, Pairs) :-
+    findall(X-(O-Y), has_pose(O, X, Y), L0), keysort(L0, L),
     sweep(L, Reach, Pairs, []).
 
 sweep([], _, P, P).
@@ -75,18 +79,24 @@ close_to([X1-(O1-_)|Rest], X, Reach, O, P0, P) :-
     ;   P0 = P
     ).
 
-%!  lane_neighbours(+Pairs, +O, -Neighbours)
-lane_neighbours(Pairs, O, Ns) :-
-    findall(N, (member(O-N, Pairs) ; member(N-O, Pairs)), Ns).
+%!  neighbour_map(+Pairs, -Map)  an assoc from each object to its partners in Pairs.
+neighbour_map(Pairs, Map) :-
+    findall(A-B, (member(A-B, Pairs) ; member(B-A, Pairs)), Directed),
+    msort(Directed, Sorted),
+    group_pairs_by_key(Sorted, Groups),
+    list_to_assoc(Groups, Map).
 
-%!  visible_fraction(+O, -F)
+neighbours(Map, O, Ns) :- ( get_assoc(O, Map, Ns) -> true ; Ns = [] ).
+
+%!  visible_fraction(+O, +Candidates, -F)
 %   The part of O's front face that a view straight from the open front sees,
-%   given the other objects of the model in front of it (thesis Sec. 4.3.2).
-visible_fraction(O, F) :-
+%   given the other objects of the model in front of it (thesis Sec. 4.3.2);
+%   Candidates holds every object that could stand in front of it (x closer than w).
+visible_fraction(O, Candidates, F) :-
     has_pose(O, X, Y), object_dims(W, D), margins(_, MY),
     L is X - W/2, R is X + W/2,
     findall(S-E,
-            ( has_pose(P, XP, YP), P \== O,
+            ( member(P, Candidates), has_pose(P, XP, YP), P \== O,
               Y - YP >= D - MY,
               S0 is max(L, XP - W/2), E0 is min(R, XP + W/2), S0 < E0,
               S = S0, E = E0 ),
