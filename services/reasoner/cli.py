@@ -7,8 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-from services.reasoner.replay import format_table, replay
-from services.reasoner.snapshot import export_turtle
 from services.reasoner.world_model import DEFAULT_POSE_MARGIN
 
 
@@ -38,6 +36,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def run_replay(args: argparse.Namespace) -> int:
     """Runs ``syrepoe reasoner replay``; exit 1 when any line was bad, 2 when nothing could be replayed."""
+    from services.reasoner.replay import format_table, replay
+    from services.reasoner.snapshot import export_turtle
+
     path: Path = args.events
     try:
         text = sys.stdin.read() if str(path) == "-" else path.read_text(encoding="utf-8")

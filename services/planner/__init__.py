@@ -1,0 +1,1 @@
+"""The planner service: the PDDL row abstraction and a best-first search planner."""

@@ -1,0 +1,70 @@
+"""Splitting a ground task into independent sub-tasks.
+
+Two facts interact when some action mentions both (in a precondition or an
+effect). Each connected component of that relation, with its actions and its part
+of the goal, is a task of its own: no action of one touches a fact of another, so
+the plans can be found separately and concatenated, and the sum of optimal costs is
+the optimal cost. Components without goal facts are dropped (nothing there is
+needed). On the row abstraction every row is a component, which turns a search
+exponential in the rows into one search per row.
+"""
+
+from __future__ import annotations
+
+from services.planner.grounding import GroundAction, Task, _bits
+
+
+def _find(parent: list[int], x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+def decompose(task: Task) -> list[tuple[Task, list[int]]]:
+    """The independent sub-tasks, each with the indices of its actions in ``task``."""
+    n = len(task.facts)
+    parent = list(range(n))
+    for a in task.actions:
+        fs = _bits(a.pre | a.pre_neg | a.add | a.delete)
+        for f in fs[1:]:
+            ra, rb = _find(parent, fs[0]), _find(parent, f)
+            if ra != rb:
+                parent[rb] = ra
+    goal_roots = {_find(parent, f) for f in _bits(task.goal | task.goal_neg)}
+    members: dict[int, list[int]] = {}
+    for f in range(n):
+        r = _find(parent, f)
+        if r in goal_roots:
+            members.setdefault(r, []).append(f)
+    by_root: dict[int, list[int]] = {r: [] for r in members}
+    for i, a in enumerate(task.actions):
+        mentioned = a.pre | a.pre_neg | a.add | a.delete
+        if mentioned:
+            r = _find(parent, (mentioned & -mentioned).bit_length() - 1)
+            if r in by_root:
+                by_root[r].append(i)
+    out = []
+    for r in sorted(members, key=lambda r: members[r][0]):
+        facts = members[r]
+        remap = {old: new for new, old in enumerate(facts)}
+
+        def m(mask: int, remap: dict[int, int] = remap) -> int:
+            out_mask = 0
+            for b in _bits(mask):
+                nb = remap.get(b)
+                if nb is not None:
+                    out_mask |= 1 << nb
+            return out_mask
+
+        actions = []
+        for i in by_root[r]:
+            a = task.actions[i]
+            pre, add = m(a.pre), m(a.add)
+            actions.append(GroundAction(a.name, a.cost, pre, m(a.pre_neg), add, m(a.delete), _bits(pre), _bits(add)))
+        goal = m(task.goal)
+        sub = Task(facts=[task.facts[f] for f in facts], actions=actions, init=m(task.init), goal=goal,
+                   goal_neg=m(task.goal_neg), uses_action_costs=task.uses_action_costs,
+                   goal_reachable=task.goal_reachable, goal_facts=_bits(goal))
+        out.append((sub, by_root[r]))
+    return out

@@ -1,0 +1,256 @@
+"""Grounding: from a PDDL domain and problem to a STRIPS task over bitmask states.
+
+Parameters are bound by joining the action's static preconditions (predicates no
+action changes) with the initial facts, the rest by type; relaxed reachability from
+the initial state then drops actions that can never apply. A state is an int whose
+bit i is fact i.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from services.planner.pddl import Action, Atom, Domain, Problem
+
+Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
+
+
+@dataclass(frozen=True)
+class GroundAction:
+    name: str        # "(place row0 c0 c1)"
+    cost: int
+    pre: int         # facts that must hold
+    pre_neg: int     # facts that must not hold
+    add: int
+    delete: int
+    pre_facts: tuple[int, ...]
+    add_facts: tuple[int, ...]
+
+
+@dataclass
+class Task:
+    """A ground STRIPS task; ``goal_reachable`` is False when relaxed reachability rules the goal out."""
+
+    facts: list[str]
+    actions: list[GroundAction]
+    init: int
+    goal: int
+    goal_neg: int
+    uses_action_costs: bool
+    goal_reachable: bool = True
+    goal_facts: tuple[int, ...] = field(default=())
+
+    def is_goal(self, state: int) -> bool:
+        return state & self.goal == self.goal and not state & self.goal_neg
+
+    def unit_cost(self) -> bool:
+        return all(a.cost == 1 for a in self.actions)
+
+
+def _subtypes(domain: Domain) -> dict[str, set[str]]:
+    """type -> the type and every type below it."""
+    below: dict[str, set[str]] = {t: {t} for t in domain.types}
+    for t in domain.types:
+        seen = set()
+        p = t
+        while p not in seen:
+            seen.add(p)
+            below.setdefault(p, {p}).add(t)
+            if p == "object":
+                break
+            p = domain.types.get(p, "object")
+    return below
+
+
+def ground(domain: Domain, problem: Problem) -> Task:
+    """Grounds ``problem``; the result's actions are the relaxed-reachable ones."""
+    fluent = {a.predicate for act in domain.actions for a in (*act.add, *act.delete)}
+    below = _subtypes(domain)
+    objects_of: dict[str, list[str]] = {t: sorted(o for o, ot in problem.objects.items() if ot in below[t])
+                                        for t in domain.types}
+    obj_type = problem.objects
+    static: dict[str, set[tuple[str, ...]]] = {}
+    index: dict[tuple[str, int, str], list[tuple[str, ...]]] = {}
+    for a in problem.init:
+        if a.predicate not in fluent:
+            static.setdefault(a.predicate, set()).add(a.args)
+            for i, v in enumerate(a.args):
+                index.setdefault((a.predicate, i, v), []).append(a.args)
+    static_lists = {p: sorted(s) for p, s in static.items()}
+
+    candidates: list[tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]]] = []
+    for act in domain.actions:
+        for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
+            ground_act = _instantiate(act, binding, fluent, static)
+            if ground_act is not None:
+                candidates.append(ground_act)
+
+    # relaxed reachability (counting positive fluent preconditions)
+    init_fluents = {(a.predicate, *a.args) for a in problem.init if a.predicate in fluent}
+    reached = set(init_fluents)
+    waiting: dict[Fact, list[int]] = {}
+    missing = []
+    queue = list(init_fluents)
+    applicable = []
+    for i, (_, _, pre, _, _, _) in enumerate(candidates):
+        need = [p for p in set(pre) if p not in reached]
+        missing.append(len(need))
+        for p in need:
+            waiting.setdefault(p, []).append(i)
+        if not need:
+            applicable.append(i)
+    done = [False] * len(candidates)
+    while applicable or queue:
+        while applicable:
+            i = applicable.pop()
+            if done[i]:
+                continue
+            done[i] = True
+            for fact in candidates[i][4]:
+                if fact not in reached:
+                    reached.add(fact)
+                    queue.append(fact)
+        while queue and not applicable:
+            f = queue.pop()
+            for i in waiting.pop(f, ()):
+                missing[i] -= 1
+                if missing[i] == 0:
+                    applicable.append(i)
+
+    ordered = sorted(reached)
+    facts = [f"({' '.join(a)})" for a in ordered]
+    bit = {a: i for i, a in enumerate(ordered)}
+
+    def mask(atoms: list[Fact]) -> int:
+        m = 0
+        for a in atoms:
+            b = bit.get(a)
+            if b is not None:
+                m |= 1 << b
+        return m
+
+    actions = []
+    for i, (name, cost, pre, pre_neg, add, delete) in enumerate(candidates):
+        if not done[i]:
+            continue
+        pre_m, add_m = mask(pre), mask(add)
+        actions.append(GroundAction(name=name, cost=cost, pre=pre_m, pre_neg=mask(pre_neg), add=add_m,
+                                    delete=mask(delete) & ~add_m,  # add after delete: an atom both stays
+                                    pre_facts=_bits(pre_m), add_facts=_bits(add_m)))
+    # The goal: positive static literals must hold initially, negative ones must not.
+    goal_ok = True
+    goal_atoms: list[Fact] = []
+    goal_neg_atoms: list[Fact] = []
+    for lit in problem.goal:
+        a = lit.atom
+        fact = (a.predicate, *a.args)
+        if a.predicate not in fluent:
+            holds = a in problem.init
+            goal_ok &= holds == lit.positive
+        elif lit.positive:
+            goal_ok &= fact in reached
+            goal_atoms.append(fact)
+        else:
+            goal_neg_atoms.append(fact)
+    goal = mask(goal_atoms)
+    return Task(facts=facts, actions=actions, init=mask(list(init_fluents)), goal=goal,
+                goal_neg=mask(goal_neg_atoms), uses_action_costs=domain.uses_action_costs, goal_reachable=goal_ok,
+                goal_facts=_bits(goal))
+
+
+def _bits(m: int) -> tuple[int, ...]:
+    """The indices of the set bits of ``m``, lowest first."""
+    out = []
+    while m:
+        low = m & -m
+        out.append(low.bit_length() - 1)
+        m ^= low
+    return tuple(out)
+
+
+def _bindings(act: Action, fluent: set[str], static: dict[str, list[tuple[str, ...]]],
+              index: dict[tuple[str, int, str], list[tuple[str, ...]]], objects_of: dict[str, list[str]],
+              below: dict[str, set[str]], obj_type: dict[str, str]) -> Iterator[dict[str, str]]:
+    """Every parameter binding that satisfies the positive static preconditions and the types."""
+    ptype = dict(act.parameters)
+    atoms = [lit.atom for lit in act.precondition
+             if lit.positive and lit.atom.predicate not in fluent and lit.atom.predicate != "="]
+
+    def fits(value: str, var: str) -> bool:
+        return obj_type.get(value) in below[ptype[var]]
+
+    def extend(binding: dict[str, str], remaining: list[Atom]) -> Iterator[dict[str, str]]:
+        if not remaining:
+            free = [v for v, _ in act.parameters if v not in binding]
+            yield from _product(binding, free, [objects_of[ptype[v]] for v in free])
+            return
+        # the atom with the fewest candidate facts, given what is bound
+        best, best_rows = None, None
+        for a in remaining:
+            rows = static.get(a.predicate, [])
+            for i, arg in enumerate(a.args):
+                v = binding.get(arg, arg if not arg.startswith("?") else None)
+                if v is not None:
+                    narrowed = index.get((a.predicate, i, v), [])
+                    if len(narrowed) < len(rows):
+                        rows = narrowed
+            if best_rows is None or len(rows) < len(best_rows):
+                best, best_rows = a, rows
+        assert best is not None and best_rows is not None
+        rest = [a for a in remaining if a is not best]
+        for row in best_rows:
+            b = dict(binding)
+            ok = True
+            for arg, v in zip(best.args, row, strict=True):
+                if arg.startswith("?"):
+                    bound = b.get(arg)
+                    if bound is None:
+                        if not fits(v, arg):
+                            ok = False
+                            break
+                        b[arg] = v
+                    elif bound != v:
+                        ok = False
+                        break
+                elif arg != v:
+                    ok = False
+                    break
+            if ok:
+                yield from extend(b, rest)
+
+    yield from extend({}, atoms)
+
+
+def _product(binding: dict[str, str], free: list[str], domains: list[list[str]]) -> Iterator[dict[str, str]]:
+    if not free:
+        yield binding
+        return
+    v, rest = free[0], free[1:]
+    for value in domains[0]:
+        b = dict(binding)
+        b[v] = value
+        yield from _product(b, rest, domains[1:])
+
+
+def _instantiate(act: Action, binding: dict[str, str], fluent: set[str], static: dict[str, set[tuple[str, ...]]]
+                 ) -> tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]] | None:
+    def g(a: Atom) -> Fact:
+        return (a.predicate, *[binding.get(x, x) for x in a.args])
+
+    pre: list[Fact] = []
+    pre_neg: list[Fact] = []
+    for lit in act.precondition:
+        a = g(lit.atom)
+        if a[0] == "=":
+            if (a[1] == a[2]) != lit.positive:
+                return None
+        elif a[0] not in fluent:
+            if (a[1:] in static.get(a[0], ())) != lit.positive:
+                return None
+        elif lit.positive:
+            pre.append(a)
+        else:
+            pre_neg.append(a)
+    name = f"({' '.join((act.name, *(binding[v] for v, _ in act.parameters)))})"
+    return name, act.cost, pre, pre_neg, [g(a) for a in act.add], [g(a) for a in act.delete]

@@ -1,0 +1,415 @@
+"""A reader for the STRIPS fragment of PDDL: domains and problems.
+
+Supported requirements: :strips, :typing, :negative-preconditions, :equality and
+:action-costs (``(increase (total-cost) N)`` with a constant N). Anything else is
+refused by name. Syntax errors carry the line and column of the offending token.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Union
+
+SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing", ":negative-preconditions", ":equality", ":action-costs"})
+KNOWN_UNSUPPORTED = frozenset({
+    ":disjunctive-preconditions", ":existential-preconditions", ":universal-preconditions",
+    ":quantified-preconditions", ":conditional-effects", ":adl", ":numeric-fluents", ":fluents",
+    ":object-fluents", ":durative-actions", ":duration-inequalities", ":continuous-effects",
+    ":derived-predicates", ":timed-initial-literals", ":preferences", ":constraints",
+})
+
+
+class PddlError(ValueError):
+    """A PDDL text that cannot be read: the message starts with ``FILE:LINE:COL``."""
+
+
+class UnsupportedFeature(PddlError):
+    """Valid PDDL that this planner does not handle (a requirement or a construct)."""
+
+
+@dataclass(frozen=True)
+class Token:
+    text: str
+    line: int
+    col: int
+
+
+SExpr = Union[Token, list["SExpr"]]  # noqa: UP007 (a recursive alias needs Union)
+_TOKEN = re.compile(r"\s+|;[^\n]*|(\()|(\))|([^\s();]+)")
+
+
+def _where(source: str, tok: Token | None) -> str:
+    return f"{source}:{tok.line}:{tok.col}" if tok else source
+
+
+def parse_sexpr(text: str, source: str = "<pddl>") -> SExpr:
+    """Parses one parenthesised expression; names are lower-cased (PDDL is case-insensitive)."""
+    stack: list[tuple[list[SExpr], Token]] = []
+    result: SExpr | None = None
+    line, line_start = 1, 0
+    pos = 0
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if m is None:  # only a stray character the pattern cannot take
+            raise PddlError(f"{source}:{line}:{pos - line_start + 1}: unexpected character {text[pos]!r}")
+        tok = Token(m.group(0).lower(), line, pos - line_start + 1)
+        if m.group(1):
+            stack.append(([], tok))
+        elif m.group(2):
+            if not stack:
+                raise PddlError(f"{_where(source, tok)}: unexpected ')'")
+            done, _ = stack.pop()
+            if stack:
+                stack[-1][0].append(done)
+            elif result is None:
+                result = done
+            else:
+                raise PddlError(f"{_where(source, tok)}: text after the end of the definition")
+        elif m.group(3):
+            if not stack:
+                raise PddlError(f"{_where(source, tok)}: expected '(' but found {tok.text!r}")
+            stack[-1][0].append(tok)
+        newlines = m.group(0).count("\n")
+        if newlines:
+            line += newlines
+            line_start = m.start() + m.group(0).rindex("\n") + 1
+        pos = m.end()
+    if stack:
+        raise PddlError(f"{_where(source, stack[-1][1])}: this '(' is never closed")
+    if result is None:
+        raise PddlError(f"{source}:1:1: empty file: expected (define ...)")
+    return result
+
+
+# --- the abstract syntax ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Atom:
+    predicate: str
+    args: tuple[str, ...]  # variables start with '?'
+
+    def __str__(self) -> str:
+        return f"({' '.join((self.predicate, *self.args))})"
+
+
+@dataclass(frozen=True)
+class Literal:
+    atom: Atom
+    positive: bool = True
+
+
+@dataclass(frozen=True)
+class Action:
+    name: str
+    parameters: tuple[tuple[str, str], ...]  # (variable, type)
+    precondition: tuple[Literal, ...]
+    add: tuple[Atom, ...]
+    delete: tuple[Atom, ...]
+    cost: int
+
+
+@dataclass
+class Domain:
+    name: str
+    requirements: frozenset[str]
+    types: dict[str, str]  # type -> parent type ('object' is the root)
+    constants: dict[str, str]
+    predicates: dict[str, tuple[str, ...]]  # name -> parameter types
+    actions: list[Action]
+    uses_action_costs: bool = False
+
+
+@dataclass
+class Problem:
+    name: str
+    domain_name: str
+    objects: dict[str, str]
+    init: set[Atom]
+    goal: tuple[Literal, ...]
+    metric: bool = False
+    unsupported_init: list[str] = field(default_factory=list)
+
+
+# --- interpretation ---------------------------------------------------------------------------
+
+class _Reader:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def err(self, node: SExpr | None, message: str, kind: type[PddlError] = PddlError) -> PddlError:
+        return kind(f"{_where(self.source, _first_token(node))}: {message}")
+
+    def name(self, node: SExpr, what: str) -> str:
+        if not isinstance(node, Token) or node.text.startswith(("?", ":")):
+            raise self.err(node, f"expected {what}")
+        return node.text
+
+    def lst(self, node: SExpr, what: str) -> list[SExpr]:
+        if not isinstance(node, list):
+            raise self.err(node, f"expected {what} in parentheses")
+        return node
+
+    def head(self, node: list[SExpr]) -> str:
+        return node[0].text if node and isinstance(node[0], Token) else ""
+
+    def typed_list(self, items: list[SExpr], variables: bool) -> list[tuple[str, str]]:
+        """``a b - t c`` -> [(a, t), (b, t), (c, object)]."""
+        out: list[tuple[str, str]] = []
+        pending: list[str] = []
+        i = 0
+        while i < len(items):
+            it = items[i]
+            if isinstance(it, Token) and it.text == "-":
+                if i + 1 >= len(items):
+                    raise self.err(it, "'-' must be followed by a type")
+                t = items[i + 1]
+                if isinstance(t, list):
+                    if self.head(t) == "either":
+                        raise self.err(t, "(either ...) types are not supported", UnsupportedFeature)
+                    raise self.err(t, "expected a type name")
+                out.extend((p, t.text) for p in pending)
+                pending = []
+                i += 2
+                continue
+            if not isinstance(it, Token):
+                raise self.err(it, "expected a name")
+            if variables != it.text.startswith("?"):
+                raise self.err(it, "expected a variable (?x)" if variables else f"expected a name, got {it.text!r}")
+            pending.append(it.text)
+            i += 1
+        out.extend((p, "object") for p in pending)
+        return out
+
+    def atom(self, node: SExpr, what: str = "an atom") -> Atom:
+        lst = self.lst(node, what)
+        if not lst:
+            raise self.err(node, f"expected {what}, got ()")
+        pred = self.name(lst[0], "a predicate name")
+        args = []
+        for a in lst[1:]:
+            if not isinstance(a, Token):
+                raise self.err(a, "expected a term (a name or ?variable)")
+            args.append(a.text)
+        return Atom(pred, tuple(args))
+
+    def conjunction(self, node: SExpr, what: str) -> list[SExpr]:
+        lst = self.lst(node, what)
+        if not lst:
+            return []
+        h = self.head(lst)
+        if h == "and":
+            out: list[SExpr] = []
+            for part in lst[1:]:
+                out.extend(self.conjunction(part, what))
+            return out
+        return [node]
+
+    def literal(self, node: SExpr) -> Literal:
+        lst = self.lst(node, "a literal")
+        h = self.head(lst)
+        if h == "not":
+            if len(lst) != 2:
+                raise self.err(node, "(not ...) takes one atom")
+            return Literal(self.atom(lst[1]), positive=False)
+        if h in ("or", "imply", "exists", "forall", "when"):
+            raise self.err(node, f"({h} ...) is not supported (STRIPS conjunctions of literals only)",
+                           UnsupportedFeature)
+        if h in ("<", ">", "<=", ">=", "increase", "decrease", "assign"):
+            raise self.err(node, f"numeric expression ({h} ...) is not supported", UnsupportedFeature)
+        return Literal(self.atom(node))
+
+
+def _first_token(node: SExpr | None) -> Token | None:
+    while isinstance(node, list):
+        if not node:
+            return None
+        node = node[0]
+    return node
+
+
+def _sections(r: _Reader, top: SExpr, kind: str) -> tuple[str, list[list[SExpr]]]:
+    lst = r.lst(top, "(define ...)")
+    if r.head(lst) != "define":
+        raise r.err(top, "expected (define ...)")
+    if len(lst) < 2:
+        raise r.err(top, f"expected (define ({kind} NAME) ...)")
+    header = r.lst(lst[1], f"({kind} NAME)")
+    if r.head(header) != kind or len(header) != 2:
+        raise r.err(lst[1], f"expected ({kind} NAME)")
+    sections = []
+    for s in lst[2:]:
+        sl = r.lst(s, "a section such as (:requirements ...)")
+        if not sl or not isinstance(sl[0], Token) or not sl[0].text.startswith(":"):
+            raise r.err(s, "expected a section keyword such as :requirements")
+        sections.append(sl)
+    return r.name(header[1], f"the {kind} name"), sections
+
+
+def parse_domain(text: str, source: str = "domain.pddl") -> Domain:
+    """Reads a domain; raises :class:`PddlError` or :class:`UnsupportedFeature`."""
+    r = _Reader(source)
+    name, sections = _sections(r, parse_sexpr(text, source), "domain")
+    d = Domain(name=name, requirements=frozenset({":strips"}), types={"object": "object"}, constants={},
+               predicates={}, actions=[])
+    for s in sections:
+        key = s[0].text  # type: ignore[union-attr]
+        if key == ":requirements":
+            reqs = set()
+            for q in s[1:]:
+                req = q.text if isinstance(q, Token) else ""
+                if req not in SUPPORTED_REQUIREMENTS:
+                    kind = UnsupportedFeature if req in KNOWN_UNSUPPORTED else PddlError
+                    supported = ", ".join(sorted(SUPPORTED_REQUIREMENTS))
+                    msg = (f"requirement {req} is not supported (supported: {supported})"
+                           if kind is UnsupportedFeature else f"unknown requirement {req or q!r}")
+                    raise r.err(q, msg, kind)
+                reqs.add(req)
+            d.requirements = frozenset(reqs)
+        elif key == ":types":
+            for t, parent in r.typed_list(s[1:], variables=False):
+                d.types[t] = parent
+            for parent in list(d.types.values()):
+                if parent not in d.types:
+                    d.types[parent] = "object"
+        elif key == ":constants":
+            d.constants.update(r.typed_list(s[1:], variables=False))
+        elif key == ":predicates":
+            for p in s[1:]:
+                pl = r.lst(p, "a predicate declaration")
+                pname = r.name(pl[0] if pl else p, "a predicate name")
+                d.predicates[pname] = tuple(t for _, t in r.typed_list(pl[1:], variables=True))
+        elif key == ":functions":
+            for f in s[1:]:
+                if isinstance(f, Token) and f.text in ("-", "number"):
+                    continue
+                fl = r.lst(f, "a function declaration")
+                if [x.text for x in fl if isinstance(x, Token)] != ["total-cost"] or len(fl) != 1:
+                    raise r.err(f, "only the (total-cost) function of :action-costs is supported", UnsupportedFeature)
+            d.uses_action_costs = True
+        elif key == ":action":
+            d.actions.append(_action(r, s, d))
+        elif key in (":derived", ":durative-action", ":constraints"):
+            raise r.err(s, f"{key} is not supported", UnsupportedFeature)
+        else:
+            raise r.err(s, f"unknown domain section {key}")
+    return d
+
+
+def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
+    name = r.name(s[1] if len(s) > 1 else s[0], "an action name")
+    fields: dict[str, SExpr] = {}
+    i = 2
+    while i < len(s):
+        k = s[i]
+        if not isinstance(k, Token) or k.text not in (":parameters", ":precondition", ":effect") or i + 1 >= len(s):
+            raise r.err(k, "expected :parameters, :precondition or :effect followed by its value")
+        fields[k.text] = s[i + 1]
+        i += 2
+    params = tuple(r.typed_list(r.lst(fields.get(":parameters", []), "a parameter list"), variables=True))
+    for _, t in params:
+        if t not in d.types:
+            raise r.err(fields[":parameters"], f"action {name}: unknown type {t!r}")
+    variables = {v for v, _ in params}
+    pre_nodes = r.conjunction(fields.get(":precondition", []), "a precondition")
+    pre = tuple(r.literal(x) for x in pre_nodes)
+    for node, lit in zip(pre_nodes, pre, strict=True):
+        _check_atom(r, node, lit.atom, d, variables, name, allow_equality=True)
+    add: list[Atom] = []
+    delete: list[Atom] = []
+    cost = 0 if d.uses_action_costs else 1
+    for e in r.conjunction(fields.get(":effect", []), "an effect"):
+        el = r.lst(e, "an effect")
+        h = r.head(el)
+        if h == "increase":
+            target = el[1] if len(el) == 3 else None
+            amount = el[2] if len(el) == 3 else None
+            if not (isinstance(target, list) and len(target) == 1 and isinstance(target[0], Token)
+                    and target[0].text == "total-cost" and isinstance(amount, Token) and amount.text.isdigit()):
+                raise r.err(e, "only (increase (total-cost) N) with a whole number N is supported",
+                            UnsupportedFeature)
+            cost = int(amount.text)
+        elif h == "not":
+            delete.append(r.atom(el[1] if len(el) == 2 else e, "an atom to delete"))
+            _check_atom(r, e, delete[-1], d, variables, name, allow_equality=False)
+        elif h in ("forall", "when", "assign", "decrease", "scale-up", "scale-down"):
+            raise r.err(e, f"({h} ...) effects are not supported", UnsupportedFeature)
+        else:
+            add.append(r.atom(e))
+            _check_atom(r, e, add[-1], d, variables, name, allow_equality=False)
+    return Action(name, params, pre, tuple(add), tuple(delete), cost)
+
+
+def _check_atom(r: _Reader, where: SExpr | None, a: Atom, d: Domain, variables: set[str], action: str,
+                allow_equality: bool) -> None:
+    if a.predicate == "=" and allow_equality:
+        if len(a.args) != 2:
+            raise r.err(where, f"action {action}: (= a b) takes two terms")
+    elif a.predicate not in d.predicates:
+        raise r.err(where, f"action {action}: undeclared predicate {a.predicate!r}")
+    elif len(a.args) != len(d.predicates[a.predicate]):
+        raise r.err(where, f"action {action}: {a} has {len(a.args)} arguments, "
+                           f"{a.predicate} takes {len(d.predicates[a.predicate])}")
+    for arg in a.args:
+        if arg.startswith("?") and arg not in variables:
+            raise r.err(where, f"action {action}: {arg} is not a parameter")
+        if not arg.startswith("?") and arg not in d.constants:
+            raise r.err(where, f"action {action}: {arg!r} is not a constant of the domain")
+
+
+def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Problem:
+    """Reads a problem of ``domain``; raises :class:`PddlError` or :class:`UnsupportedFeature`."""
+    r = _Reader(source)
+    name, sections = _sections(r, parse_sexpr(text, source), "problem")
+    p = Problem(name=name, domain_name="", objects=dict(domain.constants), init=set(), goal=())
+    goal_seen = False
+    for s in sections:
+        key = s[0].text  # type: ignore[union-attr]
+        if key == ":domain":
+            p.domain_name = r.name(s[1] if len(s) > 1 else s[0], "the domain name")
+            if p.domain_name != domain.name:
+                raise r.err(s[1], f"problem is for domain {p.domain_name!r}, the domain given is {domain.name!r}")
+        elif key == ":objects":
+            for o, t in r.typed_list(s[1:], variables=False):
+                if t not in domain.types:
+                    raise r.err(s, f"object {o}: unknown type {t!r}")
+                p.objects[o] = t
+        elif key == ":init":
+            for f in s[1:]:
+                fl = r.lst(f, "an initial fact")
+                if r.head(fl) == "=":
+                    fn = fl[1] if len(fl) == 3 else None
+                    if isinstance(fn, list) and [x.text for x in fn if isinstance(x, Token)] == ["total-cost"]:
+                        continue  # (= (total-cost) 0)
+                    raise r.err(f, "numeric initial values are not supported", UnsupportedFeature)
+                a = r.atom(f, "an initial fact")
+                if a.predicate not in domain.predicates:
+                    raise r.err(f, f"undeclared predicate {a.predicate!r}")
+                for arg in a.args:
+                    if arg not in p.objects:
+                        raise r.err(f, f"{arg!r} is not an object of the problem")
+                p.init.add(a)
+        elif key == ":goal":
+            goal = []
+            for g in r.conjunction(s[1] if len(s) > 1 else [], "the goal"):
+                lit = r.literal(g)
+                if lit.atom.predicate not in domain.predicates:
+                    raise r.err(g, f"undeclared predicate {lit.atom.predicate!r}")
+                for arg in lit.atom.args:
+                    if arg not in p.objects:
+                        raise r.err(g, f"{arg!r} is not an object of the problem")
+                goal.append(lit)
+            p.goal = tuple(goal)
+            goal_seen = True
+        elif key == ":metric":
+            words = [x.text for x in s[1:] if isinstance(x, Token)]
+            body = [x for x in s[1:] if isinstance(x, list)]
+            if words != ["minimize"] or len(body) != 1 or [t.text for t in body[0] if isinstance(t, Token)] != [
+                    "total-cost"]:
+                raise r.err(s, "only (:metric minimize (total-cost)) is supported", UnsupportedFeature)
+            p.metric = True
+        else:
+            raise r.err(s, f"unknown problem section {key}")
+    if not goal_seen:
+        raise PddlError(f"{source}: the problem has no :goal")
+    return p

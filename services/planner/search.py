@@ -1,0 +1,219 @@
+"""Search on a ground task: breadth-first, A*, and greedy best-first (eager and lazy),
+with duplicate detection and statistics, as Fast Downward offers them."""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections import deque
+from dataclasses import dataclass
+
+from services.planner import heuristics
+from services.planner.grounding import Task
+
+ALGORITHMS = ("astar", "gbfs", "lazy-gbfs", "bfs")
+
+
+class SearchTimeout(Exception):
+    """The time limit ran out before the search ended."""
+
+
+@dataclass
+class SearchResult:
+    """``plan`` holds action indices of the task (None: no plan); counts as Fast Downward reports them."""
+
+    plan: list[int] | None
+    cost: float
+    optimal: bool          # the search proves the plan cheapest
+    unsolvable: bool       # the search proves there is no plan
+    expanded: int = 0
+    generated: int = 0
+    evaluated: int = 0
+    seconds: float = 0.0
+
+
+def _successors(task: Task, state: int) -> list[tuple[int, int]]:
+    out = []
+    for i, a in enumerate(task.actions):
+        if state & a.pre == a.pre and not state & a.pre_neg:
+            out.append((i, (state & ~a.delete) | a.add))
+    return out
+
+
+def _path(parents: dict[int, tuple[int, int]], state: int) -> list[int]:
+    plan = []
+    while state in parents:
+        state, ai = parents[state]
+        plan.append(ai)
+    plan.reverse()
+    return plan
+
+
+def search(task: Task, algorithm: str = "astar", heuristic: str = "hmax",
+           deadline: float | None = None) -> SearchResult:
+    """Runs ``algorithm`` with ``heuristic``; ``deadline`` is a time.monotonic() value."""
+    start = time.perf_counter()
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown search {algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
+    if not task.goal_reachable:
+        return SearchResult(None, 0.0, optimal=False, unsolvable=True, seconds=time.perf_counter() - start)
+    h = heuristics.make(heuristic, task)
+    if algorithm == "bfs":
+        r = _bfs(task, deadline)
+        r.optimal = r.plan is not None and task.unit_cost()
+    elif algorithm == "astar":
+        r = _astar(task, h, deadline)
+        r.optimal = r.plan is not None and heuristic in heuristics.ADMISSIBLE
+    elif algorithm == "gbfs":
+        r = _gbfs(task, h, deadline)
+    else:
+        r = _lazy_gbfs(task, h, deadline)
+    r.seconds = time.perf_counter() - start
+    return r
+
+
+def _check(deadline: float | None, expanded: int) -> None:
+    if deadline is not None and expanded & 255 == 0 and time.monotonic() > deadline:
+        raise SearchTimeout
+
+
+def _cost(task: Task, plan: list[int]) -> float:
+    return float(sum(task.actions[i].cost for i in plan))
+
+
+def _bfs(task: Task, deadline: float | None) -> SearchResult:
+    parents: dict[int, tuple[int, int]] = {}
+    seen = {task.init}
+    queue = deque([task.init])
+    expanded = generated = 0
+    while queue:
+        state = queue.popleft()
+        if task.is_goal(state):
+            plan = _path(parents, state)
+            return SearchResult(plan, _cost(task, plan), False, False, expanded, generated)
+        expanded += 1
+        _check(deadline, expanded)
+        for ai, nxt in _successors(task, state):
+            generated += 1
+            if nxt not in seen:
+                seen.add(nxt)
+                parents[nxt] = (state, ai)
+                queue.append(nxt)
+    return SearchResult(None, 0.0, False, True, expanded, generated)
+
+
+def _astar(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+    h0 = h(task.init)
+    if h0 is None:
+        return SearchResult(None, 0.0, False, True, 0, 0, 1)
+    g: dict[int, float] = {task.init: 0.0}
+    hs: dict[int, float] = {task.init: h0}
+    parents: dict[int, tuple[int, int]] = {}
+    closed: set[int] = set()
+    counter = 0
+    # ties on f go to the lower h (closer to the goal), then first in
+    open_list: list[tuple[float, float, int, int]] = [(h0, h0, counter, task.init)]
+    expanded = generated = 0
+    evaluated = 1
+    while open_list:
+        f, _, _, state = heapq.heappop(open_list)
+        if state in closed or f > g[state] + hs[state]:
+            continue
+        if task.is_goal(state):
+            plan = _path(parents, state)
+            return SearchResult(plan, g[state], False, False, expanded, generated, evaluated)
+        closed.add(state)
+        expanded += 1
+        _check(deadline, expanded)
+        gs = g[state]
+        for ai, nxt in _successors(task, state):
+            generated += 1
+            ng = gs + task.actions[ai].cost
+            if ng >= g.get(nxt, float("inf")):
+                continue
+            hn = hs.get(nxt)
+            if hn is None:
+                if nxt in hs:
+                    continue
+                hv2 = h(nxt)
+                evaluated += 1
+                if hv2 is None:
+                    hs[nxt] = float("inf")
+                    continue
+                hn = hs[nxt] = hv2
+            if hn == float("inf"):
+                continue
+            g[nxt] = ng
+            parents[nxt] = (state, ai)
+            closed.discard(nxt)  # reopen if a cheaper path turns up
+            counter += 1
+            heapq.heappush(open_list, (ng + hn, hn, counter, nxt))
+    return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
+
+
+def _gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+    h0 = h(task.init)
+    if h0 is None:
+        return SearchResult(None, 0.0, False, True, 0, 0, 1)
+    parents: dict[int, tuple[int, int]] = {}
+    seen = {task.init}
+    counter = 0
+    open_list: list[tuple[float, int, int]] = [(h0, counter, task.init)]
+    expanded = generated = 0
+    evaluated = 1
+    while open_list:
+        _, _, state = heapq.heappop(open_list)
+        if task.is_goal(state):
+            plan = _path(parents, state)
+            return SearchResult(plan, _cost(task, plan), False, False, expanded, generated, evaluated)
+        expanded += 1
+        _check(deadline, expanded)
+        for ai, nxt in _successors(task, state):
+            generated += 1
+            if nxt in seen:
+                continue
+            seen.add(nxt)
+            hn = h(nxt)
+            evaluated += 1
+            if hn is None:
+                continue
+            parents[nxt] = (state, ai)
+            counter += 1
+            heapq.heappush(open_list, (hn, counter, nxt))
+    return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
+
+
+def _lazy_gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+    # Successors are queued with their parent's value and evaluated only when taken.
+    parents: dict[int, tuple[int, int]] = {}
+    closed: set[int] = set()
+    counter = 0
+    open_list: list[tuple[float, int, int, int]] = [(0.0, counter, -1, -1)]  # (h of parent, tie, parent, action)
+    expanded = generated = evaluated = 0
+    while open_list:
+        _, _, parent, ai = heapq.heappop(open_list)
+        if parent < 0:
+            state = task.init
+        else:
+            a = task.actions[ai]
+            state = (parent & ~a.delete) | a.add
+        if state in closed:
+            continue
+        closed.add(state)
+        if parent >= 0:
+            parents[state] = (parent, ai)
+        if task.is_goal(state):
+            plan = _path(parents, state)
+            return SearchResult(plan, _cost(task, plan), False, False, expanded, generated, evaluated)
+        hv = h(state)
+        evaluated += 1
+        if hv is None:
+            continue
+        expanded += 1
+        _check(deadline, expanded)
+        for ai2, nxt in _successors(task, state):
+            generated += 1
+            if nxt not in closed:
+                counter += 1
+                heapq.heappush(open_list, (hv, counter, state, ai2))
+    return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)

@@ -1,0 +1,55 @@
+"""``syrepoe plan``: Fast Downward's plan format and documented exit statuses."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from services.planner.rows import DOMAIN_FILES, Row, problem
+from tests.planner.conftest import PDDL, check_plan
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def plan(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "shared.cli", "plan", *args], cwd=ROOT, capture_output=True,
+                          text=True, check=False)
+
+
+def test_plan_output_and_plan_file(tmp_path: Path) -> None:
+    prob = tmp_path / "shelf.pddl"
+    prob.write_text(problem([Row(1, True, False, 3), Row(3, False, False, 3)]))
+    out = tmp_path / "sas_plan"
+    p = plan(str(DOMAIN_FILES["strips"]), str(prob), "--plan-file", str(out))
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines == ["(push row0 c1 c3)", "(place row0 c1 c2)", "(push row0 c2 c3)", "(place row0 c2 c3)",
+                     "; cost = 4 (general cost)"]
+    assert out.read_text() == p.stdout
+    check_plan(DOMAIN_FILES["strips"].read_text(), prob.read_text(), lines[:-1], 4)
+
+
+def test_unit_cost_domains_say_unit_cost() -> None:
+    p = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"), "--search", "gbfs",
+             "--heuristic", "hff", "--statistics")
+    assert p.returncode == 0 and p.stdout.splitlines()[-1].endswith("(unit cost)")
+    assert "expanded" in p.stderr and "generated" in p.stderr
+
+
+def test_exit_statuses(tmp_path: Path) -> None:
+    unsolvable = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "unsolvable-gripper.pddl"))
+    assert unsolvable.returncode == 11 and "unsolvable" in unsolvable.stderr
+    bad = tmp_path / "bad.pddl"
+    bad.write_text("(define (domain x)\n  (:predicates (p)\n")
+    syntax = plan(str(bad), str(PDDL / "gripper-4.pddl"))
+    assert syntax.returncode == 30 and f"{bad}:2:3: this '(' is never closed" in syntax.stderr
+    unsupported = plan(str(DOMAIN_FILES["numeric"]), str(PDDL / "gripper-4.pddl"))
+    assert unsupported.returncode == 34 and ":numeric-fluents" in unsupported.stderr
+    missing = plan("/nonexistent.pddl", str(PDDL / "gripper-4.pddl"))
+    assert missing.returncode == 30 and "cannot read /nonexistent.pddl" in missing.stderr
+    usage = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"), "--search", "dfs")
+    assert usage.returncode == 2
+    timeout = plan(str(PDDL / "logistics-domain.pddl"), str(PDDL / "logistics-2.pddl"), "--search", "bfs",
+                   "--time-limit", "0.000001")
+    assert timeout.returncode == 12 and "time limit" in timeout.stderr

@@ -1,0 +1,95 @@
+"""The searches on small standard STRIPS problems: every plan is replayed by the lifted
+validator; optimality is checked where the search claims it."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.planner.planner import solve
+from services.planner.search import ALGORITHMS
+from tests.planner.conftest import check_plan, load
+
+PROBLEMS = [("blocksworld", "blocksworld-sussman.pddl", 6), ("blocksworld", "blocksworld-4.pddl", 8),
+            ("gripper", "gripper-4.pddl", 11), ("logistics", "logistics-2.pddl", 13)]
+COMBINATIONS = [(s, h) for s in ALGORITHMS for h in ("blind", "hmax", "hadd", "hff")
+                if not (s == "bfs" and h != "blind")]
+
+
+@pytest.mark.parametrize(("domain", "problem", "optimum"), PROBLEMS)
+@pytest.mark.parametrize(("search", "heuristic"), COMBINATIONS)
+def test_plans_are_valid(domain: str, problem: str, optimum: int, search: str, heuristic: str) -> None:
+    d, p = load(domain, problem)
+    r = solve(d, p, search, heuristic)
+    assert r.plan is not None and not r.unsolvable
+    check_plan(d, p, r.plan, r.cost)
+    assert r.cost >= optimum
+    assert r.optimal == ((search == "astar" and heuristic in ("blind", "hmax")) or search == "bfs")
+    if r.optimal:
+        assert r.cost == optimum
+    assert r.expanded > 0 and r.generated >= r.expanded
+
+
+@pytest.mark.parametrize(("domain", "problem", "optimum"), PROBLEMS)
+def test_known_optima_agree_with_breadth_first_search(domain: str, problem: str, optimum: int) -> None:
+    d, p = load(domain, problem)
+    assert solve(d, p, "bfs", "blind").cost == optimum
+
+
+@pytest.mark.parametrize("search", ALGORITHMS)
+def test_unsolvable_is_proven(search: str) -> None:
+    d, _ = load("gripper", "gripper-4.pddl")
+    p = load("gripper", "unsolvable-gripper.pddl")[1]
+    r = solve(d, p, search, "hff" if search != "bfs" else "blind")
+    assert r.plan is None and r.unsolvable
+
+
+def test_relaxed_reachable_but_unsolvable_goal_is_proven_by_search() -> None:
+    # (on a a): stacking a on itself is relaxed-reachable (holding a, clear a) but never
+    # possible; the search exhausts the states and proves it.
+    d, _ = load("blocksworld", "blocksworld-sussman.pddl")
+    p = """(define (problem x) (:domain blocksworld) (:objects a - block)
+             (:init (ontable a) (clear a) (handempty)) (:goal (on a a)))"""
+    r = solve(d, p)
+    assert r.plan is None and r.unsolvable and r.expanded > 0
+
+
+def test_goal_fact_no_action_adds_is_unsolvable_without_search() -> None:
+    d, _ = load("logistics", "logistics-2.pddl")
+    p = load("logistics", "logistics-2.pddl")[1].replace("(at pkg2 apt1)", "(in-city pos1 city2)")
+    r = solve(d, p)
+    assert r.plan is None and r.unsolvable and r.expanded == 0
+
+
+def test_goal_already_true_is_the_empty_plan() -> None:
+    d, _ = load("blocksworld", "blocksworld-sussman.pddl")
+    p = "(define (problem x) (:domain blocksworld) (:objects a - block) (:init (ontable a) (clear a) (handempty))" \
+        " (:goal (ontable a)))"
+    r = solve(d, p)
+    assert r.plan == [] and r.cost == 0 and r.optimal
+
+
+def test_negative_goals_and_preconditions() -> None:
+    d = """(define (domain switches) (:requirements :strips :negative-preconditions)
+      (:predicates (on ?x) (broken ?x))
+      (:action toggle-on :parameters (?x) :precondition (and (not (on ?x)) (not (broken ?x))) :effect (on ?x))
+      (:action toggle-off :parameters (?x) :precondition (on ?x) :effect (not (on ?x))))"""
+    p = """(define (problem s) (:domain switches) (:objects a b c)
+      (:init (on a) (broken c)) (:goal (and (not (on a)) (on b) (not (on c)))))"""
+    r = solve(d, p, "astar", "hmax")
+    assert r.plan is not None and r.optimal and r.cost == 2
+    check_plan(d, p, r.plan, r.cost)
+
+
+def test_decomposition_keeps_the_optimum() -> None:
+    d, p = load("gripper", "gripper-4.pddl")
+    a = solve(d, p, decomposed=True)
+    b = solve(d, p, decomposed=False)
+    assert a.cost == b.cost == 11 and a.components == 1  # one robot couples every ball
+
+
+def test_time_limit() -> None:
+    from services.planner.search import SearchTimeout
+
+    d, p = load("logistics", "logistics-2.pddl")
+    with pytest.raises(SearchTimeout):
+        solve(d, p, "bfs", "blind", time_limit=1e-9)
