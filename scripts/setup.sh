@@ -113,11 +113,13 @@ python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))' || die "Python >= 
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
 # Reinstall only when the dependencies or the SWI-Prolog that janus-swi is built against change.
+# editable_mode=compat puts the checkout on sys.path with a .pth file: no import hook to load at
+# every start, which keeps `syrepoe plan` quick.
 stamp="$(cat "$repo/pyproject.toml" "$repo/constraints.txt" | sha256sum | cut -d' ' -f1) $swipl_bin"
 if [ "$(cat "$venv/.syrepoe-setup" 2>/dev/null)" != "$stamp" ]; then
   log "installing the Python dependencies (pinned in constraints.txt)"
   PATH="$swipl_dir:$PATH" "$venv/bin/python" -m pip install -q --disable-pip-version-check \
-      -c "$repo/constraints.txt" -e "$repo[dev]" \
+      -c "$repo/constraints.txt" --config-settings editable_mode=compat -e "$repo[dev]" \
     || die "pip install failed (janus-swi builds against $swipl_bin)"
   printf '%s\n' "$stamp" >"$venv/.syrepoe-setup"
 fi

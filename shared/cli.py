@@ -33,8 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run_demo(args: argparse.Namespace) -> int:
     """The main job until the stack exists: the paper's real-robot run, replayed through the reasoner."""
+    from services.reasoner import DEFAULT_POSE_MARGIN
     from services.reasoner import cli as reasoner_cli
-    from services.reasoner.world_model import DEFAULT_POSE_MARGIN
 
     print(f"Replaying {DEMO_LOG.name}: the paper's partly full shelf (three cartons, two visible; the third is "
           "inferred after a blocked push).", file=sys.stderr)

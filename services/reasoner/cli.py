@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from services.reasoner.world_model import DEFAULT_POSE_MARGIN
+from services.reasoner import DEFAULT_POSE_MARGIN
 
 
 def pose_margin_arg(text: str) -> float:

@@ -11,7 +11,8 @@ import json
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from services.reasoner.world_model import DEFAULT_POSE_MARGIN, ReasonerError, WorldModel
+from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.messages import MessageError, ShelfSpec, WorldModelState, event_from_dict
 from shared.ontology import KnowledgeBaseError, knowledge_base_shelf
 

@@ -14,7 +14,8 @@ from typing import Any
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, XSD
 
-from services.reasoner.world_model import DEFAULT_POSE_MARGIN, StoredObject, WorldModel
+from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.world_model import StoredObject, WorldModel
 from shared.messages import DETECTION_METHODS, Detection, ObjectState, ShelfSpec
 from shared.ontology import KB, SYR, WM, KnowledgeBaseError, load_graph, local_name, shelf_from_graph
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, cast
 
+from services.reasoner import DEFAULT_POSE_MARGIN
 from shared.messages import (
     DETECTION_METHODS,
     ActionResult,
@@ -33,8 +34,6 @@ from shared.messages import (
 from shared.prolog import janus
 
 RULES = Path(__file__).with_name("rules") / "reasoner.pl"
-DEFAULT_POSE_MARGIN = 0.2
-"""Pose error margin as a fraction of the object dimensions (thesis Sec. 3.3: 20% in simulation)."""
 
 Relation = Literal["right_of", "behind", "in_contact"]
 

@@ -8,8 +8,9 @@ import json
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.replay import replay
-from services.reasoner.world_model import DEFAULT_POSE_MARGIN, ReasonerError, WorldModel
+from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.messages import Observation, PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
 from shared.ontology import knowledge_base_shelf
 
