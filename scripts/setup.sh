@@ -123,5 +123,9 @@ if [ "$(cat "$venv/.syrepoe-setup" 2>/dev/null)" != "$stamp" ]; then
     || die "pip install failed (janus-swi builds against $swipl_bin)"
   printf '%s\n' "$stamp" >"$venv/.syrepoe-setup"
 fi
+# Byte-compile the project once: where PYTHONDONTWRITEBYTECODE is set, Python would otherwise
+# compile every module at every start of a command (compileall skips what is up to date).
+"$venv/bin/python" -m compileall -q "$repo/shared" "$repo/services" >/dev/null \
+  || die "byte-compiling the project failed"
 "$venv/bin/syrepoe" --help >/dev/null || die "the syrepoe command does not run from $venv"
 log "ready: $venv/bin/syrepoe"

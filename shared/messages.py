@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Literal, TypeAlias
 
 SCHEMA_VERSION = 1
@@ -335,8 +335,7 @@ class ObjectState:
     t: float                    # time of the latest detection
 
     def to_dict(self) -> dict[str, object]:
-        return {"id": self.id, "x": self.x, "y": self.y, "manipulable": self.manipulable,
-                "detection": self.detection, "t": self.t}
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -351,8 +350,7 @@ class RowState:
     front_blocked: bool
 
     def to_dict(self) -> dict[str, object]:
-        return {"index": self.index, "x": self.x, "count": self.count, "capacity": self.capacity,
-                "front_occupied": self.front_occupied, "front_blocked": self.front_blocked}
+        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ exponential in the rows into one search per row.
 
 from __future__ import annotations
 
-from services.planner.grounding import GroundAction, Task, _bits
+from services.planner.grounding import GroundAction, Task, _bits, to_mask
 
 
 def _find(parent: list[int], x: int) -> int:
@@ -26,7 +26,7 @@ def decompose(task: Task) -> list[tuple[Task, list[int]]]:
     n = len(task.facts)
     parent = list(range(n))
     for a in task.actions:
-        fs = _bits(a.pre | a.pre_neg | a.add | a.delete)
+        fs = (*a.pre_facts, *a.pre_neg_facts, *a.add_facts, *a.delete_facts)
         for f in fs[1:]:
             ra, rb = _find(parent, fs[0]), _find(parent, f)
             if ra != rb:
@@ -50,18 +50,16 @@ def decompose(task: Task) -> list[tuple[Task, list[int]]]:
         remap = {old: new for new, old in enumerate(facts)}
 
         def m(mask: int, remap: dict[int, int] = remap) -> int:
-            out_mask = 0
-            for b in _bits(mask):
-                nb = remap.get(b)
-                if nb is not None:
-                    out_mask |= 1 << nb
-            return out_mask
+            return to_mask(tuple(remap[b] for b in _bits(mask) if b in remap))
 
         actions = []
         for i in by_root[r]:
             a = task.actions[i]
-            pre, add = m(a.pre), m(a.add)
-            actions.append(GroundAction(a.name, a.cost, pre, m(a.pre_neg), add, m(a.delete), _bits(pre), _bits(add)))
+            # every fact of the action is in this component, by construction
+            pre, add = tuple(remap[f] for f in a.pre_facts), tuple(remap[f] for f in a.add_facts)
+            neg, dele = tuple(remap[f] for f in a.pre_neg_facts), tuple(remap[f] for f in a.delete_facts)
+            actions.append(GroundAction(a.name, a.cost, to_mask(pre), to_mask(neg), to_mask(add), to_mask(dele),
+                                        pre, add, neg, dele))
         goal = m(task.goal)
         sub = Task(facts=[task.facts[f] for f in facts], actions=actions, init=m(task.init), goal=goal,
                    goal_neg=m(task.goal_neg), uses_action_costs=task.uses_action_costs,

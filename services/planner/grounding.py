@@ -8,8 +8,9 @@ bit i is fact i.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from operator import itemgetter
 
 from services.planner.pddl import Action, Atom, Domain, Problem
 
@@ -26,6 +27,8 @@ class GroundAction:
     delete: int
     pre_facts: tuple[int, ...]
     add_facts: tuple[int, ...]
+    pre_neg_facts: tuple[int, ...] = ()
+    delete_facts: tuple[int, ...] = ()
 
 
 @dataclass
@@ -81,8 +84,9 @@ def ground(domain: Domain, problem: Problem) -> Task:
 
     candidates: list[tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]]] = []
     for act in domain.actions:
+        compiled = _Compiled(act, fluent, static)
         for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
-            ground_act = _instantiate(act, binding, fluent, static)
+            ground_act = compiled.instantiate(binding)
             if ground_act is not None:
                 candidates.append(ground_act)
 
@@ -122,22 +126,21 @@ def ground(domain: Domain, problem: Problem) -> Task:
     facts = [f"({' '.join(a)})" for a in ordered]
     bit = {a: i for i, a in enumerate(ordered)}
 
+    def indices(atoms: list[Fact]) -> tuple[int, ...]:
+        return tuple(sorted({bit[a] for a in atoms if a in bit}))
+
     def mask(atoms: list[Fact]) -> int:
-        m = 0
-        for a in atoms:
-            b = bit.get(a)
-            if b is not None:
-                m |= 1 << b
-        return m
+        return to_mask(indices(atoms))
 
     actions = []
     for i, (name, cost, pre, pre_neg, add, delete) in enumerate(candidates):
         if not done[i]:
             continue
-        pre_m, add_m = mask(pre), mask(add)
-        actions.append(GroundAction(name=name, cost=cost, pre=pre_m, pre_neg=mask(pre_neg), add=add_m,
-                                    delete=mask(delete) & ~add_m,  # add after delete: an atom both stays
-                                    pre_facts=_bits(pre_m), add_facts=_bits(add_m)))
+        pre_i, add_i, neg_i = indices(pre), indices(add), indices(pre_neg)
+        del_i = tuple(f for f in indices(delete) if f not in add_i)  # add after delete: an atom both stays
+        actions.append(GroundAction(name=name, cost=cost, pre=to_mask(pre_i), pre_neg=to_mask(neg_i),
+                                    add=to_mask(add_i), delete=to_mask(del_i), pre_facts=pre_i, add_facts=add_i,
+                                    pre_neg_facts=neg_i, delete_facts=del_i))
     # The goal: positive static literals must hold initially, negative ones must not.
     goal_ok = True
     goal_atoms: list[Fact] = []
@@ -157,6 +160,14 @@ def ground(domain: Domain, problem: Problem) -> Task:
     return Task(facts=facts, actions=actions, init=mask(list(init_fluents)), goal=goal,
                 goal_neg=mask(goal_neg_atoms), uses_action_costs=domain.uses_action_costs, goal_reachable=goal_ok,
                 goal_facts=_bits(goal))
+
+
+def to_mask(indices: tuple[int, ...]) -> int:
+    """The int with the bits ``indices`` set."""
+    m = 0
+    for i in indices:
+        m |= 1 << i
+    return m
 
 
 def _bits(m: int) -> tuple[int, ...]:
@@ -233,24 +244,47 @@ def _product(binding: dict[str, str], free: list[str], domains: list[list[str]])
         yield from _product(b, rest, domains[1:])
 
 
-def _instantiate(act: Action, binding: dict[str, str], fluent: set[str], static: dict[str, set[tuple[str, ...]]]
-                 ) -> tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]] | None:
-    def g(a: Atom) -> Fact:
-        return (a.predicate, *[binding.get(x, x) for x in a.args])
+def _fact_maker(a: Atom) -> Callable[[dict[str, str]], Fact]:
+    """A function from a binding to the ground atom of ``a`` (compiled once per schema atom)."""
+    pred, args = a.predicate, a.args
+    if not args:
+        const = (pred,)
+        return lambda b: const
+    if all(x.startswith("?") for x in args):
+        if len(args) == 1:
+            (only,) = args
+            return lambda b: (pred, b[only])
+        get = itemgetter(*args)
+        return lambda b: (pred, *get(b))
+    return lambda b: (pred, *[b.get(x, x) for x in args])
 
-    pre: list[Fact] = []
-    pre_neg: list[Fact] = []
-    for lit in act.precondition:
-        a = g(lit.atom)
-        if a[0] == "=":
-            if (a[1] == a[2]) != lit.positive:
+
+class _Compiled:
+    """An action schema with its atoms compiled to fact makers, sorted by kind."""
+
+    def __init__(self, act: Action, fluent: set[str], static: dict[str, set[tuple[str, ...]]]) -> None:
+        self.act = act
+        self.static = static
+        self.equalities = [(lit.atom.args[0], lit.atom.args[1], lit.positive) for lit in act.precondition
+                           if lit.atom.predicate == "="]
+        self.static_checks = [(_fact_maker(lit.atom), lit.positive) for lit in act.precondition
+                              if lit.atom.predicate != "=" and lit.atom.predicate not in fluent]
+        self.pre = [_fact_maker(lit.atom) for lit in act.precondition if lit.positive and lit.atom.predicate in fluent]
+        self.pre_neg = [_fact_maker(lit.atom) for lit in act.precondition
+                        if not lit.positive and lit.atom.predicate in fluent]
+        self.add = [_fact_maker(a) for a in act.add]
+        self.delete = [_fact_maker(a) for a in act.delete]
+        self.params = [v for v, _ in act.parameters]
+
+    def instantiate(self, b: dict[str, str]) -> tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]] | None:
+        """The ground action for binding ``b``, or None when a static or equality precondition fails."""
+        for x, y, positive in self.equalities:
+            if (b.get(x, x) == b.get(y, y)) != positive:
                 return None
-        elif a[0] not in fluent:
-            if (a[1:] in static.get(a[0], ())) != lit.positive:
+        for make, positive in self.static_checks:
+            f = make(b)
+            if (f[1:] in self.static.get(f[0], ())) != positive:
                 return None
-        elif lit.positive:
-            pre.append(a)
-        else:
-            pre_neg.append(a)
-    name = f"({' '.join((act.name, *(binding[v] for v, _ in act.parameters)))})"
-    return name, act.cost, pre, pre_neg, [g(a) for a in act.add], [g(a) for a in act.delete]
+        name = f"({' '.join((self.act.name, *(b[v] for v in self.params)))})"
+        return (name, self.act.cost, [m(b) for m in self.pre], [m(b) for m in self.pre_neg],
+                [m(b) for m in self.add], [m(b) for m in self.delete])

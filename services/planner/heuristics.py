@@ -91,32 +91,28 @@ class _Relaxed:
         return cost, supporter
 
 
-def make_hmax(task: Task) -> Heuristic:
-    """h^max: the costliest goal fact in the delete relaxation (admissible)."""
+def _goal_cost(task: Task, additive: bool) -> Heuristic:
     r = _Relaxed(task)
 
     def h(state: int) -> float | None:
         if task.is_goal(state):
             return 0
-        cost, _ = r.costs(state, additive=False)
-        v = max((cost[g] for g in task.goal_facts), default=0.0)
+        cost, _ = r.costs(state, additive=additive)
+        goal_costs = [cost[g] for g in task.goal_facts]
+        v = sum(goal_costs) if additive else max(goal_costs, default=0.0)
         return None if v == float("inf") else v
 
     return h
+
+
+def make_hmax(task: Task) -> Heuristic:
+    """h^max: the costliest goal fact in the delete relaxation (admissible)."""
+    return _goal_cost(task, additive=False)
 
 
 def make_hadd(task: Task) -> Heuristic:
     """h^add: the sum of the goal facts' relaxed costs (not admissible)."""
-    r = _Relaxed(task)
-
-    def h(state: int) -> float | None:
-        if task.is_goal(state):
-            return 0
-        cost, _ = r.costs(state, additive=True)
-        v = sum(cost[g] for g in task.goal_facts)
-        return None if v == float("inf") else v
-
-    return h
+    return _goal_cost(task, additive=True)
 
 
 def make_hff(task: Task) -> Heuristic:

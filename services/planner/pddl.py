@@ -28,15 +28,29 @@ class UnsupportedFeature(PddlError):
     """Valid PDDL that this planner does not handle (a requirement or a construct)."""
 
 
-@dataclass(frozen=True)
 class Token:
-    text: str
-    line: int
-    col: int
+    """A name, variable or number of the text, lower-cased, with where it stands."""
+
+    __slots__ = ("pos", "source_text", "text")
+
+    def __init__(self, text: str, pos: int, source_text: str) -> None:
+        self.text, self.pos, self.source_text = text, pos, source_text
+
+    # Line and column are worked out only when an error message needs them.
+    @property
+    def line(self) -> int:
+        return self.source_text.count("\n", 0, self.pos) + 1
+
+    @property
+    def col(self) -> int:
+        return self.pos - (self.source_text.rfind("\n", 0, self.pos) + 1) + 1
+
+    def __repr__(self) -> str:
+        return f"Token({self.text!r}, {self.line}:{self.col})"
 
 
 SExpr = Union[Token, list["SExpr"]]  # noqa: UP007 (a recursive alias needs Union)
-_TOKEN = re.compile(r"\s+|;[^\n]*|(\()|(\))|([^\s();]+)")
+_TOKEN = re.compile(r"(\()|(\))|([^\s();]+)|;[^\n]*|\s+")
 
 
 def _where(source: str, tok: Token | None) -> str:
@@ -47,34 +61,26 @@ def parse_sexpr(text: str, source: str = "<pddl>") -> SExpr:
     """Parses one parenthesised expression; names are lower-cased (PDDL is case-insensitive)."""
     stack: list[tuple[list[SExpr], Token]] = []
     result: SExpr | None = None
-    line, line_start = 1, 0
-    pos = 0
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if m is None:  # only a stray character the pattern cannot take
-            raise PddlError(f"{source}:{line}:{pos - line_start + 1}: unexpected character {text[pos]!r}")
-        tok = Token(m.group(0).lower(), line, pos - line_start + 1)
-        if m.group(1):
-            stack.append(([], tok))
-        elif m.group(2):
+    lowered = text.lower()
+    for m in _TOKEN.finditer(lowered):
+        opening, closing, word = m.groups()
+        if opening:
+            stack.append(([], Token("(", m.start(), text)))
+        elif closing:
             if not stack:
-                raise PddlError(f"{_where(source, tok)}: unexpected ')'")
+                raise PddlError(f"{_where(source, Token(')', m.start(), text))}: unexpected ')'")
             done, _ = stack.pop()
             if stack:
                 stack[-1][0].append(done)
             elif result is None:
                 result = done
             else:
-                raise PddlError(f"{_where(source, tok)}: text after the end of the definition")
-        elif m.group(3):
+                raise PddlError(f"{_where(source, Token(')', m.start(), text))}: text after the end of the definition")
+        elif word:
+            tok = Token(word, m.start(), text)
             if not stack:
-                raise PddlError(f"{_where(source, tok)}: expected '(' but found {tok.text!r}")
+                raise PddlError(f"{_where(source, tok)}: expected '(' but found {word!r}")
             stack[-1][0].append(tok)
-        newlines = m.group(0).count("\n")
-        if newlines:
-            line += newlines
-            line_start = m.start() + m.group(0).rindex("\n") + 1
-        pos = m.end()
     if stack:
         raise PddlError(f"{_where(source, stack[-1][1])}: this '(' is never closed")
     if result is None:
