@@ -1,0 +1,1 @@
+"""The arm service: executes place and push actions in a world backend."""

@@ -1,0 +1,97 @@
+"""The kinematic world: Eq. (4)-(5) as physics, places, line of sight, the thesis generator."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from services.arm.kinematic import KinematicWorld, from_spec, generate
+from shared.ontology import knowledge_base_shelf
+
+REAL = knowledge_base_shelf("real_shelf")     # 2 rows x 3, w = d = 0.07
+SIM = knowledge_base_shelf("simulated_shelf")  # 2 rows x 5, w = d = 0.06
+
+
+def ys(world: KinematicWorld, row: int) -> list[float]:
+    xc = world.shelf.row_centre(row)
+    return sorted(round(y, 4) for x, y in world.objects if abs(x - xc) < world.w)
+
+
+def test_free_push_moves_the_front_object_by_the_distance() -> None:
+    w = from_spec(REAL, "x..,...")
+    out = w.push(0, 0.07)
+    assert not out.blocked and out.moved == pytest.approx(0.07)
+    assert ys(w, 0) == [0.105]
+
+
+def test_chain_push_moves_what_it_reaches() -> None:
+    w = from_spec(SIM, "xx...,.....")
+    out = w.push(0, 0.06)
+    assert not out.blocked
+    assert ys(w, 0) == [0.09, 0.15]
+
+
+def test_push_into_a_full_row_is_blocked_at_once() -> None:
+    w = from_spec(REAL, "xxx,...")
+    out = w.push(0, 0.07)
+    assert out.blocked and out.moved == 0.0 and out.contact_at == 0.0
+    assert ys(w, 0) == [0.035, 0.105, 0.175]
+
+
+def test_push_is_blocked_when_the_gap_closes() -> None:
+    # front at slot 0, one at the back: the front one travels one slot, then the chain is stuck
+    w = from_spec(REAL, "x.x,...")
+    out = w.push(0, 0.07 * 1.5)
+    assert out.blocked and out.contact_at == pytest.approx(0.07)
+    assert ys(w, 0) == [0.105, 0.175]
+
+
+def test_place_needs_a_free_front() -> None:
+    w = from_spec(REAL, "x..,...")
+    assert not w.place(0)
+    assert w.place(1) and w.row_counts() == [1, 1]
+
+
+def test_sideways_push() -> None:
+    w = KinematicWorld(REAL, [(0.09, 0.035)])
+    assert w.push_sideways(0.09, 0.035, -0.015)
+    ((x, y),) = w.objects
+    assert x == pytest.approx(0.075) and y == 0.035
+    assert not w.push_sideways(0.2, 0.2, 0.01)
+
+
+def test_line_of_sight_needs_half_the_front_face() -> None:
+    w = KinematicWorld(SIM, [(0.075, 0.03), (0.075, 0.09), (0.075 + 0.04, 0.15), (0.225, 0.21)])
+    # behind the first: hidden; 4 cm to the side of it: 4/6 of its face shows; alone in row 1: seen
+    assert w.visible() == [0, 2, 3]
+    assert w.visible_fraction(1) == 0.0
+    assert w.visible_fraction(2) == pytest.approx(4 / 6)
+
+
+def test_bad_worlds_are_refused() -> None:
+    with pytest.raises(ValueError, match="intersect"):
+        KinematicWorld(REAL, [(0.075, 0.035), (0.08, 0.05)])
+    with pytest.raises(ValueError, match="does not fit"):
+        KinematicWorld(REAL, [(0.075, 0.3)])
+    with pytest.raises(ValueError, match="has 1 rows, the shelf has 2"):
+        from_spec(REAL, "x..")
+    with pytest.raises(ValueError, match="expected 3 characters"):
+        from_spec(REAL, "x.,...")
+
+
+def test_generator_follows_the_thesis_and_is_deterministic() -> None:
+    a = generate(SIM, random.Random(7)).objects
+    b = generate(SIM, random.Random(7)).objects
+    assert a == b
+    counts = []
+    for seed in range(300):
+        w = generate(SIM, random.Random(seed))
+        counts.append(len(w.objects))
+        for x, _ in w.objects:
+            row = min(SIM.rows - 1, int(x // SIM.row_pitch))
+            assert abs(x - SIM.row_centre(row)) <= 0.006 + 1e-12      # a tenth of the width sideways
+        slots = SIM.capacity
+        assert 0 <= len(w.objects) <= slots
+    mean = sum(counts) / len(counts)
+    assert 4.5 < mean < 5.5  # 50% of 10 grid poses
