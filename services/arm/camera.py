@@ -1,0 +1,127 @@
+"""The kinematic world's camera: a pinhole image of the shelf front with ArUco markers.
+
+It renders the front faces of the objects (far ones first), then the markers of the
+objects the thesis' perception would see (at least half the front face in line of
+sight, Sec. 4.3.2) and the shelf marker, so that the perception service runs real
+marker detection on a real image. Pixel noise is drawn from the given generator.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from services.arm.kinematic import KinematicWorld
+from shared.markers import SHELF_MARKER_ID, MarkerLayout, marker_corners
+from shared.messages import ShelfSpec
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """Intrinsics and the camera's place, looking into the shelf along +y (no roll)."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 620.0
+    fy: float = 620.0
+    position: tuple[float, float, float] = (0.15, -0.45, 0.10)  # in the shelf frame
+    pitch: float = 0.0  # radians, positive looks down
+
+    @staticmethod
+    def facing(shelf: ShelfSpec, layout: MarkerLayout | None = None, width: int = 640, height: int = 480,
+               fx: float = 620.0) -> PinholeCamera:
+        """A camera centred in front of ``shelf``, far enough back to frame its whole width
+        and height and the shelf marker below its floor, with a margin."""
+        layout = layout or MarkerLayout()
+        low = layout.shelf_marker_centre[2] - layout.shelf_marker_size / 2 - 0.01
+        top = shelf.object_type.height
+        distance = max(0.3, fx * (shelf.width + 0.1) / (0.9 * width), fx * (top - low + 0.05) / (0.9 * height))
+        return PinholeCamera(width, height, fx, fx, (shelf.width / 2, -distance, (top + low) / 2))
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        return np.array([[self.fx, 0.0, (self.width - 1) / 2], [0.0, self.fy, (self.height - 1) / 2],
+                         [0.0, 0.0, 1.0]])
+
+    def rotation(self) -> NDArray[np.float64]:
+        """Shelf frame -> OpenCV camera frame (x right, y down, z forward)."""
+        c, s = np.cos(self.pitch), np.sin(self.pitch)
+        level = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # z forward = shelf +y
+        tilt = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        return np.asarray(tilt @ level, dtype=np.float64)
+
+    def project(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Shelf-frame points (N x 3) -> pixel coordinates (N x 2)."""
+        cam = (points - np.array(self.position)) @ self.rotation().T
+        uv = cam[:, :2] / cam[:, 2:3]
+        pixels = uv * np.array([self.fx, self.fy]) + np.array([(self.width - 1) / 2, (self.height - 1) / 2])
+        return np.asarray(pixels, dtype=np.float64)
+
+
+@dataclass
+class CameraRenderer:
+    """Draws images of a kinematic world."""
+
+    camera: PinholeCamera = field(default_factory=PinholeCamera)
+    layout: MarkerLayout = field(default_factory=MarkerLayout)
+    noise_sigma: float = 2.0  # grey levels
+    supersample: int = 2      # draw at this multiple of the resolution, then shrink (smooth edges)
+
+    def __post_init__(self) -> None:
+        self._dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
+        self._markers: dict[int, NDArray[np.uint8]] = {}
+
+    def _marker(self, marker_id: int) -> NDArray[np.uint8]:
+        if marker_id not in self._markers:
+            self._markers[marker_id] = np.asarray(cv2.aruco.generateImageMarker(self._dictionary, marker_id, 120),
+                                                  dtype=np.uint8)
+        return self._markers[marker_id]
+
+    def _paste(self, img: NDArray[np.uint8], marker_id: int, corners_px: NDArray[np.float64]) -> None:
+        m = self._marker(marker_id)
+        n = m.shape[0] - 1
+        src = np.array([[0, 0], [n, 0], [n, n], [0, n]], dtype=np.float32)
+        h = cv2.getPerspectiveTransform(src, corners_px.astype(np.float32))
+        warped = cv2.warpPerspective(m, h, (img.shape[1], img.shape[0]), flags=cv2.INTER_LINEAR,
+                                     borderValue=255)
+        mask = cv2.warpPerspective(np.full_like(m, 255), h, (img.shape[1], img.shape[0]), flags=cv2.INTER_NEAREST)
+        img[mask > 0] = warped[mask > 0]
+
+    def render(self, world: KinematicWorld, rng: random.Random) -> NDArray[np.uint8]:
+        """A grey image of the shelf front (H x W, uint8)."""
+        k = self.supersample
+        cam = self.camera
+        big = PinholeCamera(cam.width * k, cam.height * k, cam.fx * k, cam.fy * k, cam.position, cam.pitch)
+        img = np.full((big.height, big.width), 90, dtype=np.uint8)  # the shelf's dark inside
+        t = world.shelf.object_type
+        # the shelf's front edge (light), below which the shelf marker sits
+        low = self.layout.shelf_marker_centre[2] - self.layout.shelf_marker_size / 2 - 0.01  # a quiet zone below
+        edge = np.array([[0, 0, 0], [world.shelf.width, 0, 0], [world.shelf.width, 0, low], [0, 0, low]])
+        cv2.fillConvexPoly(img, np.round(big.project(edge)).astype(np.int32), 235)
+        # front faces, far ones first, each with a dark outline
+        order = sorted(range(len(world.objects)), key=lambda i: -world.objects[i][1])
+        for i in order:
+            x, y = world.objects[i]
+            face = np.array([[x - t.width / 2, y - t.depth / 2, t.height], [x + t.width / 2, y - t.depth / 2, t.height],
+                             [x + t.width / 2, y - t.depth / 2, 0.0], [x - t.width / 2, y - t.depth / 2, 0.0]])
+            poly = np.round(big.project(face)).astype(np.int32)
+            cv2.fillConvexPoly(img, poly, 225)
+            cv2.polylines(img, [poly], True, 60, max(1, k))
+        # markers: the objects in line of sight (Sec. 4.3.2), each its own id, and the shelf's
+        for n, i in enumerate(sorted(world.visible(), key=lambda i: -world.objects[i][1])):
+            x, y = world.objects[i]
+            corners = marker_corners(self.layout.object_marker_centre(t, x, y), self.layout.object_marker_size(t))
+            self._paste(img, 1 + n, big.project(corners))
+        shelf_corners = marker_corners(self.layout.shelf_marker_centre, self.layout.shelf_marker_size)
+        self._paste(img, SHELF_MARKER_ID, big.project(shelf_corners))
+        out = np.asarray(cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA) if k > 1 else img,
+                         dtype=np.uint8)
+        if self.noise_sigma > 0:
+            seed = rng.getrandbits(32)
+            noise = np.random.default_rng(seed).normal(0.0, self.noise_sigma, out.shape)
+            out = np.clip(out.astype(np.float64) + noise, 0, 255).astype(np.uint8)
+        return out

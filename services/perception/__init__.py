@@ -1,0 +1,1 @@
+"""The perception service: camera frames in, object poses in the shelf frame out."""
