@@ -378,3 +378,88 @@ class WorldModelState:
     def to_dict(self) -> dict[str, object]:
         return {"objects": [o.to_dict() for o in self.objects], "rows": [r.to_dict() for r in self.rows],
                 "done": self.done, "suggestions": [s.to_dict() for s in self.suggestions]}
+
+
+# --- the running system ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class JointEfforts:
+    """One sample of the arm's joint efforts (Nm) while action ``action_id`` runs."""
+
+    action_id: int
+    seq: int
+    t: float
+    efforts: tuple[float, ...]
+
+    @staticmethod
+    def from_dict(d: object, where: str = "joint_efforts") -> JointEfforts:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "seq", "t", "efforts"}, where)
+        raw = _field(m, "efforts", where)
+        if not isinstance(raw, list) or not raw:
+            raise MessageError(f"{where}.efforts: expected a non-empty list of numbers, got {raw!r}")
+        return JointEfforts(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                            seq=_integer(_field(m, "seq", where), f"{where}.seq"),
+                            t=_number(_field(m, "t", where), f"{where}.t"),
+                            efforts=tuple(_number(v, f"{where}.efforts[{i}]") for i, v in enumerate(raw)))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "joint_efforts", "schema_version": SCHEMA_VERSION, "action_id": self.action_id,
+                "seq": self.seq, "t": self.t, "efforts": list(self.efforts)}
+
+
+@dataclass(frozen=True)
+class BlockedEvent:
+    """Haptics: action ``action_id`` met a block at sample ``seq`` (thesis Sec. 4.3.2)."""
+
+    action_id: int
+    seq: int
+    t: float
+    filtered: float
+    threshold: float
+
+    @staticmethod
+    def from_dict(d: object, where: str = "blocked") -> BlockedEvent:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "seq", "t", "filtered", "threshold"}, where)
+        return BlockedEvent(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                            seq=_integer(_field(m, "seq", where), f"{where}.seq"),
+                            t=_number(_field(m, "t", where), f"{where}.t"),
+                            filtered=_number(_field(m, "filtered", where), f"{where}.filtered"),
+                            threshold=_number(_field(m, "threshold", where), f"{where}.threshold"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "blocked", "schema_version": SCHEMA_VERSION, "action_id": self.action_id, "seq": self.seq,
+                "t": self.t, "filtered": self.filtered, "threshold": self.threshold}
+
+
+@dataclass(frozen=True)
+class ServiceStats:
+    """What a service has handled: messages accepted and rejected, per key."""
+
+    service: str
+    accepted: dict[str, int]
+    rejected: dict[str, int]
+    last_error: str = ""
+
+    @staticmethod
+    def from_dict(d: object, where: str = "service_stats") -> ServiceStats:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"service", "accepted", "rejected", "last_error"}, where)
+
+        def counts(key: str) -> dict[str, int]:
+            raw = _mapping(_field(m, key, where), f"{where}.{key}")
+            return {str(k): _integer(v, f"{where}.{key}[{k!r}]") for k, v in raw.items()}
+
+        last = m.get("last_error", "")
+        if not isinstance(last, str):
+            raise MessageError(f"{where}.last_error: expected a string, got {last!r}")
+        return ServiceStats(service=_string(_field(m, "service", where), f"{where}.service"),
+                            accepted=counts("accepted"), rejected=counts("rejected"), last_error=last)
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "service_stats", "schema_version": SCHEMA_VERSION, "service": self.service,
+                "accepted": dict(self.accepted), "rejected": dict(self.rejected), "last_error": self.last_error}

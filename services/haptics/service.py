@@ -1,0 +1,92 @@
+"""The haptics service: joint efforts in (``arm/efforts``), blocked events out (``haptics/blocked``).
+
+One detector per action: a new ``action_id`` starts the filter afresh. At most one
+blocked event per action (the arm stops the push on the first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import threading
+
+import zenoh
+
+from services.haptics.detector import BlockDetector, DetectorConfig
+from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
+from shared.keys import Keys
+from shared.messages import BlockedEvent, JointEfforts
+from shared.wire import WireError, decode, encode
+
+log = logging.getLogger("syrepoe.haptics")
+
+
+def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: threading.Event) -> Stats:
+    """Serves until ``stop`` is set; returns the counters."""
+    stats = Stats("haptics")
+    inbox: queue.Queue[bytes] = queue.Queue()
+    sub = session.declare_subscriber(keys.efforts, lambda s: inbox.put(s.payload.to_bytes()))
+    pub = session.declare_publisher(keys.blocked)
+    stats_q = stats.serve(session, keys)
+    token = session.liveliness().declare_token(keys.alive("haptics"))  # last: alive means ready
+    detector = BlockDetector(config)
+    action: int | None = None
+    reported = False
+    try:
+        while not stop.is_set():
+            try:
+                payload = inbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            try:
+                sample = decode(payload, JointEfforts, keys.efforts)
+                if sample.action_id != action:
+                    detector.reset()
+                    action, reported = sample.action_id, False
+                out = detector.update(sample.efforts)
+            except (WireError, ValueError) as e:
+                stats.reject(keys.efforts, str(e))
+                continue
+            stats.accept(keys.efforts)
+            if out.blocked and not reported:
+                assert out.threshold is not None
+                pub.put(encode(BlockedEvent(sample.action_id, sample.seq, sample.t, out.filtered, out.threshold)))
+                reported = True
+    finally:
+        token.undeclare()
+        stats_q.undeclare()
+        sub.undeclare()
+        pub.undeclare()
+    return stats
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``syrepoe-haptics``: the service as a process."""
+    ap = argparse.ArgumentParser(prog="syrepoe-haptics", description=__doc__)
+    ap.add_argument("--router", default=DEFAULT_ROUTER)
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--shelf", default="shelf1")
+    ap.add_argument("--sample-rate", type=float, default=240.0, help="effort samples per second (default 240)")
+    ap.add_argument("--cutoff-hz", type=float, default=4.0)
+    ap.add_argument("--threshold", type=float, default=2.0, help="Nm above the window mean (default 2.0)")
+    ap.add_argument("--window", type=int, default=10, help="samples (default 10)")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s haptics %(levelname)s %(message)s")
+    try:
+        config = DetectorConfig(args.sample_rate, args.cutoff_hz, args.threshold, args.window)
+        keys = Keys(args.robot, args.shelf)
+    except ValueError as e:
+        ap.error(str(e))
+    stop = threading.Event()
+    stop_on_signals(stop)
+    session = open_client(args.router)
+    try:
+        run(session, keys, config, stop)
+    finally:
+        session.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

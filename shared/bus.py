@@ -1,0 +1,153 @@
+"""Zenoh set-up shared by every service: sessions, liveliness, counters, the router.
+
+Services connect as clients to one router (a Zenoh session in router mode, see
+:func:`run_router`); multicast scouting is off so that nothing leaves the configured
+endpoints. Zenoh callbacks must not block or call Zenoh, so services hand samples
+to a queue and work in their own thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import zenoh
+
+from shared.keys import Keys
+from shared.messages import ServiceStats
+from shared.wire import decode, encode
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+log = logging.getLogger("syrepoe.bus")
+
+
+def _base_config(mode: str) -> zenoh.Config:
+    c = zenoh.Config()
+    c.insert_json5("mode", f'"{mode}"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    return c
+
+
+def router_config(listen: str) -> zenoh.Config:
+    """A router that listens on ``listen`` only."""
+    c = _base_config("router")
+    c.insert_json5("listen/endpoints", f'["{listen}"]')
+    return c
+
+
+def client_config(router: str) -> zenoh.Config:
+    """A client of the router at ``router``; it listens on nothing."""
+    c = _base_config("client")
+    c.insert_json5("listen/endpoints", "[]")
+    c.insert_json5("connect/endpoints", f'["{router}"]')
+    return c
+
+
+def open_client(router: str, timeout: float = 10.0) -> zenoh.Session:
+    """Opens a client session, retrying while the router is not up yet (a client fails at once then)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(client_config(router))
+        except zenoh.ZError as e:
+            if time.monotonic() > deadline:
+                raise ConnectionError(f"cannot reach the Zenoh router at {router} within {timeout:g} s ({e})") from None
+            time.sleep(0.05)  # polling a TCP connect: there is no event to wait for
+
+
+def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], timeout: float) -> None:
+    """Blocks until every service in ``services`` has its liveliness token up."""
+    wanted = {keys.alive(s): s for s in services}
+    seen: set[str] = set()
+    done = threading.Event()
+    lock = threading.Lock()
+
+    def on_token(sample: zenoh.Sample) -> None:
+        with lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                seen.add(str(sample.key_expr))
+            if set(wanted) <= seen:
+                done.set()
+
+    sub = session.liveliness().declare_subscriber(keys.alive_all, on_token, history=True)
+    try:
+        if not done.wait(timeout):
+            missing = sorted(s for k, s in wanted.items() if k not in seen)
+            raise TimeoutError(f"no liveliness token from {', '.join(missing)} within {timeout:g} s")
+    finally:
+        sub.undeclare()
+
+
+@dataclass
+class Stats:
+    """Counters of accepted and rejected messages per key, served on ``<service>/stats``."""
+
+    service: str
+    accepted: dict[str, int] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
+    last_error: str = ""
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def accept(self, key: str) -> None:
+        with self._lock:
+            self.accepted[key] = self.accepted.get(key, 0) + 1
+
+    def reject(self, key: str, error: str) -> None:
+        with self._lock:
+            self.rejected[key] = self.rejected.get(key, 0) + 1
+            self.last_error = error
+        log.error("%s: rejected a message on %s: %s", self.service, key, error)
+
+    def snapshot(self) -> ServiceStats:
+        with self._lock:
+            return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error)
+
+    def serve(self, session: zenoh.Session, keys: Keys) -> zenoh.Queryable[None]:
+        """Declares the stats queryable (replies do not block: they only read the counters)."""
+        key = keys.stats(self.service)
+        return session.declare_queryable(key, lambda q: q.reply(key, encode(self.snapshot())))
+
+
+def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float = 2.0) -> ServiceStats:
+    """The counters of ``service``."""
+    for reply in session.get(keys.stats(service), timeout=timeout):
+        if reply.ok is not None:
+            return decode(reply.ok.payload.to_bytes(), ServiceStats, keys.stats(service))
+    raise TimeoutError(f"no stats from {service} within {timeout:g} s")
+
+
+def stop_on_signals(stop: threading.Event) -> None:
+    """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+
+
+def run_router(listen: str, keys: Keys, stop: threading.Event) -> None:
+    """The Zenoh router of a deployment: routes between the services until ``stop``."""
+    session = zenoh.open(router_config(listen))
+    token = session.liveliness().declare_token(keys.alive("router"))
+    log.info("router listening on %s", listen)
+    try:
+        stop.wait()
+    finally:
+        token.undeclare()
+        session.close()
+
+
+def router_main(argv: list[str] | None = None) -> int:
+    """``syrepoe-router``: the Zenoh router process."""
+    ap = argparse.ArgumentParser(prog="syrepoe-router", description="The Zenoh router of a syrepoe deployment.")
+    ap.add_argument("--listen", default=DEFAULT_ROUTER, help=f"endpoint to listen on (default {DEFAULT_ROUTER})")
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--shelf", default="shelf1")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
+    stop = threading.Event()
+    stop_on_signals(stop)
+    run_router(args.listen, Keys(args.robot, args.shelf), stop)
+    return 0

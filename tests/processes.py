@@ -1,0 +1,59 @@
+"""Real processes for integration tests: a router and services on a free loopback port."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Stack:
+    endpoint: str
+    processes: dict[str, subprocess.Popen[str]] = field(default_factory=dict)
+
+    def start(self, name: str, module: str, *args: str) -> subprocess.Popen[str]:
+        p = subprocess.Popen([sys.executable, "-m", module, *args], cwd=ROOT, text=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.processes[name] = p
+        return p
+
+    def output(self, name: str) -> str:
+        """Stops the process and returns what it printed."""
+        p = self.processes[name]
+        if p.poll() is None:
+            p.terminate()
+        out, _ = p.communicate(timeout=10)
+        return out
+
+
+@contextmanager
+def router() -> Iterator[Stack]:
+    """A router process on a free port; every process started through the stack is stopped at the end."""
+    stack = Stack(f"tcp/127.0.0.1:{free_port()}")
+    stack.start("router", "shared.bus_router", "--listen", stack.endpoint)
+    try:
+        yield stack
+    finally:
+        for p in stack.processes.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in stack.processes.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
