@@ -18,12 +18,14 @@ def build_parser() -> argparse.ArgumentParser:
     # so that a quick command such as `syrepoe plan` starts fast.
     from services.planner import cli as planner_cli
     from services.reasoner import cli as reasoner_cli
+    from shared import stack
 
     parser = argparse.ArgumentParser(prog="syrepoe", description="SyRePOE: symbolic reasoning about unseen objects "
                                      "on a shelf, from what a robot sees and feels.")
     sub = parser.add_subparsers(dest="command", required=True)
     reasoner_cli.add_parser(sub)
     planner_cli.add_parser(sub)
+    stack.add_parser(sub)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
                           "world model")
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")

@@ -5,8 +5,15 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 
 | key (after syrepoe/<robot>/<shelf>/) | kind      | message            | from -> to             |
 |--------------------------------------|-----------|--------------------|------------------------|
+| arm/command                          | pub/sub   | ArmCommand         | planner -> arm         |
+| arm/result                           | pub/sub   | ArmResult          | arm -> reasoner, planner |
+| arm/camera                           | pub/sub   | CameraFrame        | arm -> perception      |
 | arm/efforts                          | pub/sub   | JointEfforts       | arm -> haptics         |
-| haptics/blocked                      | pub/sub   | BlockedEvent       | haptics -> arm         |
+| arm/ground_truth                     | queryable | (JSON) the world   | arm -> episode runner  |
+| haptics/verdict                      | pub/sub   | HapticVerdict      | haptics -> arm (each sample) |
+| haptics/blocked                      | pub/sub   | BlockedEvent       | haptics -> anyone      |
+| perception/observation               | pub/sub   | Observation        | perception -> reasoner |
+| reasoner/state                       | queryable | ReasonerState      | reasoner -> planner    |
 | <service>/stats                      | queryable | ServiceStats       | any service -> anyone  |
 | alive/<service>                      | liveliness token   |           | each service           |
 """
@@ -44,6 +51,34 @@ class Keys:
     @property
     def blocked(self) -> str:
         return f"{self.prefix}/haptics/blocked"
+
+    @property
+    def verdict(self) -> str:
+        return f"{self.prefix}/haptics/verdict"
+
+    @property
+    def command(self) -> str:
+        return f"{self.prefix}/arm/command"
+
+    @property
+    def result(self) -> str:
+        return f"{self.prefix}/arm/result"
+
+    @property
+    def camera(self) -> str:
+        return f"{self.prefix}/arm/camera"
+
+    @property
+    def ground_truth(self) -> str:
+        return f"{self.prefix}/arm/ground_truth"
+
+    @property
+    def observation(self) -> str:
+        return f"{self.prefix}/perception/observation"
+
+    @property
+    def reasoner_state(self) -> str:
+        return f"{self.prefix}/reasoner/state"
 
     def stats(self, service: str) -> str:
         return f"{self.prefix}/{_service(service)}/stats"

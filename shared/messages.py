@@ -197,16 +197,20 @@ class ShelfSpec:
 
 @dataclass(frozen=True)
 class Observation:
-    """Object poses seen at time t, without identities (markers do not identify objects)."""
+    """Object poses seen at time t, without identities (markers do not identify objects).
+
+    ``action_id``: in the running system, the action after which the image was taken.
+    """
 
     t: float
     poses: tuple[tuple[float, float], ...]
+    action_id: int | None = None
 
     @staticmethod
     def from_dict(d: object, where: str = "observation") -> Observation:
         m = _mapping(d, where)
         _check_version(m, where)
-        _check_keys(m, {"t", "poses"}, where)
+        _check_keys(m, {"t", "poses", "action_id"}, where)
         raw = _field(m, "poses", where)
         if not isinstance(raw, list):
             raise MessageError(f"{where}.poses: expected a list of [x, y], got {type(raw).__name__}")
@@ -215,11 +219,15 @@ class Observation:
             if not isinstance(p, list) or len(p) != 2:
                 raise MessageError(f"{where}.poses[{i}]: expected [x, y], got {p!r}")
             poses.append((_number(p[0], f"{where}.poses[{i}][0]"), _number(p[1], f"{where}.poses[{i}][1]")))
-        return Observation(t=_number(_field(m, "t", where), f"{where}.t"), poses=tuple(poses))
+        action_id = _integer(m["action_id"], f"{where}.action_id") if m.get("action_id") is not None else None
+        return Observation(t=_number(_field(m, "t", where), f"{where}.t"), poses=tuple(poses), action_id=action_id)
 
     def to_dict(self) -> dict[str, object]:
-        return {"type": "observation", "schema_version": SCHEMA_VERSION, "t": self.t,
-                "poses": [[x, y] for x, y in self.poses]}
+        d: dict[str, object] = {"type": "observation", "schema_version": SCHEMA_VERSION, "t": self.t,
+                                "poses": [[x, y] for x, y in self.poses]}
+        if self.action_id is not None:
+            d["action_id"] = self.action_id
+        return d
 
 
 @dataclass(frozen=True)
@@ -337,6 +345,21 @@ class ObjectState:
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
+    @staticmethod
+    def from_dict(d: object, where: str = "object") -> ObjectState:
+        m = _mapping(d, where)
+        _check_keys(m, {"id", "x", "y", "manipulable", "detection", "t"}, where)
+        manip = _field(m, "manipulable", where)
+        if manip is not None:
+            manip = _boolean(manip, f"{where}.manipulable")
+        method = _field(m, "detection", where)
+        if method not in DETECTION_METHODS:
+            raise MessageError(f"{where}.detection: expected sight, inference or action, got {method!r}")
+        return ObjectState(id=_string(_field(m, "id", where), f"{where}.id"),
+                           x=_number(_field(m, "x", where), f"{where}.x"),
+                           y=_number(_field(m, "y", where), f"{where}.y"), manipulable=manip,
+                           detection=method, t=_number(_field(m, "t", where), f"{where}.t"))
+
 
 @dataclass(frozen=True)
 class RowState:
@@ -352,6 +375,17 @@ class RowState:
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
 
+    @staticmethod
+    def from_dict(d: object, where: str = "row") -> RowState:
+        m = _mapping(d, where)
+        _check_keys(m, {"index", "x", "count", "capacity", "front_occupied", "front_blocked"}, where)
+        return RowState(index=_integer(_field(m, "index", where), f"{where}.index"),
+                        x=_number(_field(m, "x", where), f"{where}.x"),
+                        count=_integer(_field(m, "count", where), f"{where}.count"),
+                        capacity=_integer(_field(m, "capacity", where), f"{where}.capacity", minimum=1),
+                        front_occupied=_boolean(_field(m, "front_occupied", where), f"{where}.front_occupied"),
+                        front_blocked=_boolean(_field(m, "front_blocked", where), f"{where}.front_blocked"))
+
 
 @dataclass(frozen=True)
 class SidewaysPushSuggestion:
@@ -364,6 +398,15 @@ class SidewaysPushSuggestion:
 
     def to_dict(self) -> dict[str, object]:
         return {"action": "push_sideways", "object": self.object_id, "x": self.x, "y": self.y, "dx": self.dx}
+
+    @staticmethod
+    def from_dict(d: object, where: str = "suggestion") -> SidewaysPushSuggestion:
+        m = _mapping(d, where)
+        _check_keys(m, {"action", "object", "x", "y", "dx"}, where)
+        return SidewaysPushSuggestion(object_id=_string(_field(m, "object", where), f"{where}.object"),
+                                      x=_number(_field(m, "x", where), f"{where}.x"),
+                                      y=_number(_field(m, "y", where), f"{where}.y"),
+                                      dx=_number(_field(m, "dx", where), f"{where}.dx"))
 
 
 @dataclass(frozen=True)
@@ -378,6 +421,24 @@ class WorldModelState:
     def to_dict(self) -> dict[str, object]:
         return {"objects": [o.to_dict() for o in self.objects], "rows": [r.to_dict() for r in self.rows],
                 "done": self.done, "suggestions": [s.to_dict() for s in self.suggestions]}
+
+    @staticmethod
+    def from_dict(d: object, where: str = "world_model") -> WorldModelState:
+        m = _mapping(d, where)
+        _check_keys(m, {"objects", "rows", "done", "suggestions"}, where)
+
+        def items(key: str) -> list[object]:
+            v = _field(m, key, where)
+            if not isinstance(v, list):
+                raise MessageError(f"{where}.{key}: expected a list, got {type(v).__name__}")
+            return v
+
+        return WorldModelState(
+            objects=tuple(ObjectState.from_dict(o, f"{where}.objects[{i}]") for i, o in enumerate(items("objects"))),
+            rows=tuple(RowState.from_dict(r, f"{where}.rows[{i}]") for i, r in enumerate(items("rows"))),
+            done=_boolean(_field(m, "done", where), f"{where}.done"),
+            suggestions=tuple(SidewaysPushSuggestion.from_dict(x, f"{where}.suggestions[{i}]")
+                              for i, x in enumerate(items("suggestions"))))
 
 
 # --- the running system ----------------------------------------------------------------------------
@@ -463,3 +524,201 @@ class ServiceStats:
     def to_dict(self) -> dict[str, object]:
         return {"type": "service_stats", "schema_version": SCHEMA_VERSION, "service": self.service,
                 "accepted": dict(self.accepted), "rejected": dict(self.rejected), "last_error": self.last_error}
+
+
+ArmAction: TypeAlias = Literal["observe", "place", "push", "push_sideways"]
+ARM_ACTIONS: tuple[ArmAction, ...] = ("observe", "place", "push", "push_sideways")
+
+
+@dataclass(frozen=True)
+class ArmCommand:
+    """What the planner asks the arm to do. ``observe`` only takes an image.
+
+    ``row`` names the row of a place or push; (x, y) is where the action starts in the
+    shelf frame (the front slot for a place, the pushed object's pose for a push).
+    """
+
+    action_id: int
+    action: ArmAction
+    row: int = 0
+    x: float = 0.0
+    y: float = 0.0
+    distance: float = 0.0  # push
+    dx: float = 0.0        # push_sideways
+
+    @staticmethod
+    def from_dict(d: object, where: str = "arm_command") -> ArmCommand:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "action", "row", "x", "y", "distance", "dx"}, where)
+        action = _field(m, "action", where)
+        if action not in ARM_ACTIONS:
+            raise MessageError(f"{where}.action: expected one of {', '.join(ARM_ACTIONS)}, got {action!r}")
+        return ArmCommand(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                          action=action,
+                          row=_integer(m.get("row", 0), f"{where}.row"),
+                          x=_number(m.get("x", 0.0), f"{where}.x"), y=_number(m.get("y", 0.0), f"{where}.y"),
+                          distance=_number(m.get("distance", 0.0), f"{where}.distance", nonnegative=True),
+                          dx=_number(m.get("dx", 0.0), f"{where}.dx"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "arm_command", "schema_version": SCHEMA_VERSION, **asdict(self)}
+
+
+@dataclass(frozen=True)
+class ArmResult:
+    """What the arm did: the action result the reasoner takes (None for ``observe``).
+
+    ``decision_ms``: the time from the arm's previous result to this command reaching
+    the arm (one process's clock: CLOCK_MONOTONIC is shared by the processes of a host).
+    """
+
+    action_id: int
+    action: ArmAction
+    row: int
+    result: ActionResult | None
+    decision_ms: float | None = None
+
+    @property
+    def blocked(self) -> bool:
+        return isinstance(self.result, PushResult) and not self.result.success
+
+    @staticmethod
+    def from_dict(d: object, where: str = "arm_result") -> ArmResult:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "action", "row", "result", "decision_ms"}, where)
+        action = _field(m, "action", where)
+        if action not in ARM_ACTIONS:
+            raise MessageError(f"{where}.action: expected one of {', '.join(ARM_ACTIONS)}, got {action!r}")
+        raw = m.get("result")
+        decision = m.get("decision_ms")
+        return ArmResult(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                         action=action,
+                         row=_integer(_field(m, "row", where), f"{where}.row"),
+                         result=None if raw is None else action_from_dict(raw, f"{where}.result"),
+                         decision_ms=None if decision is None else _number(decision, f"{where}.decision_ms",
+                                                                            nonnegative=True))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "arm_result", "schema_version": SCHEMA_VERSION, "action_id": self.action_id,
+                "action": self.action, "row": self.row,
+                "result": None if self.result is None else self.result.to_dict(), "decision_ms": self.decision_ms}
+
+
+@dataclass(frozen=True)
+class CameraFrame:
+    """A grey camera image (row-major uint8 bytes) with its pinhole intrinsics."""
+
+    action_id: int
+    t: float
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    pixels: bytes
+
+    @staticmethod
+    def from_dict(d: object, where: str = "camera_frame") -> CameraFrame:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "t", "width", "height", "fx", "fy", "cx", "cy", "pixels"}, where)
+        w = _integer(_field(m, "width", where), f"{where}.width", minimum=1)
+        h = _integer(_field(m, "height", where), f"{where}.height", minimum=1)
+        pixels = _field(m, "pixels", where)
+        if not isinstance(pixels, bytes) or len(pixels) != w * h:
+            raise MessageError(f"{where}.pixels: expected {w * h} bytes of a {w}x{h} grey image, got "
+                               f"{len(pixels) if isinstance(pixels, bytes) else type(pixels).__name__}")
+        return CameraFrame(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                           t=_number(_field(m, "t", where), f"{where}.t"), width=w, height=h,
+                           fx=_number(_field(m, "fx", where), f"{where}.fx", positive=True),
+                           fy=_number(_field(m, "fy", where), f"{where}.fy", positive=True),
+                           cx=_number(_field(m, "cx", where), f"{where}.cx"),
+                           cy=_number(_field(m, "cy", where), f"{where}.cy"), pixels=pixels)
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "camera_frame", "schema_version": SCHEMA_VERSION, **asdict(self)}
+
+
+@dataclass(frozen=True)
+class HapticVerdict:
+    """Haptics' answer to one effort sample: the filtered signal, its threshold, blocked or not."""
+
+    action_id: int
+    seq: int
+    effort: float
+    filtered: float
+    threshold: float | None
+    blocked: bool
+
+    @staticmethod
+    def from_dict(d: object, where: str = "haptic_verdict") -> HapticVerdict:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"action_id", "seq", "effort", "filtered", "threshold", "blocked"}, where)
+        thr = m.get("threshold")
+        return HapticVerdict(action_id=_integer(_field(m, "action_id", where), f"{where}.action_id"),
+                             seq=_integer(_field(m, "seq", where), f"{where}.seq"),
+                             effort=_number(_field(m, "effort", where), f"{where}.effort"),
+                             filtered=_number(_field(m, "filtered", where), f"{where}.filtered"),
+                             threshold=None if thr is None else _number(thr, f"{where}.threshold"),
+                             blocked=_boolean(_field(m, "blocked", where), f"{where}.blocked"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "haptic_verdict", "schema_version": SCHEMA_VERSION, **asdict(self)}
+
+
+@dataclass(frozen=True)
+class ReasonerState:
+    """The reasoner's world model, and how far it has got: the last action result and the
+    last observation it applied (by action id; -1 for none)."""
+
+    applied_action: int
+    observed_after: int
+    state: WorldModelState
+    errors: int = 0
+
+    @staticmethod
+    def from_dict(d: object, where: str = "reasoner_state") -> ReasonerState:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"applied_action", "observed_after", "state", "errors"}, where)
+        def action_id(key: str) -> int:
+            return _integer(_field(m, key, where), f"{where}.{key}", minimum=-1)
+
+        return ReasonerState(applied_action=action_id("applied_action"), observed_after=action_id("observed_after"),
+                             state=WorldModelState.from_dict(_field(m, "state", where), f"{where}.state"),
+                             errors=_integer(m.get("errors", 0), f"{where}.errors"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "reasoner_state", "schema_version": SCHEMA_VERSION, "applied_action": self.applied_action,
+                "observed_after": self.observed_after, "state": self.state.to_dict(), "errors": self.errors}
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """The world as it is (simulation only): object centres and objects per row."""
+
+    objects: tuple[tuple[float, float], ...]
+    row_counts: tuple[int, ...]
+    full: bool
+
+    @staticmethod
+    def from_dict(d: object, where: str = "ground_truth") -> GroundTruth:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"objects", "row_counts", "full"}, where)
+        objs = _field(m, "objects", where)
+        counts = _field(m, "row_counts", where)
+        if not isinstance(objs, list) or not isinstance(counts, list):
+            raise MessageError(f"{where}: objects and row_counts must be lists")
+        return GroundTruth(objects=tuple((_number(o[0], f"{where}.objects[{i}][0]"),
+                                          _number(o[1], f"{where}.objects[{i}][1]")) for i, o in enumerate(objs)),
+                           row_counts=tuple(_integer(c, f"{where}.row_counts[{i}]") for i, c in enumerate(counts)),
+                           full=_boolean(_field(m, "full", where), f"{where}.full"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "ground_truth", "schema_version": SCHEMA_VERSION, "objects": [list(o) for o in self.objects],
+                "row_counts": list(self.row_counts), "full": self.full}

@@ -15,10 +15,16 @@ import msgpack
 
 from shared.messages import (
     SCHEMA_VERSION,
+    ArmCommand,
+    ArmResult,
     BlockedEvent,
+    CameraFrame,
+    GroundTruth,
+    HapticVerdict,
     JointEfforts,
     MessageError,
     Observation,
+    ReasonerState,
     ServiceStats,
     ShelfSpec,
     action_from_dict,
@@ -43,6 +49,12 @@ _PARSERS: dict[str, Callable[[object, str], Any]] = {
     "joint_efforts": JointEfforts.from_dict,
     "blocked": BlockedEvent.from_dict,
     "service_stats": ServiceStats.from_dict,
+    "arm_command": ArmCommand.from_dict,
+    "arm_result": ArmResult.from_dict,
+    "camera_frame": CameraFrame.from_dict,
+    "haptic_verdict": HapticVerdict.from_dict,
+    "reasoner_state": ReasonerState.from_dict,
+    "ground_truth": GroundTruth.from_dict,
 }
 
 

@@ -99,13 +99,13 @@ class KinematicWorld:
             return PushOutcome(blocked=False, moved=0.0, contact_at=None)
         # How far the pusher can go before the chain it gathers is against the back wall:
         # walking back from the pushed object, each object in contact adds its depth.
-        limit = self._free_travel(first, {})
+        limit = self.free_travel(first, {})
         moved = min(distance, limit)
         self._shove(first, moved)
         blocked = limit < distance - EPS
         return PushOutcome(blocked=blocked, moved=moved, contact_at=limit if blocked else None)
 
-    def _free_travel(self, i: int, memo: dict[int, float]) -> float:
+    def free_travel(self, i: int, memo: dict[int, float]) -> float:
         """How far object i can move back until it, or the chain it pushes, meets the back wall."""
         if i in memo:
             return memo[i]
@@ -114,7 +114,7 @@ class KinematicWorld:
         room = self.shelf.depth - self.d / 2 - y
         for j in behind:
             gap = self.objects[j][1] - y - self.d  # free space before i reaches j
-            room = min(room, max(0.0, gap) + self._free_travel(j, memo))
+            room = min(room, max(0.0, gap) + self.free_travel(j, memo))
         memo[i] = max(0.0, room)
         return memo[i]
 

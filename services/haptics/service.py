@@ -1,7 +1,9 @@
-"""The haptics service: joint efforts in (``arm/efforts``), blocked events out (``haptics/blocked``).
+"""The haptics service: joint efforts in (``arm/efforts``), verdicts and blocked events out.
 
-One detector per action: a new ``action_id`` starts the filter afresh. At most one
-blocked event per action (the arm stops the push on the first).
+Every sample gets a verdict on ``haptics/verdict`` (the filtered signal, its threshold,
+blocked or not), so the arm can run in step with the filter and stop a push at the
+first blocked sample; the first blocked sample of an action is also announced on
+``haptics/blocked``. One detector per action: a new ``action_id`` starts it afresh.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import zenoh
 from services.haptics.detector import BlockDetector, DetectorConfig
 from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
 from shared.keys import Keys
-from shared.messages import BlockedEvent, JointEfforts
+from shared.messages import BlockedEvent, HapticVerdict, JointEfforts
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.haptics")
@@ -28,6 +30,7 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
     inbox: queue.Queue[bytes] = queue.Queue()
     sub = session.declare_subscriber(keys.efforts, lambda s: inbox.put(s.payload.to_bytes()))
     pub = session.declare_publisher(keys.blocked)
+    verdicts = session.declare_publisher(keys.verdict)
     stats_q = stats.serve(session, keys)
     token = session.liveliness().declare_token(keys.alive("haptics"))  # last: alive means ready
     detector = BlockDetector(config)
@@ -49,6 +52,8 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
                 stats.reject(keys.efforts, str(e))
                 continue
             stats.accept(keys.efforts)
+            verdicts.put(encode(HapticVerdict(sample.action_id, sample.seq, out.effort, out.filtered, out.threshold,
+                                              out.blocked)))
             if out.blocked and not reported:
                 assert out.threshold is not None
                 pub.put(encode(BlockedEvent(sample.action_id, sample.seq, sample.t, out.filtered, out.threshold)))
@@ -58,6 +63,7 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
         stats_q.undeclare()
         sub.undeclare()
         pub.undeclare()
+        verdicts.undeclare()
     return stats
 
 

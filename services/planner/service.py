@@ -1,0 +1,241 @@
+"""The planner service: plans on the reasoner's row abstraction and drives an episode.
+
+The loop of thesis Fig. 3.2: take an image (``observe``), then until the reasoner
+says the shelf is done: plan on the rows (PDDL, the search planner), send the plan's
+first action to the arm, wait until the reasoner has applied its result and the
+observation after it, replan. Sideways-push suggestions of the reasoner (thesis
+Eq. 3.2) go first. A required service whose liveliness token goes away ends the
+episode with an error, as does a bound on actions or on the time of a step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import queue
+import sys
+import threading
+from dataclasses import asdict, dataclass, field
+
+import zenoh
+
+from services.planner.planner import solve
+from services.planner.rows import DOMAIN_FILES, Row, problem
+from shared.bus import DEFAULT_ROUTER, open_client, query_stats, stop_on_signals, wait_alive
+from shared.keys import Keys
+from shared.messages import (
+    ArmAction,
+    ArmCommand,
+    ArmResult,
+    GroundTruth,
+    PlaceResult,
+    ReasonerState,
+    ShelfSpec,
+    WorldModelState,
+)
+from shared.ontology import knowledge_base_shelf
+from shared.wire import WireError, decode, encode
+
+log = logging.getLogger("syrepoe.planner")
+REQUIRED = ("arm", "reasoner", "perception", "haptics")
+DOMAIN = DOMAIN_FILES["strips"].read_text(encoding="utf-8")
+
+
+class EpisodeFailed(RuntimeError):
+    """The episode cannot go on; the message says why."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    shelf: ShelfSpec
+    max_actions: int = 200
+    step_timeout: float = 30.0  # s for one action's result and observation
+
+
+@dataclass
+class EpisodeReport:
+    """What ``syrepoe episode --json`` prints."""
+
+    success: bool = False
+    done_reported: bool = False
+    actions: list[dict[str, object]] = field(default_factory=list)
+    world_model: dict[str, object] = field(default_factory=dict)
+    ground_truth: dict[str, object] = field(default_factory=dict)
+    objects_present: int = 0
+    objects_known: int = 0
+    decision_ms: list[float] = field(default_factory=list)
+    error: str = ""
+
+
+def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int) -> ArmCommand | None:
+    """The next action: a suggested sideways push, else the first step of an optimal plan; None if none."""
+    if state.suggestions:
+        s = state.suggestions[0]
+        return ArmCommand(action_id, "push_sideways", x=s.x, y=s.y, dx=s.dx)
+    rows = [Row.from_state(r) for r in state.rows]
+    result = solve(DOMAIN, problem(rows))
+    if not result.plan:
+        return None
+    words = result.plan[0].strip("()").split()
+    action: ArmAction = "place" if words[0] == "place" else "push"
+    row = int(words[1].removeprefix("row"))
+    d = shelf.object_type.depth
+    if action == "place":
+        return ArmCommand(action_id, "place", row=row, x=shelf.row_centre(row), y=d / 2)
+    in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
+    front = min(in_row, key=lambda o: o.y)
+    return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=d)
+
+
+def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
+        alive_timeout: float = 30.0) -> EpisodeReport:
+    """Runs one episode; the report says how it went (``error`` when it failed)."""
+    report = EpisodeReport()
+    states: queue.Queue[bytes] = queue.Queue()
+    results: queue.Queue[bytes] = queue.Queue()
+    lost: queue.Queue[str] = queue.Queue()
+    subs = [session.declare_subscriber(keys.reasoner_state, lambda s: states.put(s.payload.to_bytes())),
+            session.declare_subscriber(keys.result, lambda s: results.put(s.payload.to_bytes()))]
+    pub = session.declare_publisher(keys.command)
+    token = session.liveliness().declare_token(keys.alive("planner"))
+    watch = None
+    try:
+        wait_alive(session, keys, REQUIRED, alive_timeout)
+
+        def on_token(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                lost.put(str(sample.key_expr).rsplit("/", 1)[-1])
+                states.put(b"")  # wake the wait below
+
+        watch = session.liveliness().declare_subscriber(keys.alive_all, on_token)
+        action_id = 0
+        pub.put(encode(ArmCommand(0, "observe")))
+        state = _await_state(states, lost, action_id, config.step_timeout, keys)
+        while not state.state.done:
+            if stop.is_set():
+                raise EpisodeFailed("stopped")
+            if action_id >= config.max_actions:
+                raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
+            cmd = next_command(state.state, config.shelf, action_id + 1)
+            if cmd is None:
+                raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
+            action_id = cmd.action_id
+            log.info("action %d: %s row %d", action_id, cmd.action, cmd.row)
+            pub.put(encode(cmd))
+            state = _await_state(states, lost, action_id, config.step_timeout, keys)
+        report.done_reported = True
+        report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
+        report.objects_known = len(state.state.objects)
+    except (EpisodeFailed, TimeoutError) as e:
+        report.error = str(e) + _where_it_stopped(session, keys)
+        log.error("episode failed: %s", report.error)
+    finally:
+        _collect_results(results, report, keys)
+        truth = _ground_truth(session, keys)
+        if truth is not None:
+            report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
+            report.objects_present = len(truth.objects)
+            report.success = report.done_reported and truth.full and not report.error
+        token.undeclare()
+        if watch is not None:
+            watch.undeclare()
+        for s in subs:
+            s.undeclare()
+        pub.undeclare()
+    return report
+
+
+def _await_state(states: queue.Queue[bytes], lost: queue.Queue[str], action_id: int, timeout: float,
+                 keys: Keys) -> ReasonerState:
+    """The reasoner's state once it has applied action ``action_id`` and the observation after it."""
+    while True:
+        if not lost.empty():
+            raise EpisodeFailed(f"the {lost.get()} service went away during the episode")
+        try:
+            payload = states.get(timeout=timeout)
+        except queue.Empty:
+            raise TimeoutError(f"the reasoner did not report action {action_id} and the observation after it "
+                               f"within {timeout:g} s") from None
+        if not payload:
+            continue
+        try:
+            s = decode(payload, ReasonerState, keys.reasoner_state)
+        except WireError as e:
+            log.error("%s", e)
+            continue
+        log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
+        if s.applied_action >= action_id and s.observed_after >= action_id:
+            return s
+
+
+def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
+    """The services' counters, to tell from a failure where the chain of messages stopped."""
+    parts = []
+    for service in ("arm", "haptics", "perception", "reasoner"):
+        try:
+            s = query_stats(session, keys, service, timeout=1.0)
+        except TimeoutError:
+            parts.append(f"{service}: no answer")
+            continue
+        accepted = ", ".join(f"{k.rsplit('/', 2)[-2]}/{k.rsplit('/', 1)[-1]} {n}" for k, n in s.accepted.items())
+        parts.append(f"{service}: accepted {accepted or 'nothing'}; rejected {sum(s.rejected.values())}")
+    return " [" + "; ".join(parts) + "]"
+
+
+def _collect_results(results: queue.Queue[bytes], report: EpisodeReport, keys: Keys) -> None:
+    while not results.empty():
+        try:
+            r = decode(results.get_nowait(), ArmResult, keys.result)
+        except WireError:
+            continue
+        if r.decision_ms is not None:
+            report.decision_ms.append(round(r.decision_ms, 3))
+        if r.action == "observe":
+            continue
+        ok = not (r.blocked or (isinstance(r.result, PlaceResult) and not r.result.success))
+        report.actions.append({"action": r.action, "row": r.row,
+                               "result": "success" if ok else ("blocked" if r.blocked else "failed")})
+
+
+def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
+    for reply in session.get(keys.ground_truth, timeout=2.0):
+        if reply.ok is not None:
+            try:
+                return decode(reply.ok.payload.to_bytes(), GroundTruth, keys.ground_truth)
+            except WireError:
+                return None
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``syrepoe-planner``: runs one episode and prints its report as JSON; exit 1 if it failed."""
+    ap = argparse.ArgumentParser(prog="syrepoe-planner", description=__doc__)
+    ap.add_argument("--router", default=DEFAULT_ROUTER)
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--max-actions", type=int, default=200)
+    ap.add_argument("--step-timeout", type=float, default=30.0)
+    ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(asctime)s planner %(levelname)s %(message)s")
+    try:
+        config = PlannerConfig(knowledge_base_shelf(args.shelf_type), args.max_actions, args.step_timeout)
+        keys = Keys(args.robot, args.shelf)
+    except ValueError as e:
+        ap.error(str(e))
+    stop = threading.Event()
+    stop_on_signals(stop)
+    session = open_client(args.router)
+    try:
+        report = run(session, keys, config, stop)
+    finally:
+        session.close()
+    print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+    return 0 if report.success else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

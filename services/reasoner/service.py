@@ -1,0 +1,113 @@
+"""The reasoner service: the world model, updated from action results (``arm/result``) and
+observations (``perception/observation``), served on ``reasoner/state`` (a queryable, and
+published after every update).
+
+An observation is applied only after the result of the action it follows, whatever
+order the two arrive in. janus is not thread-safe: one worker thread owns the world
+model; the queryable replies with the last state the worker encoded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import threading
+from collections.abc import Callable
+
+import zenoh
+
+from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.world_model import ReasonerError, WorldModel
+from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
+from shared.keys import Keys
+from shared.messages import ArmResult, Observation, ReasonerState, ShelfSpec
+from shared.ontology import knowledge_base_shelf
+from shared.wire import WireError, decode, encode
+
+log = logging.getLogger("syrepoe.reasoner")
+
+
+def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float, stop: threading.Event) -> Stats:
+    """Serves until ``stop``; returns the counters."""
+    stats = Stats("reasoner")
+    model = WorldModel(shelf, pose_margin)
+    inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
+    def forward(key: str) -> Callable[[zenoh.Sample], None]:
+        return lambda s: inbox.put((key, s.payload.to_bytes()))
+
+    subs = [session.declare_subscriber(k, forward(k)) for k in (keys.result, keys.observation)]
+    pub = session.declare_publisher(keys.reasoner_state)
+    applied, observed, errors = -1, -1, 0
+    current = [encode(ReasonerState(applied, observed, model.state()))]
+    queryable = session.declare_queryable(keys.reasoner_state, lambda q: q.reply(keys.reasoner_state, current[0]))
+    stats_q = stats.serve(session, keys)
+    token = session.liveliness().declare_token(keys.alive("reasoner"))
+    waiting: dict[int, Observation] = {}  # observations that came before their action's result
+    try:
+        while not stop.is_set():
+            try:
+                key, payload = inbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            try:
+                if key == keys.result:
+                    r = decode(payload, ArmResult, key)
+                    if r.result is not None:
+                        model.apply_action(r.result)
+                    applied = max(applied, r.action_id)
+                else:
+                    o = decode(payload, Observation, key)
+                    waiting[o.action_id if o.action_id is not None else applied] = o
+                for aid in sorted(a for a in waiting if a <= applied):
+                    model.observe(waiting.pop(aid))
+                    observed = max(observed, aid)
+            except WireError as e:
+                stats.reject(key, str(e))
+                continue
+            except ReasonerError as e:
+                # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
+                errors += 1
+                stats.reject(key, str(e))
+                continue
+            stats.accept(key)
+            log.info("applied action %d, observation after %d", applied, observed)
+            current[0] = encode(ReasonerState(applied, observed, model.state(), errors))
+            pub.put(current[0])
+    finally:
+        token.undeclare()
+        stats_q.undeclare()
+        queryable.undeclare()
+        for s in subs:
+            s.undeclare()
+        pub.undeclare()
+    return stats
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``syrepoe-reasoner``: the service as a process."""
+    ap = argparse.ArgumentParser(prog="syrepoe-reasoner", description=__doc__)
+    ap.add_argument("--router", default=DEFAULT_ROUTER)
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s reasoner %(levelname)s %(message)s")
+    try:
+        shelf = knowledge_base_shelf(args.shelf_type)
+        keys = Keys(args.robot, args.shelf)
+    except ValueError as e:
+        ap.error(str(e))
+    stop = threading.Event()
+    stop_on_signals(stop)
+    session = open_client(args.router)
+    try:
+        run(session, keys, shelf, args.pose_margin, stop)
+    finally:
+        session.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,121 @@
+"""The stack on one host: the router and the five services as processes.
+
+``commands`` is the one place that says how each process is started; ``syrepoe
+episode`` runs them (and so will ``syrepoe up`` and compose.yaml).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
+
+
+def commands(router: str, robot: str, shelf: str, shelf_type: str, initial: str | None, seed: int,
+             listen: str | None = None) -> dict[str, list[str]]:
+    """The command line of every process of the stack, by name."""
+    common = ["--router", router, "--robot", robot, "--shelf", shelf]
+    typed = [*common, "--shelf-type", shelf_type]
+    arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
+    return {
+        "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
+        "haptics": ["syrepoe-haptics", *common],
+        "perception": ["syrepoe-perception", *typed],
+        "reasoner": ["syrepoe-reasoner", *typed],
+        "arm": ["syrepoe-arm", *arm],
+        "planner": ["syrepoe-planner", *typed],
+    }
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _spawn(argv: list[str], log_dir: Path, name: str) -> subprocess.Popen[str]:
+    exe = BIN / argv[0]
+    log = open(log_dir / f"{name}.log", "w", encoding="utf-8")
+    return subprocess.Popen([str(exe), *argv[1:]], stdout=subprocess.PIPE if name == "planner" else log,
+                            stderr=log, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+def run_episode(args: argparse.Namespace) -> int:
+    """``syrepoe episode``: one complete episode through the real services."""
+    from shared.ontology import knowledge_base_shelf
+
+    shelf = knowledge_base_shelf(args.shelf_type)
+    if (args.rows, args.depth) != (shelf.rows, shelf.row_capacity):
+        print(f"error: shelf {args.shelf_type} is {shelf.rows} rows x {shelf.row_capacity}, not "
+              f"{args.rows} x {args.depth}", file=sys.stderr)
+        return 2
+    router = f"tcp/127.0.0.1:{args.port or _free_port()}"
+    log_dir = Path(args.log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    cmds = commands(router, "robot1", "shelf1", args.shelf_type, None if args.random else args.initial, args.seed)
+    procs: dict[str, subprocess.Popen[str]] = {}
+    start = time.monotonic()
+    try:
+        for name in ORDER:
+            procs[name] = _spawn(cmds[name], log_dir, name)
+        planner = procs["planner"]
+        try:
+            out, _ = planner.communicate(timeout=args.timeout)
+        except subprocess.TimeoutExpired:
+            planner.kill()
+            print(f"error: the episode did not end within {args.timeout:g} s (logs in {log_dir})", file=sys.stderr)
+            return 1
+        dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in procs.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    try:
+        report = json.loads(out.strip().splitlines()[-1])
+    except (json.JSONDecodeError, IndexError):
+        print(f"error: the planner gave no report (exit {planner.returncode}); logs in {log_dir}", file=sys.stderr)
+        return 1
+    report["recording"] = None  # Rerun recordings come with the stack issue's Rerun part
+    report["seconds"] = round(time.monotonic() - start, 3)
+    if dead:
+        report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
+              f"{report['objects_known']}/{report['objects_present']} objects known, rows "
+              f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
+              f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
+              + (f"; error: {report['error']}" if report["error"] else ""))
+    return 0 if report["success"] else 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Adds ``episode``."""
+    p = sub.add_parser("episode", help="run one complete episode through the real services, then exit")
+    p.add_argument("--world", choices=["kinematic"], default="kinematic")
+    p.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    p.add_argument("--rows", type=int, default=2)
+    p.add_argument("--depth", type=int, default=3)
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or .")
+    g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--port", type=int, help="router port (default: a free one)")
+    p.add_argument("--timeout", type=float, default=300.0, help="seconds for the whole episode")
+    p.add_argument("--log-dir", default="out/episode", help="where the services' logs go")
+    p.set_defaults(func=run_episode)

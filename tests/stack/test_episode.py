@@ -1,0 +1,49 @@
+"""End to end through the real processes (router + five services over Zenoh on loopback):
+the paper's three real-robot scenarios (paper Sec. IV-C, thesis Sec. 4.4.3)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def episode(tmp_path: Path, *args: str) -> dict[str, Any]:
+    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--json", "--timeout", "120",
+                        "--log-dir", str(tmp_path / "logs"), *args], cwd=ROOT, capture_output=True, text=True,
+                       timeout=180, check=False)
+    assert p.stdout, f"no report (exit {p.returncode}): {p.stderr}"
+    report: dict[str, Any] = json.loads(p.stdout)
+    assert (p.returncode == 0) == report["success"], p.stderr
+    return report
+
+
+@pytest.mark.parametrize(("spec", "present", "actions"), [
+    ("...,...", 0, ["place", "push", "place", "push", "place"] * 2),          # empty shelf
+    ("xxx,xxx", 6, ["push", "push"]),                                         # full: two blocked pushes
+    (".xx,x..", 3, ["place", "push", "push", "place", "push", "place"]),      # partly full, one hidden
+], ids=["empty", "full", "partly-full"])
+def test_paper_scenarios(tmp_path: Path, spec: str, present: int, actions: list[str]) -> None:
+    r = episode(tmp_path, "--initial", spec, "--seed", "1")
+    assert r["success"] and r["done_reported"], r["error"]
+    assert sorted(a["action"] for a in r["actions"]) == sorted(actions)
+    assert r["world_model"] == r["ground_truth"] == {"rows": [{"count": 3}, {"count": 3}]}
+    assert r["objects_present"] == r["objects_known"] == 6
+    assert len(r["decision_ms"]) == len(actions) and all(isinstance(x, float) for x in r["decision_ms"])
+    if spec == "xxx,xxx":
+        assert [a["result"] for a in r["actions"]] == ["blocked", "blocked"]
+
+
+def test_same_seed_same_episode(tmp_path: Path) -> None:
+    a = episode(tmp_path, "--random", "--seed", "5")
+    b = episode(tmp_path, "--random", "--seed", "5")
+    for r in (a, b):
+        r.pop("decision_ms")
+        r.pop("seconds")
+    assert a == b
