@@ -99,3 +99,19 @@ def knowledge_base_shelf(name: str, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSp
     if name not in shelves:
         raise KnowledgeBaseError(f"no shelf {name!r} in {path}; known: {', '.join(sorted(shelves))}")
     return shelves[name]
+
+
+def grid_shelf(rows: int, depth: int, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSpec:
+    """A shelf of ``rows`` x ``depth`` objects: the knowledge base's shelf of that size if
+    there is one (2 x 3: the real shelf, 2 x 5: the simulated one), else a shelf of the
+    simulated shelf's object type and inter-row distance, named ``grid_<rows>x<depth>``."""
+    if rows < 1 or depth < 1:
+        raise KnowledgeBaseError(f"a shelf has at least 1 row of 1 object, not {rows} x {depth}")
+    shelves = knowledge_base_shelves(path)
+    for s in shelves.values():
+        if (s.rows, s.row_capacity) == (rows, depth):
+            return s
+    sim = shelves["simulated_shelf"]
+    t = sim.object_type
+    return ShelfSpec(width=rows * (t.width + sim.inter_row_distance), depth=depth * t.depth, capacity=rows * depth,
+                     inter_row_distance=sim.inter_row_distance, object_type=t, name=f"grid_{rows}x{depth}")

@@ -19,11 +19,11 @@ BIN = Path(sys.executable).parent
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
-def commands(router: str, robot: str, shelf: str, shelf_type: str, initial: str | None, seed: int,
+def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
              listen: str | None = None) -> dict[str, list[str]]:
     """The command line of every process of the stack, by name."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
-    typed = [*common, "--shelf-type", shelf_type]
+    typed = [*common, "--rows", str(rows), "--depth", str(depth)]
     arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
     return {
         "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
@@ -50,17 +50,21 @@ def _spawn(argv: list[str], log_dir: Path, name: str) -> subprocess.Popen[str]:
 
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
-    from shared.ontology import knowledge_base_shelf
+    from services.arm.kinematic import from_spec
+    from shared.ontology import KnowledgeBaseError, grid_shelf
 
-    shelf = knowledge_base_shelf(args.shelf_type)
-    if (args.rows, args.depth) != (shelf.rows, shelf.row_capacity):
-        print(f"error: shelf {args.shelf_type} is {shelf.rows} rows x {shelf.row_capacity}, not "
-              f"{args.rows} x {args.depth}", file=sys.stderr)
+    try:
+        shelf = grid_shelf(args.rows, args.depth)
+        if not args.random:
+            from_spec(shelf, args.initial)
+    except (KnowledgeBaseError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
     router = f"tcp/127.0.0.1:{args.port or _free_port()}"
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
-    cmds = commands(router, "robot1", "shelf1", args.shelf_type, None if args.random else args.initial, args.seed)
+    cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
+                    args.seed)
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     try:
@@ -107,9 +111,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     """Adds ``episode``."""
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit")
     p.add_argument("--world", choices=["kinematic"], default="kinematic")
-    p.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
-    p.add_argument("--rows", type=int, default=2)
-    p.add_argument("--depth", type=int, default=3)
+    p.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    p.add_argument("--depth", type=int, default=3,
+                   help="objects per row (default 3; 2 x 3 is the paper's real shelf, 2 x 5 its simulated one)")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or .")
     g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")

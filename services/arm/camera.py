@@ -32,11 +32,21 @@ class PinholeCamera:
     pitch: float = 0.0  # radians, positive looks down
 
     @staticmethod
-    def facing(shelf: ShelfSpec, layout: MarkerLayout | None = None, width: int = 640, height: int = 480,
-               fx: float = 620.0) -> PinholeCamera:
+    def facing(shelf: ShelfSpec, layout: MarkerLayout | None = None, width: int | None = None,
+               height: int | None = None, fx: float | None = None) -> PinholeCamera:
         """A camera centred in front of ``shelf``, far enough back to frame its whole width
-        and height and the shelf marker below its floor, with a margin."""
+        and height and the shelf marker below its floor, with a margin.
+
+        By default the image grows with the shelf (640 x 480 up to a 0.4 m wide shelf),
+        so that markers keep their size in pixels: a marker's depth from its pixel size
+        gets worse with distance, and on a 0.75 m shelf at 640 px it was off by 9 mm
+        (median) to 50 mm.
+        """
         layout = layout or MarkerLayout()
+        scale = max(1.0, (shelf.width + 0.1) / 0.4)
+        width = width or int(round(640 * scale / 16)) * 16
+        height = height or int(round(480 * scale / 16)) * 16
+        fx = fx or 620.0 * scale
         low = layout.shelf_marker_centre[2] - layout.shelf_marker_size / 2 - 0.01
         top = shelf.object_type.height
         distance = max(0.3, fx * (shelf.width + 0.1) / (0.9 * width), fx * (top - low + 0.05) / (0.9 * height))

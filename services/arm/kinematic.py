@@ -84,9 +84,20 @@ class KinematicWorld:
 
     # --- actions -------------------------------------------------------------------------------
 
-    def place(self, row: int) -> bool:
-        """A new object at the front of ``row`` (y = d/2); False when the front is taken."""
+    def place(self, row: int, nudge: float = 0.2) -> bool:
+        """A new object at the front of ``row`` (y = d/2); False when the front is taken.
+
+        An object that overlaps the place by at most ``nudge`` object depths is pushed
+        back out of the way (as a gripper would), if the chain behind it can move.
+        """
         x, y = self.shelf.row_centre(row), self.d / 2
+        lane = [i for i in self._lane(x) if self.objects[i][1] < y + self.d - EPS]
+        if lane:
+            first = min(lane, key=lambda i: self.objects[i][1])
+            overlap = y + self.d - self.objects[first][1]
+            if overlap > nudge * self.d + EPS or self.free_travel(first, {}) < overlap - EPS:
+                return False
+            self._shove(first, overlap, set())
         if self.intersects(x, y):
             return False
         self.objects.append((x, y))
@@ -101,7 +112,7 @@ class KinematicWorld:
         # walking back from the pushed object, each object in contact adds its depth.
         limit = self.free_travel(first, {})
         moved = min(distance, limit)
-        self._shove(first, moved)
+        self._shove(first, moved, set())
         blocked = limit < distance - EPS
         return PushOutcome(blocked=blocked, moved=moved, contact_at=limit if blocked else None)
 
@@ -118,16 +129,19 @@ class KinematicWorld:
         memo[i] = max(0.0, room)
         return memo[i]
 
-    def _shove(self, i: int, delta: float) -> None:
+    def _shove(self, i: int, delta: float, moved: set[int]) -> None:
+        # Each object moves once per push: a pusher that has passed the old place of the
+        # object it pushed must not be found behind that object.
         if delta <= EPS:
             return
+        moved.add(i)
         x, y = self.objects[i]
         y1 = y + delta
         self.objects[i] = (x, y1)
         for j in self._lane(x, exclude=i):
             yj = self.objects[j][1]
-            if y < yj and y1 + self.d > yj + EPS:
-                self._shove(j, y1 + self.d - yj)
+            if j not in moved and y < yj and y1 + self.d > yj + EPS:
+                self._shove(j, y1 + self.d - yj, moved)
 
     def push_sideways(self, x: float, y: float, dx: float) -> bool:
         """Moves the object nearest (x, y) along x by dx; False if none is there or it would collide."""

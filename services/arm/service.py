@@ -37,7 +37,7 @@ from shared.messages import (
     ShelfSpec,
     SidewaysPushResult,
 )
-from shared.ontology import knowledge_base_shelf
+from shared.ontology import grid_shelf
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.arm")
@@ -204,13 +204,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--router", default=DEFAULT_ROUTER)
     ap.add_argument("--robot", default="robot1")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s arm %(levelname)s %(message)s")
     try:
-        config = ArmConfig(knowledge_base_shelf(args.shelf_type), args.initial, args.seed)
+        config = ArmConfig(grid_shelf(args.rows, args.depth), args.initial, args.seed)
         KinematicArm(config)  # checks the SPEC before connecting
         keys = Keys(args.robot, args.shelf)
     except ValueError as e:

@@ -14,7 +14,7 @@ from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
 from shared.keys import Keys
 from shared.messages import CameraFrame, ObjectType, Observation
-from shared.ontology import knowledge_base_shelf
+from shared.ontology import grid_shelf
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.perception")
@@ -59,11 +59,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--router", default=DEFAULT_ROUTER)
     ap.add_argument("--robot", default="robot1")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s perception %(levelname)s %(message)s")
     try:
-        object_type = knowledge_base_shelf(args.shelf_type).object_type
+        object_type = grid_shelf(args.rows, args.depth).object_type
         keys = Keys(args.robot, args.shelf)
     except ValueError as e:
         ap.error(str(e))

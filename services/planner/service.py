@@ -34,7 +34,7 @@ from shared.messages import (
     ShelfSpec,
     WorldModelState,
 )
-from shared.ontology import knowledge_base_shelf
+from shared.ontology import grid_shelf
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
@@ -214,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--router", default=DEFAULT_ROUTER)
     ap.add_argument("--robot", default="robot1")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     ap.add_argument("--max-actions", type=int, default=200)
     ap.add_argument("--step-timeout", type=float, default=30.0)
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
@@ -222,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s planner %(levelname)s %(message)s")
     try:
-        config = PlannerConfig(knowledge_base_shelf(args.shelf_type), args.max_actions, args.step_timeout)
+        config = PlannerConfig(grid_shelf(args.rows, args.depth), args.max_actions, args.step_timeout)
         keys = Keys(args.robot, args.shelf)
     except ValueError as e:
         ap.error(str(e))

@@ -22,7 +22,7 @@ from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
 from shared.keys import Keys
 from shared.messages import ArmResult, Observation, ReasonerState, ShelfSpec
-from shared.ontology import knowledge_base_shelf
+from shared.ontology import grid_shelf
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.reasoner")
@@ -90,12 +90,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--router", default=DEFAULT_ROUTER)
     ap.add_argument("--robot", default="robot1")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--shelf-type", default="real_shelf", help="knowledge-base shelf (default real_shelf)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s reasoner %(levelname)s %(message)s")
     try:
-        shelf = knowledge_base_shelf(args.shelf_type)
+        shelf = grid_shelf(args.rows, args.depth)
         keys = Keys(args.robot, args.shelf)
     except ValueError as e:
         ap.error(str(e))

@@ -32,6 +32,13 @@ def test_chain_push_moves_what_it_reaches() -> None:
     assert ys(w, 0) == [0.09, 0.15]
 
 
+def test_long_chain_push_in_one_step() -> None:
+    # the pusher passes the old place of the object it pushes: each moves once
+    w = from_spec(SIM, "xxx..,.....")
+    out = w.push(0, 0.12)
+    assert not out.blocked and ys(w, 0) == [0.15, 0.21, 0.27]
+
+
 def test_push_into_a_full_row_is_blocked_at_once() -> None:
     w = from_spec(REAL, "xxx,...")
     out = w.push(0, 0.07)
@@ -51,6 +58,13 @@ def test_place_needs_a_free_front() -> None:
     w = from_spec(REAL, "x..,...")
     assert not w.place(0)
     assert w.place(1) and w.row_counts() == [1, 1]
+
+
+def test_place_nudges_an_object_that_is_nearly_out_of_the_way() -> None:
+    w = KinematicWorld(REAL, [(0.075, 0.035 + 0.06), (0.225, 0.035 + 0.04)])
+    assert w.place(0)  # 1 cm overlap: nudged back to 0.105
+    assert sorted(round(y, 4) for x, y in w.objects if x < 0.15) == [0.035, 0.105]
+    assert not w.place(1)  # 3 cm overlap: the front is taken
 
 
 def test_sideways_push() -> None:

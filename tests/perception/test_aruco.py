@@ -12,10 +12,11 @@ from services.arm.kinematic import KinematicWorld, generate
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.markers import MarkerLayout
 from shared.messages import ShelfSpec
-from shared.ontology import knowledge_base_shelf
+from shared.ontology import grid_shelf, knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")
 SIM = knowledge_base_shelf("simulated_shelf")
+WIDE = grid_shelf(5, 10)
 
 
 def _errors(world: KinematicWorld, seed: int) -> tuple[list[float], int, int]:
@@ -28,7 +29,7 @@ def _errors(world: KinematicWorld, seed: int) -> tuple[list[float], int, int]:
     return errors, len(det.poses), len(truth)
 
 
-@pytest.mark.parametrize("shelf", [REAL, SIM], ids=["real", "simulated"])
+@pytest.mark.parametrize("shelf", [REAL, SIM, WIDE], ids=["real", "simulated", "5x10"])
 def test_poses_of_the_objects_in_line_of_sight(shelf: ShelfSpec) -> None:
     errors: list[float] = []
     for seed in range(15):
@@ -36,8 +37,10 @@ def test_poses_of_the_objects_in_line_of_sight(shelf: ShelfSpec) -> None:
         e, found, visible = _errors(world, seed)
         assert found == visible, f"seed {seed}: {found} markers for {visible} objects in line of sight"
         errors += e
-    # well inside the reasoner's pose error margin (20% of 6-7 cm = 12-14 mm)
-    assert float(np.median(errors)) < 0.003 and max(errors) < 0.008
+    # inside the reasoner's pose error margin (20% of 6-7 cm = 12-14 mm); the wide shelf's
+    # camera stands 0.9 m back (its image grows with the shelf)
+    limit = (0.005, 0.012) if shelf is WIDE else (0.003, 0.008)
+    assert float(np.median(errors)) < limit[0] and max(errors) < limit[1]
 
 
 def test_hidden_objects_give_no_pose() -> None:

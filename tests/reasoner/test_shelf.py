@@ -68,8 +68,9 @@ def test_row_abstraction(real_shelf: ShelfSpec) -> None:
 
 
 def test_front_occupied_means_less_than_one_depth_from_the_front(real_shelf: ShelfSpec) -> None:
+    # front face nearer than one depth (7 cm) less the margin (14 mm): 3.5 + 7 - 1.4 = 9.1 cm
     m = WorldModel(real_shelf)
-    seen(m, 1.0, (0.075, 0.069), (0.225, 0.071))
+    seen(m, 1.0, (0.075, 0.090), (0.225, 0.092))
     assert [r.front_occupied for r in m.rows()] == [True, False]
 
 

@@ -47,3 +47,11 @@ def test_same_seed_same_episode(tmp_path: Path) -> None:
         r.pop("decision_ms")
         r.pop("seconds")
     assert a == b
+
+
+def test_wide_shelf_with_hidden_rows(tmp_path: Path) -> None:
+    # 5 x 10 from the thesis generator; this seed once looped on a place into an occupied
+    # front when perception was 15 mm off at this camera distance
+    r = episode(tmp_path, "--rows", "5", "--depth", "10", "--random", "--seed", "4")
+    assert r["success"], r["error"]
+    assert r["world_model"] == r["ground_truth"] and r["objects_known"] == r["objects_present"] == 50

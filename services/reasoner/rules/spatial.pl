@@ -53,8 +53,10 @@ at_back(O) :-
     has_pose(O, _, Y), shelf(_, SD, _, _), object_dims(_, D), margins(_, MY),
     Y >= SD - D/2 - MY.
 
-%   thesis in_front: the y coordinate is smaller than one object depth.
-in_front(O) :- has_pose(O, _, Y), object_dims(_, D), Y < D.
+%   thesis in_front: the object is less than one object depth from the front, i.e.
+%   there is no room for another object in front of it: its front face (y - d/2) is
+%   nearer than d, less the pose error margin (a place nudges an object that close).
+in_front(O) :- has_pose(O, _, Y), object_dims(_, D), margins(_, MY), Y - D/2 < D - MY.
 
 %!  lane_pairs(-Pairs)  all pairs A-B (A before B in x order) that share a lane;
 %   a sweep over x so a large shelf costs n*k, not n^2.
