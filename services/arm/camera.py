@@ -44,8 +44,8 @@ class PinholeCamera:
         """
         layout = layout or MarkerLayout()
         scale = max(1.0, (shelf.width + 0.1) / 0.4)
-        width = width or int(round(640 * scale / 16)) * 16
-        height = height or int(round(480 * scale / 16)) * 16
+        width = width or round(640 * scale / 16) * 16
+        height = height or round(480 * scale / 16) * 16
         fx = fx or 620.0 * scale
         low = layout.shelf_marker_centre[2] - layout.shelf_marker_size / 2 - 0.01
         top = shelf.object_type.height
