@@ -108,6 +108,11 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             try:
                 payload, arrived = commands.get(timeout=0.1)
             except queue.Empty:
+                while not verdicts.empty():  # verdicts while no push runs: count the malformed ones
+                    try:
+                        decode(verdicts.get_nowait(), HapticVerdict, keys.verdict)
+                    except WireError as e:
+                        stats.reject(keys.verdict, str(e))
                 continue
             try:
                 cmd = decode(payload, ArmCommand, keys.command)
@@ -160,8 +165,11 @@ def _push(arm: KinematicArm, cmd: ArmCommand, efforts: zenoh.Publisher, verdicts
     step = c.push_speed / c.sample_rate_hz
     n = max(1, math.ceil(cmd.distance / step))
     travel, blocked = 0.0, False
-    while not verdicts.empty():  # stale verdicts of an earlier action
-        verdicts.get_nowait()
+    while not verdicts.empty():  # left over from an earlier action (or malformed): not for this push
+        try:
+            decode(verdicts.get_nowait(), HapticVerdict, keys.verdict)
+        except WireError as e:
+            stats.reject(keys.verdict, str(e))
     for k in range(n):
         travel = min((k + 1) * step, cmd.distance)
         pressing = (travel - limit) / c.push_speed if travel > limit else -1.0

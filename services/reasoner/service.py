@@ -58,6 +58,7 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
                     applied = max(applied, r.action_id)
                 else:
                     o = decode(payload, Observation, key)
+                    model.check_observation(o)  # now, not when its action's result has come
                     waiting[o.action_id if o.action_id is not None else applied] = o
                 for aid in sorted(a for a in waiting if a <= applied):
                     model.observe(waiting.pop(aid))

@@ -130,11 +130,15 @@ class WorldModel:
                        S="true" if a.success else "false", T=a.t)
         self.last_t = a.t
 
+    def check_observation(self, o: Observation) -> None:
+        """Raises ReasonerError if a pose of ``o`` is off the shelf (without applying it)."""
+        for i, (x, y) in enumerate(o.poses):
+            self._check_pose(x, y, f"observation pose {i}")
+
     def observe(self, o: Observation) -> None:
         """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""
         self._check_time(o.t, "observation")
-        for i, (x, y) in enumerate(o.poses):
-            self._check_pose(x, y, f"observation pose {i}")
+        self.check_observation(o)
         self._call("reasoner:apply_observation(P, T)", P=[[x, y] for x, y in o.poses], T=o.t)
         self.last_t = o.t
 
