@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import logging
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterable
@@ -150,4 +151,29 @@ def router_main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     run_router(args.listen, Keys(args.robot, args.shelf), stop)
+    return 0
+
+
+def alive_main(argv: list[str] | None = None) -> int:
+    """``syrepoe-alive SERVICE``: exit 0 if the service's liveliness token is up (compose healthchecks)."""
+    ap = argparse.ArgumentParser(prog="syrepoe-alive", description="Is a syrepoe service alive?")
+    ap.add_argument("service")
+    ap.add_argument("--router", default=DEFAULT_ROUTER)
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--shelf", default="shelf1")
+    ap.add_argument("--timeout", type=float, default=2.0)
+    args = ap.parse_args(argv)
+    keys = Keys(args.robot, args.shelf)
+    try:
+        session = open_client(args.router, timeout=args.timeout)
+    except ConnectionError as e:
+        print(e, file=sys.stderr)
+        return 1
+    try:
+        wait_alive(session, keys, [args.service], args.timeout)
+    except TimeoutError as e:
+        print(e, file=sys.stderr)
+        return 1
+    finally:
+        session.close()
     return 0
