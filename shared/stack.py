@@ -107,8 +107,82 @@ def run_episode(args: argparse.Namespace) -> int:
     return 0 if report["success"] else 1
 
 
+def run_up(args: argparse.Namespace) -> int:
+    """``syrepoe up``: the stack as local processes, supervised until Ctrl-C or until one of them dies."""
+    import signal
+    import threading
+
+    from shared.bus import open_client, wait_alive
+    from shared.keys import Keys
+    from shared.ontology import KnowledgeBaseError, grid_shelf
+
+    try:
+        shelf = grid_shelf(args.rows, args.depth)
+    except KnowledgeBaseError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    router = f"tcp/127.0.0.1:{args.port}"
+    log_dir = Path(args.log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
+                    args.seed)
+    cmds["planner"].append("--stay")
+    stop = threading.Event()
+    ended: dict[str, int] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    procs: dict[str, subprocess.Popen[str]] = {}
+
+    def watch(name: str, p: subprocess.Popen[str]) -> None:
+        ended[name] = p.wait()
+        stop.set()
+
+    try:
+        for name in ORDER:
+            procs[name] = _spawn(cmds[name], log_dir, name)
+            threading.Thread(target=watch, args=(name, procs[name]), daemon=True).start()
+        session = open_client(router)
+        try:
+            wait_alive(session, Keys(), ORDER, timeout=60)
+        finally:
+            session.close()
+        print(json.dumps({"up": True, "router": router, "logs": str(log_dir),
+                          "pids": {n: p.pid for n, p in procs.items()}}), flush=True)
+        stop.wait()
+    except (TimeoutError, ConnectionError) as e:
+        print(f"error: the stack did not come up: {e} (logs in {log_dir})", file=sys.stderr)
+        ended.setdefault("start", 1)
+    finally:
+        died = {n: c for n, c in ended.items()}
+        for p in procs.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in procs.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    if died:
+        print(f"error: {', '.join(f'{n} exited with {c}' for n, c in died.items())}; the stack was stopped "
+              f"(logs in {log_dir})", file=sys.stderr)
+        return 1
+    print(json.dumps({"up": False, "stopped": True}), flush=True)
+    return 0
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Adds ``episode``."""
+    """Adds ``episode``, ``up`` and ``compose``."""
+    u = sub.add_parser("up", help="start the router and every service locally, supervise them until Ctrl-C")
+    u.add_argument("--rows", type=int, default=2)
+    u.add_argument("--depth", type=int, default=3)
+    ug = u.add_mutually_exclusive_group()
+    ug.add_argument("--initial", default=".xx,x..", help="SPEC of the kinematic world (default: the paper's "
+                    "partly full shelf)")
+    ug.add_argument("--random", action="store_true", help="the thesis generator")
+    u.add_argument("--seed", type=int, default=0)
+    u.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1 (default 7447)")
+    u.add_argument("--log-dir", default="out/up")
+    u.set_defaults(func=run_up)
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit")
     p.add_argument("--world", choices=["kinematic"], default="kinematic")
     p.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")

@@ -219,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-actions", type=int, default=200)
     ap.add_argument("--step-timeout", type=float, default=30.0)
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
+    ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s planner %(levelname)s %(message)s")
@@ -232,9 +233,13 @@ def main(argv: list[str] | None = None) -> int:
     session = open_client(args.router)
     try:
         report = run(session, keys, config, stop)
+        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+        if args.stay:
+            token = session.liveliness().declare_token(keys.alive("planner"))
+            stop.wait()
+            token.undeclare()
     finally:
         session.close()
-    print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
     return 0 if report.success else 1
 
 
