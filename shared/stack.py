@@ -20,7 +20,7 @@ ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
-             listen: str | None = None) -> dict[str, list[str]]:
+             listen: str | None = None, vision_only: bool = False) -> dict[str, list[str]]:
     """The command line of every process of the stack, by name."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
     typed = [*common, "--rows", str(rows), "--depth", str(depth)]
@@ -29,7 +29,7 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
         "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
         "haptics": ["syrepoe-haptics", *common],
         "perception": ["syrepoe-perception", *typed],
-        "reasoner": ["syrepoe-reasoner", *typed],
+        "reasoner": ["syrepoe-reasoner", *typed] + (["--vision-only"] if vision_only else []),
         "arm": ["syrepoe-arm", *arm],
         "planner": ["syrepoe-planner", *typed],
     }
@@ -64,7 +64,8 @@ def run_episode(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
-                    args.seed)
+                    args.seed, vision_only=args.vision_only)
+    cmds["planner"] += ["--max-actions", str(args.max_actions)]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     try:
@@ -196,6 +197,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--port", type=int, help="router port (default: a free one)")
     p.add_argument("--timeout", type=float, default=300.0, help="seconds for the whole episode")
     p.add_argument("--log-dir", default="out/episode", help="where the services' logs go")
+    p.add_argument("--max-actions", type=int, default=200, help="the episode fails after this many (default 200)")
+    p.add_argument("--vision-only", action="store_true",
+                   help="baseline: the reasoner ignores the haptic result of pushes (no inference of hidden objects)")
     p.set_defaults(func=run_episode)
     c = sub.add_parser("compose", help="print compose.yaml (generated from the launcher's commands)")
     c.set_defaults(func=compose_main)

@@ -142,9 +142,12 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
                      "image only" if result is None else ("success" if result.success else "blocked/failed"))
             with truth_lock:
                 truth[0] = encode(arm.ground_truth())
+            # The image is taken as part of the action (a real camera's capture is no decision
+            # time): result and image go out together, and the decision time starts then.
+            frame = encode(arm.frame(cmd.action_id))
             pubs[keys.result].put(encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)))
+            pubs[keys.camera].put(frame)
             last_result = time.monotonic()
-            pubs[keys.camera].put(encode(arm.frame(cmd.action_id)))
     finally:
         token.undeclare()
         stats_q.undeclare()

@@ -50,6 +50,16 @@ class MarkerPerception:
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(self.layout.dictionary), params)
 
+    def warm_up(self) -> None:
+        """Runs detection and pose estimation once on a made-up image with two markers (the
+        first call of each is several times slower than the next)."""
+        dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
+        img = np.full((480, 640), 255, dtype=np.uint8)
+        img[300:380, 100:180] = cv2.aruco.generateImageMarker(dictionary, SHELF_MARKER_ID, 80)
+        img[150:230, 300:380] = cv2.aruco.generateImageMarker(dictionary, 1, 80)
+        k = np.array([[620.0, 0.0, 319.5], [0.0, 620.0, 239.5], [0.0, 0.0, 1.0]])
+        self.detect(img, k)
+
     def _pose(self, corners: NDArray[np.float32], size: float, camera_matrix: NDArray[np.float64]
               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         ok, rvec, tvec = cv2.solvePnP(_square(size), corners.reshape(4, 2).astype(np.float64), camera_matrix, None,

@@ -28,6 +28,7 @@ def run(session: zenoh.Session, keys: Keys, object_type: ObjectType, stop: threa
     sub = session.declare_subscriber(keys.camera, lambda s: inbox.put(s.payload.to_bytes()))
     pub = session.declare_publisher(keys.observation)
     stats_q = stats.serve(session, keys)
+    perception.warm_up()  # before the first frame counts
     token = session.liveliness().declare_token(keys.alive("perception"))
     try:
         while not stop.is_set():

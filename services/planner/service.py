@@ -98,6 +98,9 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
     subs = [session.declare_subscriber(keys.reasoner_state, lambda s: states.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.result, lambda s: results.put(s.payload.to_bytes()))]
     pub = session.declare_publisher(keys.command)
+    # warm up on this shelf's size before the first decision counts
+    cap = config.shelf.row_capacity
+    solve(DOMAIN, problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
     token = session.liveliness().declare_token(keys.alive("planner"))
     watch = None
     try:

@@ -14,6 +14,7 @@ import logging
 import queue
 import threading
 from collections.abc import Callable
+from dataclasses import replace
 
 import zenoh
 
@@ -21,16 +22,27 @@ from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
 from shared.keys import Keys
-from shared.messages import ArmResult, Observation, ReasonerState, ShelfSpec
+from shared.messages import ArmResult, Observation, PushResult, ReasonerState, ShelfSpec
 from shared.ontology import grid_shelf
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.reasoner")
 
 
-def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float, stop: threading.Event) -> Stats:
-    """Serves until ``stop``; returns the counters."""
+def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float, stop: threading.Event,
+        vision_only: bool = False) -> Stats:
+    """Serves until ``stop``; returns the counters.
+
+    ``vision_only``: the baseline without haptic inference: every push is taken as
+    successful (the arm still stops at a block), so nothing is found non-manipulable
+    and no hidden object is inferred.
+    """
     stats = Stats("reasoner")
+    # warm up the rules on a throwaway model (the first analysis is several times slower),
+    # then start the real one afresh: janus holds one world model per process
+    warm = WorldModel(shelf, pose_margin)
+    warm.observe(Observation(0.0, ((shelf.row_centre(0), shelf.object_type.depth / 2),)))
+    warm.rows()
     model = WorldModel(shelf, pose_margin)
     inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
     def forward(key: str) -> Callable[[zenoh.Sample], None]:
@@ -54,7 +66,10 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
                 if key == keys.result:
                     r = decode(payload, ArmResult, key)
                     if r.result is not None:
-                        model.apply_action(r.result)
+                        result = r.result
+                        if vision_only and isinstance(result, PushResult):
+                            result = replace(result, success=True)
+                        model.apply_action(result)
                     applied = max(applied, r.action_id)
                 else:
                     o = decode(payload, Observation, key)
@@ -94,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
     ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
+    ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s reasoner %(levelname)s %(message)s")
     try:
@@ -105,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     stop_on_signals(stop)
     session = open_client(args.router)
     try:
-        run(session, keys, shelf, args.pose_margin, stop)
+        run(session, keys, shelf, args.pose_margin, stop, vision_only=args.vision_only)
     finally:
         session.close()
     return 0
