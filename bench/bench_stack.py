@@ -55,7 +55,8 @@ def _pct(xs: list[float], q: float) -> float:
 
 def run(rows: int, depth: int, seed: int, vision_only: bool, logs: Path) -> dict[str, object]:
     cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth), "--random",
-           "--seed", str(seed), "--json", "--log-dir", str(logs), "--max-actions", str(8 * rows * depth + 10)]
+           "--seed", str(seed), "--json", "--log-dir", str(logs), "--max-actions", str(8 * rows * depth + 10),
+           "--no-record"]
     if vision_only:
         cmd.append("--vision-only")
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)

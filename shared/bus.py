@@ -177,3 +177,9 @@ def alive_main(argv: list[str] | None = None) -> int:
     finally:
         session.close()
     return 0
+
+
+def publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
+    """A publisher that blocks rather than drops when the link is congested: every message of
+    this stack matters (Zenoh's default drops, which lost 300 kB camera frames at start-up)."""
+    return session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)

@@ -13,19 +13,24 @@ import socket
 import subprocess
 import sys
 import time
+import uuid
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
+RECORDED = ("haptics", "perception", "reasoner", "planner")
+
+
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
-             listen: str | None = None, vision_only: bool = False) -> dict[str, list[str]]:
-    """The command line of every process of the stack, by name."""
+             listen: str | None = None, vision_only: bool = False,
+             recording: tuple[str, Path] | None = None) -> dict[str, list[str]]:
+    """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts)."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
     typed = [*common, "--rows", str(rows), "--depth", str(depth)]
     arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
-    return {
+    cmds = {
         "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
         "haptics": ["syrepoe-haptics", *common],
         "perception": ["syrepoe-perception", *typed],
@@ -33,6 +38,10 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
         "arm": ["syrepoe-arm", *arm],
         "planner": ["syrepoe-planner", *typed],
     }
+    if recording is not None:
+        for name in RECORDED:
+            cmds[name] += ["--recording-id", recording[0], "--record-dir", str(recording[1])]
+    return cmds
 
 
 def _free_port() -> int:
@@ -63,8 +72,12 @@ def run_episode(args: argparse.Namespace) -> int:
     router = f"tcp/127.0.0.1:{args.port or _free_port()}"
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
+    record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
+    parts = log_dir / "rrd-parts"
+    recording_id = f"syrepoe-{uuid.uuid4()}"
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
-                    args.seed, vision_only=args.vision_only)
+                    args.seed, vision_only=args.vision_only,
+                    recording=None if record is None else (recording_id, parts))
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
@@ -93,7 +106,14 @@ def run_episode(args: argparse.Namespace) -> int:
     except (json.JSONDecodeError, IndexError):
         print(f"error: the planner gave no report (exit {planner.returncode}); logs in {log_dir}", file=sys.stderr)
         return 1
-    report["recording"] = None  # Rerun recordings come with the stack issue's Rerun part
+    report["recording"] = None
+    if record is not None:
+        from shared.recording import merge
+
+        try:
+            report["recording"] = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record))
+        except (OSError, subprocess.SubprocessError) as e:
+            report["error"] = (report.get("error") or "") + f" (the recording could not be merged: {e})"
     report["seconds"] = round(time.monotonic() - start, 3)
     if dead:
         report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
@@ -105,6 +125,8 @@ def run_episode(args: argparse.Namespace) -> int:
               f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
               f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
               + (f"; error: {report['error']}" if report["error"] else ""))
+        if report["recording"]:
+            print(f"recording: {report['recording']}  (open it with: .venv/bin/rerun {report['recording']})")
     return 0 if report["success"] else 1
 
 
@@ -198,6 +220,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--timeout", type=float, default=300.0, help="seconds for the whole episode")
     p.add_argument("--log-dir", default="out/episode", help="where the services' logs go")
     p.add_argument("--max-actions", type=int, default=200, help="the episode fails after this many (default 200)")
+    p.add_argument("--record", help="the merged Rerun recording (default <log-dir>/episode.rrd)")
+    p.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmark uses it)")
     p.add_argument("--vision-only", action="store_true",
                    help="baseline: the reasoner ignores the haptic result of pushes (no inference of hidden objects)")
     p.set_defaults(func=run_episode)

@@ -22,7 +22,7 @@ import zenoh
 
 from services.arm.camera import CameraRenderer, PinholeCamera
 from services.arm.kinematic import KinematicWorld, from_spec, generate
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
+from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
 from shared.keys import Keys
 from shared.messages import (
     ActionResult,
@@ -98,7 +98,7 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
     truth_lock = threading.Lock()
     truth = [encode(arm.ground_truth())]
     gt = session.declare_queryable(keys.ground_truth, lambda q: q.reply(keys.ground_truth, truth[0]))
-    pubs = {k: session.declare_publisher(k) for k in (keys.efforts, keys.result, keys.camera)}
+    pubs = {k: publisher(session, k) for k in (keys.efforts, keys.result, keys.camera)}
     stats_q = stats.serve(session, keys)
     token = session.liveliness().declare_token(keys.alive("arm"))
     last_result: float | None = None

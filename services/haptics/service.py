@@ -13,29 +13,33 @@ import logging
 import queue
 import threading
 
+import rerun as rr
 import zenoh
 
 from services.haptics.detector import BlockDetector, DetectorConfig
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
+from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
 from shared.keys import Keys
 from shared.messages import BlockedEvent, HapticVerdict, JointEfforts
+from shared.recording import add_args, open_recording
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.haptics")
 
 
-def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: threading.Event) -> Stats:
-    """Serves until ``stop`` is set; returns the counters."""
+def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: threading.Event,
+        rec: rr.RecordingStream | None = None) -> Stats:
+    """Serves until ``stop`` is set; returns the counters. ``rec``: where to plot the signal."""
     stats = Stats("haptics")
     inbox: queue.Queue[bytes] = queue.Queue()
     sub = session.declare_subscriber(keys.efforts, lambda s: inbox.put(s.payload.to_bytes()))
-    pub = session.declare_publisher(keys.blocked)
-    verdicts = session.declare_publisher(keys.verdict)
+    pub = publisher(session, keys.blocked)
+    verdicts = publisher(session, keys.verdict)
     stats_q = stats.serve(session, keys)
     token = session.liveliness().declare_token(keys.alive("haptics"))  # last: alive means ready
     detector = BlockDetector(config)
     action: int | None = None
     reported = False
+    samples = 0
     try:
         while not stop.is_set():
             try:
@@ -52,6 +56,14 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
                 stats.reject(keys.efforts, str(e))
                 continue
             stats.accept(keys.efforts)
+            if rec is not None:
+                samples += 1
+                rec.set_time("sample", sequence=samples)
+                rec.set_time("action", sequence=sample.action_id)
+                rec.log("haptics/effort", rr.Scalars(out.effort))
+                rec.log("haptics/filtered", rr.Scalars(out.filtered))
+                if out.threshold is not None:
+                    rec.log("haptics/threshold", rr.Scalars(out.threshold))
             verdicts.put(encode(HapticVerdict(sample.action_id, sample.seq, out.effort, out.filtered, out.threshold,
                                               out.blocked)))
             if out.blocked and not reported:
@@ -77,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cutoff-hz", type=float, default=4.0)
     ap.add_argument("--threshold", type=float, default=2.0, help="Nm above the window mean (default 2.0)")
     ap.add_argument("--window", type=int, default=10, help="samples (default 10)")
+    add_args(ap)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s haptics %(levelname)s %(message)s")
     try:
@@ -87,10 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     session = open_client(args.router)
+    rec = open_recording("haptics", args)
     try:
-        run(session, keys, config, stop)
+        run(session, keys, config, stop, rec)
     finally:
         session.close()
+        if rec is not None:
+            rec.flush()
     return 0
 
 

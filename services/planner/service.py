@@ -18,11 +18,12 @@ import sys
 import threading
 from dataclasses import asdict, dataclass, field
 
+import rerun as rr
 import zenoh
 
 from services.planner.planner import solve
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from shared.bus import DEFAULT_ROUTER, open_client, query_stats, stop_on_signals, wait_alive
+from shared.bus import DEFAULT_ROUTER, open_client, publisher, query_stats, stop_on_signals, wait_alive
 from shared.keys import Keys
 from shared.messages import (
     ArmAction,
@@ -35,6 +36,7 @@ from shared.messages import (
     WorldModelState,
 )
 from shared.ontology import grid_shelf
+from shared.recording import add_args, open_recording
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
@@ -68,8 +70,10 @@ class EpisodeReport:
     error: str = ""
 
 
-def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int) -> ArmCommand | None:
-    """The next action: a suggested sideways push, else the first step of an optimal plan; None if none."""
+def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
+                 plan_out: list[str] | None = None) -> ArmCommand | None:
+    """The next action: a suggested sideways push, else the first step of an optimal plan; None if none.
+    ``plan_out`` receives the whole plan."""
     if state.suggestions:
         s = state.suggestions[0]
         return ArmCommand(action_id, "push_sideways", x=s.x, y=s.y, dx=s.dx)
@@ -77,6 +81,8 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int) -> Ar
     result = solve(DOMAIN, problem(rows))
     if not result.plan:
         return None
+    if plan_out is not None:
+        plan_out.extend(result.plan)
     words = result.plan[0].strip("()").split()
     action: ArmAction = "place" if words[0] == "place" else "push"
     row = int(words[1].removeprefix("row"))
@@ -89,7 +95,7 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int) -> Ar
 
 
 def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
-        alive_timeout: float = 30.0) -> EpisodeReport:
+        alive_timeout: float = 30.0, rec: rr.RecordingStream | None = None) -> EpisodeReport:
     """Runs one episode; the report says how it went (``error`` when it failed)."""
     report = EpisodeReport()
     states: queue.Queue[bytes] = queue.Queue()
@@ -97,7 +103,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
     lost: queue.Queue[str] = queue.Queue()
     subs = [session.declare_subscriber(keys.reasoner_state, lambda s: states.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.result, lambda s: results.put(s.payload.to_bytes()))]
-    pub = session.declare_publisher(keys.command)
+    pub = publisher(session, keys.command)
     # warm up on this shelf's size before the first decision counts
     cap = config.shelf.row_capacity
     solve(DOMAIN, problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
@@ -120,21 +126,35 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
                 raise EpisodeFailed("stopped")
             if action_id >= config.max_actions:
                 raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
-            cmd = next_command(state.state, config.shelf, action_id + 1)
+            plan: list[str] = []
+            cmd = next_command(state.state, config.shelf, action_id + 1, plan)
             if cmd is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
             action_id = cmd.action_id
             log.info("action %d: %s row %d", action_id, cmd.action, cmd.row)
             pub.put(encode(cmd))
+            if rec is not None:
+                rec.set_time("action", sequence=action_id)
+                rec.log("log", rr.TextLog(f"action {action_id}: {cmd.action} row {cmd.row}; plan ({len(plan)}): "
+                                          + " ".join(plan[:12]) + (" ..." if len(plan) > 12 else "")))
             state = _await_state(states, lost, action_id, config.step_timeout, keys)
         report.done_reported = True
+        if rec is not None:
+            rec.set_time("action", sequence=action_id)
+            rec.log("log", rr.TextLog("the reasoner reports the shelf done"))
         report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
         report.objects_known = len(state.state.objects)
     except (EpisodeFailed, TimeoutError) as e:
         report.error = str(e) + _where_it_stopped(session, keys)
         log.error("episode failed: %s", report.error)
+        if rec is not None:
+            rec.log("log", rr.TextLog(f"episode failed: {report.error}", level="ERROR"))
     finally:
         _collect_results(results, report, keys)
+        if rec is not None:
+            for i, a in enumerate(report.actions, start=1):
+                rec.set_time("action", sequence=i)
+                rec.log("log", rr.TextLog(f"result of action {i}: {a['action']} row {a['row']} -> {a['result']}"))
         truth = _ground_truth(session, keys)
         if truth is not None:
             report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
@@ -223,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step-timeout", type=float, default=30.0)
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
+    add_args(ap)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s planner %(levelname)s %(message)s")
@@ -234,8 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     session = open_client(args.router)
+    rec = open_recording("planner", args)
     try:
-        report = run(session, keys, config, stop)
+        report = run(session, keys, config, stop, rec=rec)
         print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
         if args.stay:
             token = session.liveliness().declare_token(keys.alive("planner"))
@@ -243,6 +265,8 @@ def main(argv: list[str] | None = None) -> int:
             token.undeclare()
     finally:
         session.close()
+        if rec is not None:
+            rec.flush()
     return 0 if report.success else 1
 
 

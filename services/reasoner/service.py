@@ -16,21 +16,23 @@ import threading
 from collections.abc import Callable
 from dataclasses import replace
 
+import rerun as rr
 import zenoh
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, stop_on_signals
+from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
 from shared.keys import Keys
-from shared.messages import ArmResult, Observation, PushResult, ReasonerState, ShelfSpec
+from shared.messages import ArmResult, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
 from shared.ontology import grid_shelf
+from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL, add_args, open_recording
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.reasoner")
 
 
 def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float, stop: threading.Event,
-        vision_only: bool = False) -> Stats:
+        vision_only: bool = False, rec: rr.RecordingStream | None = None) -> Stats:
     """Serves until ``stop``; returns the counters.
 
     ``vision_only``: the baseline without haptic inference: every push is taken as
@@ -49,7 +51,7 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
         return lambda s: inbox.put((key, s.payload.to_bytes()))
 
     subs = [session.declare_subscriber(k, forward(k)) for k in (keys.result, keys.observation)]
-    pub = session.declare_publisher(keys.reasoner_state)
+    pub = publisher(session, keys.reasoner_state)
     applied, observed, errors = -1, -1, 0
     current = [encode(ReasonerState(applied, observed, model.state()))]
     queryable = session.declare_queryable(keys.reasoner_state, lambda q: q.reply(keys.reasoner_state, current[0]))
@@ -88,8 +90,11 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
                 continue
             stats.accept(key)
             log.info("applied action %d, observation after %d", applied, observed)
-            current[0] = encode(ReasonerState(applied, observed, model.state(), errors))
+            state = model.state()
+            current[0] = encode(ReasonerState(applied, observed, state, errors))
             pub.put(current[0])
+            if rec is not None:
+                show_world_model(rec, shelf, state, max(applied, observed))
     finally:
         token.undeclare()
         stats_q.undeclare()
@@ -98,6 +103,24 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
             s.undeclare()
         pub.undeclare()
     return stats
+
+
+def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldModelState, action_id: int) -> None:
+    """The world model seen from above, front at the bottom, in the thesis' colours."""
+    rec.set_time("action", sequence=action_id)
+    rec.log("world_model/shelf", rr.Boxes2D(mins=[[0.0, 0.0]], sizes=[[shelf.width, shelf.depth]],
+                                            colors=[(150, 150, 150)], radii=0.001))
+    w, d = shelf.object_type.width, shelf.object_type.depth
+    centres = [[o.x, shelf.depth - o.y] for o in state.objects]
+    # Boxes2D has no fill: a box at half size with a stroke of a quarter size covers the whole
+    rec.log("world_model/objects/fill", rr.Boxes2D(centers=centres, half_sizes=[[w / 4, d / 4]] * len(centres),
+                                                   radii=min(w, d) / 4,
+                                                   colors=[FILL[o.detection] for o in state.objects]))
+    rec.log("world_model/objects/border", rr.Boxes2D(
+        centers=centres, half_sizes=[[w / 2, d / 2]] * len(centres), radii=0.0015,
+        colors=[BORDER_BLOCKED if o.manipulable is False else BORDER_FREE for o in state.objects],
+        labels=[o.id for o in state.objects]))
+    rec.log("world_model/done", rr.TextLog("done" if state.done else "not done"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
     ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
+    add_args(ap)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s reasoner %(levelname)s %(message)s")
     try:
@@ -120,10 +144,13 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     session = open_client(args.router)
+    rec = open_recording("reasoner", args)
     try:
-        run(session, keys, shelf, args.pose_margin, stop, vision_only=args.vision_only)
+        run(session, keys, shelf, args.pose_margin, stop, vision_only=args.vision_only, rec=rec)
     finally:
         session.close()
+        if rec is not None:
+            rec.flush()
     return 0
 
 
