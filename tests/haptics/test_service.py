@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import queue
+import time
 from collections.abc import Iterator
 
 import msgpack
@@ -39,13 +40,14 @@ def _stream(session: zenoh.Session, action_id: int, samples: list[list[float]]) 
         session.put(KEYS.efforts, encode(JointEfforts(action_id, seq, seq / 240.0, tuple(efforts))))
 
 
-def _processed(session: zenoh.Session, n: int) -> None:
+def _processed(session: zenoh.Session, n: int, timeout: float = 60.0) -> None:
     """Waits (on the service's own counters) until it has taken n samples."""
-    for _ in range(200):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
         s = query_stats(session, KEYS, "haptics")
         if s.accepted.get(KEYS.efforts, 0) + s.rejected.get(KEYS.efforts, 0) >= n:
             return
-    raise AssertionError(f"haptics did not process {n} messages: {s}")
+    raise AssertionError(f"haptics did not process {n} messages within {timeout:g} s: {s}")
 
 
 def test_blocked_push_gives_one_event_and_a_free_push_none(

@@ -7,6 +7,7 @@ import json
 import math
 import queue
 import signal
+import time
 from collections.abc import Iterator
 
 import msgpack
@@ -86,8 +87,9 @@ def test_malformed_messages_on_every_key(stack: Stack) -> None:
             for p in payloads:
                 session.put(key, p)
         # wait on the services' own counters until every message is accounted for
+        deadline = time.monotonic() + 60
         for key, payloads in per_key.items():
-            for _ in range(300):
+            while time.monotonic() < deadline:
                 s = query_stats(session, KEYS, listener[key])
                 if s.rejected.get(key, 0) >= len(payloads):
                     break
