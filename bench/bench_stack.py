@@ -8,7 +8,8 @@ bound is hit. The same seeds run twice: with haptic inference (SyRePOE) and with
 equals the ground truth), situational awareness (known / present objects), actions
 against an oracle's minimum (the row abstraction's optimum on the true rows), decision
 latency across the processes (p50, p99), and episodes per second including the
-processes' start-up.
+processes' start-up. "Mean actions / oracle's" is the mean number of actions of the
+successful episodes over the oracle's mean on the same episodes.
 
     .venv/bin/python -m bench.bench_stack [--episodes 30] [--sizes 2x3,2x5,5x10]
 """
@@ -19,7 +20,6 @@ import argparse
 import json
 import platform
 import random
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -75,7 +75,7 @@ def main() -> None:
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     print(f"# {args.episodes} episodes per shelf and mode, seeds {args.first_seed}.."
           f"{args.first_seed + args.episodes - 1}; {platform.machine()}, Python {platform.python_version()}")
-    print("| shelf | mode | episodes | success | exact world model | known / present | actions / oracle "
+    print("| shelf | mode | episodes | success | exact world model | known / present | mean actions / oracle's "
           "| decision p50 (ms) | decision p99 (ms) | episodes/s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
@@ -91,14 +91,16 @@ def main() -> None:
                 exact = [r for r in reports if r.get("world_model") and r["world_model"] == r.get("ground_truth")]
                 known = sum(int(r.get("objects_known", 0)) for r in reports)  # type: ignore[call-overload]
                 present = sum(int(r.get("objects_present", 0)) for r in reports)  # type: ignore[call-overload]
-                ratio = [len(r["actions"]) / oracle[s] for s, r in zip(oracle, reports, strict=True)  # type: ignore[arg-type]
-                         if r["success"] and oracle[s] > 0]
+                done = [(len(r["actions"]), oracle[s]) for s, r in zip(oracle, reports, strict=True)  # type: ignore[arg-type]
+                        if r["success"]]
+                # mean actions against the oracle's mean, over the successful episodes
+                ratio = sum(a for a, _ in done) / max(1, sum(o for _, o in done))
                 lat = [float(x) for r in reports for x in r["decision_ms"]]  # type: ignore[attr-defined]
                 n = len(reports)
                 print(f"| {rows}x{depth} | {'vision only' if vision_only else 'SyRePOE'} | {n} "
                       f"| {100 * len(ok) / n:.0f}% | {100 * len(exact) / n:.0f}% "
                       f"| {100 * known / max(1, present):.1f}% "
-                      f"| {statistics.mean(ratio) if ratio else float('nan'):.3f} "
+                      f"| {ratio:.3f} "
                       f"| {_pct(lat, 0.5):.1f} | {_pct(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
                 for s, r in zip(oracle, reports, strict=True):
                     if not r["success"]:
