@@ -22,7 +22,7 @@ import zenoh
 
 from services.arm.camera import CameraRenderer, PinholeCamera
 from services.arm.kinematic import KinematicWorld, from_spec, generate
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
+from shared.bus import Stats, publisher
 from shared.keys import Keys
 from shared.messages import (
     ActionResult,
@@ -37,7 +37,7 @@ from shared.messages import (
     ShelfSpec,
     SidewaysPushResult,
 )
-from shared.ontology import grid_shelf
+from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.arm")
@@ -211,31 +211,21 @@ def _await_verdict(verdicts: queue.Queue[bytes], action_id: int, seq: int, timeo
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-arm``: the arm with the kinematic world, as a process."""
-    ap = argparse.ArgumentParser(prog="syrepoe-arm", description=__doc__)
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
-    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+    ap = service_parser("arm", __doc__)
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
     ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s arm %(levelname)s %(message)s")
-    try:
-        config = ArmConfig(grid_shelf(args.rows, args.depth), args.initial, args.seed)
-        KinematicArm(config)  # checks the SPEC before connecting
-        keys = Keys(args.robot, args.shelf)
-    except ValueError as e:
-        ap.error(str(e))
-    stop = threading.Event()
-    stop_on_signals(stop)
-    session = open_client(args.router)
-    try:
-        run(session, keys, config, stop)
-    finally:
-        session.close()
-    return 0
 
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
+        assert shelf is not None  # the parser has the shelf options
+        config = ArmConfig(shelf, args.initial, args.seed)
+        KinematicArm(config)  # checks the SPEC before connecting
+        return config
+
+    def body(ctx: ServiceContext, config: ArmConfig) -> int:
+        run(ctx.session, ctx.keys, config, ctx.stop)
+        return 0
+
+    return serve("arm", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

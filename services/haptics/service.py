@@ -17,10 +17,10 @@ import rerun as rr
 import zenoh
 
 from services.haptics.detector import BlockDetector, DetectorConfig
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
+from shared.bus import Stats, publisher
 from shared.keys import Keys
-from shared.messages import BlockedEvent, HapticVerdict, JointEfforts
-from shared.recording import add_args, open_recording
+from shared.messages import BlockedEvent, HapticVerdict, JointEfforts, ShelfSpec
+from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.haptics")
@@ -81,34 +81,20 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-haptics``: the service as a process."""
-    ap = argparse.ArgumentParser(prog="syrepoe-haptics", description=__doc__)
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1")
+    ap = service_parser("haptics", __doc__, shelf=False)
     ap.add_argument("--sample-rate", type=float, default=240.0, help="effort samples per second (default 240)")
     ap.add_argument("--cutoff-hz", type=float, default=4.0)
     ap.add_argument("--threshold", type=float, default=2.0, help="Nm above the window mean (default 2.0)")
     ap.add_argument("--window", type=int, default=10, help="samples (default 10)")
-    add_args(ap)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s haptics %(levelname)s %(message)s")
-    try:
-        config = DetectorConfig(args.sample_rate, args.cutoff_hz, args.threshold, args.window)
-        keys = Keys(args.robot, args.shelf)
-    except ValueError as e:
-        ap.error(str(e))
-    stop = threading.Event()
-    stop_on_signals(stop)
-    session = open_client(args.router)
-    rec = open_recording("haptics", args)
-    try:
-        run(session, keys, config, stop, rec)
-    finally:
-        session.close()
-        if rec is not None:
-            rec.flush()
-    return 0
 
+    def configure(args: argparse.Namespace, _: ShelfSpec | None) -> DetectorConfig:
+        return DetectorConfig(args.sample_rate, args.cutoff_hz, args.threshold, args.window)
+
+    def body(ctx: ServiceContext, config: DetectorConfig) -> int:
+        run(ctx.session, ctx.keys, config, ctx.stop, ctx.rec)
+        return 0
+
+    return serve("haptics", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

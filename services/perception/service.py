@@ -12,11 +12,10 @@ import rerun as rr
 import zenoh
 
 from services.perception.aruco import MarkerPerception, NoShelfMarker
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
+from shared.bus import Stats, publisher
 from shared.keys import Keys
-from shared.messages import CameraFrame, ObjectType, Observation
-from shared.ontology import grid_shelf
-from shared.recording import add_args, open_recording
+from shared.messages import CameraFrame, ObjectType, Observation, ShelfSpec
+from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.perception")
@@ -66,32 +65,17 @@ def run(session: zenoh.Session, keys: Keys, object_type: ObjectType, stop: threa
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-perception``: the service as a process."""
-    ap = argparse.ArgumentParser(prog="syrepoe-perception", description=__doc__)
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
-    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
-    add_args(ap)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s perception %(levelname)s %(message)s")
-    try:
-        object_type = grid_shelf(args.rows, args.depth).object_type
-        keys = Keys(args.robot, args.shelf)
-    except ValueError as e:
-        ap.error(str(e))
-    stop = threading.Event()
-    stop_on_signals(stop)
-    session = open_client(args.router)
-    rec = open_recording("perception", args)
-    try:
-        run(session, keys, object_type, stop, rec)
-    finally:
-        session.close()
-        if rec is not None:
-            rec.flush()
-    return 0
+    ap = service_parser("perception", __doc__)
 
+    def configure(_: argparse.Namespace, shelf: ShelfSpec | None) -> ObjectType:
+        assert shelf is not None  # the parser has the shelf options
+        return shelf.object_type
+
+    def body(ctx: ServiceContext, object_type: ObjectType) -> int:
+        run(ctx.session, ctx.keys, object_type, ctx.stop, ctx.rec)
+        return 0
+
+    return serve("perception", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

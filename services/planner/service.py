@@ -23,7 +23,7 @@ import zenoh
 
 from services.planner.planner import solve
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from shared.bus import DEFAULT_ROUTER, open_client, publisher, query_stats, stop_on_signals, wait_alive
+from shared.bus import publisher, query_stats, wait_alive
 from shared.keys import Keys
 from shared.messages import (
     ArmAction,
@@ -35,8 +35,7 @@ from shared.messages import (
     ShelfSpec,
     WorldModelState,
 )
-from shared.ontology import grid_shelf
-from shared.recording import add_args, open_recording
+from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
@@ -233,42 +232,27 @@ def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-planner``: runs one episode and prints its report as JSON; exit 1 if it failed."""
-    ap = argparse.ArgumentParser(prog="syrepoe-planner", description=__doc__)
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
-    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+    ap = service_parser("planner", __doc__)
     ap.add_argument("--max-actions", type=int, default=200)
     ap.add_argument("--step-timeout", type=float, default=30.0)
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
-    add_args(ap)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(asctime)s planner %(levelname)s %(message)s")
-    try:
-        config = PlannerConfig(grid_shelf(args.rows, args.depth), args.max_actions, args.step_timeout)
-        keys = Keys(args.robot, args.shelf)
-    except ValueError as e:
-        ap.error(str(e))
-    stop = threading.Event()
-    stop_on_signals(stop)
-    session = open_client(args.router)
-    rec = open_recording("planner", args)
-    try:
-        report = run(session, keys, config, stop, rec=rec)
-        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
-        if args.stay:
-            token = session.liveliness().declare_token(keys.alive("planner"))
-            stop.wait()
-            token.undeclare()
-    finally:
-        session.close()
-        if rec is not None:
-            rec.flush()
-    return 0 if report.success else 1
 
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[PlannerConfig, bool]:
+        assert shelf is not None  # the parser has the shelf options
+        return PlannerConfig(shelf, args.max_actions, args.step_timeout), args.stay
+
+    def body(ctx: ServiceContext, config: tuple[PlannerConfig, bool]) -> int:
+        planner_config, stay = config
+        report = run(ctx.session, ctx.keys, planner_config, ctx.stop, rec=ctx.rec)
+        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+        if stay:
+            token = ctx.session.liveliness().declare_token(ctx.keys.alive("planner"))
+            ctx.stop.wait()
+            token.undeclare()
+        return 0 if report.success else 1
+
+    return serve("planner", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

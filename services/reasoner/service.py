@@ -21,11 +21,11 @@ import zenoh
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.bus import DEFAULT_ROUTER, Stats, open_client, publisher, stop_on_signals
+from shared.bus import Stats, publisher
 from shared.keys import Keys
 from shared.messages import ArmResult, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
-from shared.ontology import grid_shelf
-from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL, add_args, open_recording
+from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL
+from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.reasoner")
@@ -125,34 +125,20 @@ def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldMode
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-reasoner``: the service as a process."""
-    ap = argparse.ArgumentParser(prog="syrepoe-reasoner", description=__doc__)
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
-    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+    ap = service_parser("reasoner", __doc__)
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
     ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
-    add_args(ap)
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s reasoner %(levelname)s %(message)s")
-    try:
-        shelf = grid_shelf(args.rows, args.depth)
-        keys = Keys(args.robot, args.shelf)
-    except ValueError as e:
-        ap.error(str(e))
-    stop = threading.Event()
-    stop_on_signals(stop)
-    session = open_client(args.router)
-    rec = open_recording("reasoner", args)
-    try:
-        run(session, keys, shelf, args.pose_margin, stop, vision_only=args.vision_only, rec=rec)
-    finally:
-        session.close()
-        if rec is not None:
-            rec.flush()
-    return 0
 
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[ShelfSpec, float, bool]:
+        assert shelf is not None  # the parser has the shelf options
+        return shelf, args.pose_margin, args.vision_only
+
+    def body(ctx: ServiceContext, config: tuple[ShelfSpec, float, bool]) -> int:
+        shelf, margin, vision_only = config
+        run(ctx.session, ctx.keys, shelf, margin, ctx.stop, vision_only=vision_only, rec=ctx.rec)
+        return 0
+
+    return serve("reasoner", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -1,0 +1,73 @@
+"""What every service's ``main()`` does: common options, logging, the Zenoh session, the stop
+signal and the Rerun recording, around the service's own ``run``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TypeVar
+
+import rerun as rr
+import zenoh
+
+from shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
+from shared.keys import Keys
+from shared.messages import ShelfSpec
+from shared.ontology import KnowledgeBaseError, grid_shelf
+from shared.recording import add_args, open_recording
+
+C = TypeVar("C")
+
+
+@dataclass(frozen=True)
+class ServiceContext:
+    """A running service's dependencies."""
+
+    session: zenoh.Session
+    keys: Keys
+    stop: threading.Event
+    rec: rr.RecordingStream | None
+    shelf: ShelfSpec | None
+
+
+def service_parser(service: str, description: str | None, shelf: bool = True) -> argparse.ArgumentParser:
+    """The options every service takes (router, robot and shelf names, shelf size, recording)."""
+    ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=description,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--router", default=DEFAULT_ROUTER, help=f"the Zenoh router (default {DEFAULT_ROUTER})")
+    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
+    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    if shelf:
+        ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+        ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+    add_args(ap)
+    return ap
+
+
+def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
+          configure: Callable[[argparse.Namespace, ShelfSpec | None], C],
+          body: Callable[[ServiceContext, C], int]) -> int:
+    """Parses ``argv``, checks the configuration before connecting (a bad one is a usage
+    error), then runs ``body`` with a session, the stop event and the recording; closes both."""
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if getattr(args, "verbose", False) else logging.INFO,
+                        format=f"%(asctime)s {service} %(levelname)s %(message)s")
+    try:
+        keys = Keys(args.robot, args.shelf)
+        shelf = grid_shelf(args.rows, args.depth) if hasattr(args, "rows") else None
+        config = configure(args, shelf)
+    except (ValueError, KnowledgeBaseError) as e:
+        ap.error(str(e))
+    stop = threading.Event()
+    stop_on_signals(stop)
+    session = open_client(args.router)
+    rec = open_recording(service, args)
+    try:
+        return body(ServiceContext(session, keys, stop, rec, shelf), config)
+    finally:
+        session.close()
+        if rec is not None:
+            rec.flush()
