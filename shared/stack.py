@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Iterable
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
@@ -44,7 +45,22 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
     return cmds
 
 
-def _free_port() -> int:
+def stop_processes(procs: Iterable[subprocess.Popen[str]], grace: float = 10.0) -> None:
+    """Asks every process that still runs to stop (SIGTERM), then kills those that outlast ``grace``."""
+    procs = list(procs)
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -69,7 +85,7 @@ def run_episode(args: argparse.Namespace) -> int:
     except (KnowledgeBaseError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    router = f"tcp/127.0.0.1:{args.port or _free_port()}"
+    router = f"tcp/127.0.0.1:{args.port or free_port()}"
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
     record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
@@ -93,14 +109,7 @@ def run_episode(args: argparse.Namespace) -> int:
             return 1
         dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.terminate()
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs.values())
     try:
         report = json.loads(out.strip().splitlines()[-1])
     except (json.JSONDecodeError, IndexError):
@@ -176,15 +185,8 @@ def run_up(args: argparse.Namespace) -> int:
         print(f"error: the stack did not come up: {e} (logs in {log_dir})", file=sys.stderr)
         ended.setdefault("start", 1)
     finally:
-        died = {n: c for n, c in ended.items()}
-        for p in procs.values():
-            if p.poll() is None:
-                p.terminate()
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        died = dict(ended)  # before stopping the rest: those exits are ours, not failures
+        stop_processes(procs.values())
     if died:
         print(f"error: {', '.join(f'{n} exited with {c}' for n, c in died.items())}; the stack was stopped "
               f"(logs in {log_dir})", file=sys.stderr)

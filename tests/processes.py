@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -11,13 +10,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from shared.stack import BIN, free_port, stop_processes
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+__all__ = ["ROOT", "Stack", "free_port", "router"]
 
 
 @dataclass
@@ -26,8 +22,15 @@ class Stack:
     processes: dict[str, subprocess.Popen[str]] = field(default_factory=dict)
 
     def start(self, name: str, module: str, *args: str) -> subprocess.Popen[str]:
-        p = subprocess.Popen([sys.executable, "-m", module, *args], cwd=ROOT, text=True,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        """Runs ``python -m module args`` with this interpreter."""
+        return self._popen(name, [sys.executable, "-m", module, *args])
+
+    def start_command(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
+        """Runs a command of shared.stack.commands (an installed console script)."""
+        return self._popen(name, [str(BIN / argv[0]), *argv[1:]])
+
+    def _popen(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
+        p = subprocess.Popen(argv, cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
         self.processes[name] = p
         return p
@@ -49,11 +52,4 @@ def router() -> Iterator[Stack]:
     try:
         yield stack
     finally:
-        for p in stack.processes.values():
-            if p.poll() is None:
-                p.terminate()
-        for p in stack.processes.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(stack.processes.values())

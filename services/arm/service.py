@@ -108,11 +108,7 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             try:
                 payload, arrived = commands.get(timeout=0.1)
             except queue.Empty:
-                while not verdicts.empty():  # verdicts while no push runs: count the malformed ones
-                    try:
-                        decode(verdicts.get_nowait(), HapticVerdict, keys.verdict)
-                    except WireError as e:
-                        stats.reject(keys.verdict, str(e))
+                _drain(verdicts, stats, keys)  # verdicts while no push runs: count the malformed ones
                 continue
             try:
                 cmd = decode(payload, ArmCommand, keys.command)
@@ -168,11 +164,7 @@ def _push(arm: KinematicArm, cmd: ArmCommand, efforts: zenoh.Publisher, verdicts
     step = c.push_speed / c.sample_rate_hz
     n = max(1, math.ceil(cmd.distance / step))
     travel, blocked = 0.0, False
-    while not verdicts.empty():  # left over from an earlier action (or malformed): not for this push
-        try:
-            decode(verdicts.get_nowait(), HapticVerdict, keys.verdict)
-        except WireError as e:
-            stats.reject(keys.verdict, str(e))
+    _drain(verdicts, stats, keys)  # left over from an earlier action (or malformed): not for this push
     for k in range(n):
         travel = min((k + 1) * step, cmd.distance)
         pressing = (travel - limit) / c.push_speed if travel > limit else -1.0
@@ -186,6 +178,15 @@ def _push(arm: KinematicArm, cmd: ArmCommand, efforts: zenoh.Publisher, verdicts
     if first is not None:
         arm.world.push(cmd.row, travel)  # the chain moves as far as it can, at most this far
     return PushResult(arm.clock, cmd.x, cmd.y, cmd.distance, success=not blocked)
+
+
+def _drain(verdicts: queue.Queue[bytes], stats: Stats, keys: Keys) -> None:
+    """Empties the verdict queue; the malformed ones are counted as rejected."""
+    while not verdicts.empty():
+        try:
+            decode(verdicts.get_nowait(), HapticVerdict, keys.verdict)
+        except WireError as e:
+            stats.reject(keys.verdict, str(e))
 
 
 def _await_verdict(verdicts: queue.Queue[bytes], action_id: int, seq: int, timeout: float, stats: Stats,

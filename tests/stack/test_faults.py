@@ -16,7 +16,7 @@ import pytest
 from shared.bus import open_client, query_stats, wait_alive
 from shared.keys import Keys
 from shared.messages import ArmCommand, ArmResult, Observation, PushResult, ReasonerState
-from shared.stack import commands
+from shared.stack import commands, stop_processes
 from shared.wire import decode, encode
 from tests.processes import Stack, free_port
 
@@ -27,15 +27,7 @@ SERVICES = ("haptics", "perception", "reasoner", "arm")
 def _start(stack: Stack, names: tuple[str, ...], spec: str, extra: dict[str, list[str]] | None = None) -> None:
     cmds = commands(stack.endpoint, KEYS.robot, KEYS.shelf, 2, 3, spec, seed=1)
     for name in names:
-        argv = cmds[name]
-        stack.start(name, *_module(argv[0]), *argv[1:], *(extra or {}).get(name, []))
-
-
-def _module(script: str) -> list[str]:
-    # the console script syrepoe-X runs the module below; tests run modules with this Python
-    return [{"syrepoe-router": "shared.bus_router", "syrepoe-haptics": "services.haptics.service",
-             "syrepoe-perception": "services.perception.service", "syrepoe-reasoner": "services.reasoner.service",
-             "syrepoe-arm": "services.arm.service", "syrepoe-planner": "services.planner.service"}[script]]
+        stack.start_command(name, [*cmds[name], *(extra or {}).get(name, [])])
 
 
 @pytest.fixture
@@ -45,14 +37,7 @@ def stack() -> Iterator[Stack]:
         _start(s, ("router",), ".xx,x..")
         yield s
     finally:
-        for p in s.processes.values():
-            if p.poll() is None:
-                p.terminate()
-        for p in s.processes.values():
-            try:
-                p.wait(timeout=10)
-            except Exception:
-                p.kill()
+        stop_processes(s.processes.values())
 
 
 def _bad_messages() -> list[bytes]:
