@@ -1,17 +1,18 @@
 """Benchmark: seeded episodes through the real processes, SyRePOE beside a vision-only baseline.
 
-Each episode starts the router and the five services (``syrepoe episode``), on a shelf
-from the thesis' generator (Sec. 4.3.3), and runs until the reasoner says done or a
-bound is hit. The same seeds run twice: with haptic inference (SyRePOE) and without
+One stack (the router and the five services, ``syrepoe episode --episodes N``) runs
+all the episodes of a shelf and mode, each on a shelf from the thesis' generator
+(Sec. 4.3.3), until the reasoner says done or a bound is hit; between episodes the arm
+builds the next world and the reasoner starts an empty world model. The same seeds run twice: with haptic inference (SyRePOE) and without
 (the reasoner takes every push as successful). Reported per shelf and mode: success
 (the shelf is full and the reasoner said done), exact world model (every row's count
 equals the ground truth), situational awareness (known / present objects), actions
-against an oracle's minimum (the row abstraction's optimum on the true rows), decision
+against an oracle's minimum (a search over places and pushes on the true world, which it sees whole), decision
 latency across the processes (p50, p99), and episodes per second including the
-processes' start-up. "Mean actions / oracle's" is the mean number of actions of the
+processes' start-up (once per shelf and mode). "Mean actions / oracle's" is the mean number of actions of the
 successful episodes over the oracle's mean on the same episodes.
 
-    .venv/bin/python -m bench.bench_stack [--episodes 30] [--sizes 2x3,2x5,5x10]
+    .venv/bin/python -m bench.bench_stack [--episodes 100] [--sizes 2x3,2x5,5x10]
 """
 
 from __future__ import annotations
@@ -27,25 +28,50 @@ import time
 from pathlib import Path
 
 from services.arm.kinematic import KinematicWorld, generate
-from services.planner.rows import Row
+from shared.messages import ShelfSpec
 from shared.ontology import grid_shelf
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def oracle_actions(world: KinematicWorld) -> int:
-    """The fewest actions that fill the shelf for someone who sees everything: the row
-    abstraction's optimum on the true rows (front occupied by the same rule as the
-    reasoner's, blocked when the front object cannot go back one object depth)."""
+    """The fewest actions that fill the shelf for someone who sees everything: per row
+    (rows do not interact), a breadth-first search over place and push-back-one-depth on
+    the true world's physics (a push moves the chain as far as it can, even when blocked)
+    until the row holds its capacity."""
     shelf = world.shelf
-    d, margin = shelf.object_type.depth, 0.2 * shelf.object_type.depth
     total = 0
-    for r, n in enumerate(world.row_counts()):
-        front = world.front_object(r)
-        occupied = front is not None and world.objects[front][1] - d / 2 < d - margin
-        blocked = occupied and front is not None and world.free_travel(front, {}) < d - 1e-9
-        total += Row(min(n, shelf.row_capacity), occupied, blocked, shelf.row_capacity).optimal_cost()
+    for r in range(shelf.rows):
+        centre = shelf.row_centre(r)
+        start = [o for o in world.objects if abs(o[0] - centre) < shelf.row_pitch / 2]
+        total += _row_oracle(shelf, start, r)
     return total
+
+
+def _row_oracle(shelf: ShelfSpec, objects: list[tuple[float, float]], row: int) -> int:
+    def key(objs: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+        return tuple(sorted((round(x, 6), round(y, 6)) for x, y in objs))
+
+    cap, d = shelf.row_capacity, shelf.object_type.depth
+    frontier, seen = [objects], {key(objects)}
+    for cost in range(4 * cap + 4):
+        nxt = []
+        for objs in frontier:
+            if len(objs) >= cap:
+                return cost
+            for action in ("place", "push"):
+                w = KinematicWorld(shelf)
+                w.objects = list(objs)
+                if action == "place":
+                    w.place(row)
+                else:
+                    w.push(row, d)
+                k = key(w.objects)
+                if k not in seen:
+                    seen.add(k)
+                    nxt.append(w.objects)
+        frontier = nxt
+    raise ValueError(f"row {row}: no sequence of places and pushes fills it ({objects})")
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -53,22 +79,23 @@ def _pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float("nan")
 
 
-def run(rows: int, depth: int, seed: int, vision_only: bool, logs: Path) -> dict[str, object]:
+def run(rows: int, depth: int, seeds: range, vision_only: bool, logs: Path) -> list[dict[str, object]]:
+    """The episodes of ``seeds`` on one stack (its processes start once; the arm and the
+    reasoner are reset between episodes); one report per seed, a failed one if it did not run."""
     cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth), "--random",
-           "--seed", str(seed), "--json", "--log-dir", str(logs), "--max-actions", str(8 * rows * depth + 10),
-           "--no-record"]
+           "--seed", str(seeds.start), "--episodes", str(len(seeds)), "--json", "--log-dir", str(logs),
+           "--max-actions", str(8 * rows * depth + 10), "--no-record"]
     if vision_only:
         cmd.append("--vision-only")
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
-    if not p.stdout.strip():
-        return {"success": False, "error": p.stderr.strip()[-300:], "actions": [], "decision_ms": []}
-    report: dict[str, object] = json.loads(p.stdout)
-    return report
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600 * len(seeds), check=False)
+    reports = {int(r["seed"]): r for r in (json.loads(line) for line in p.stdout.splitlines() if line.strip())}
+    missing = {"success": False, "error": p.stderr.strip()[-300:] or "did not run", "actions": [], "decision_ms": []}
+    return [reports.get(s, missing) for s in seeds]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--episodes", type=int, default=30, help="episodes per shelf and mode (default 30)")
+    ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf and mode (default 100)")
     ap.add_argument("--sizes", default="2x3,2x5,5x10")
     ap.add_argument("--first-seed", type=int, default=1)
     args = ap.parse_args()
@@ -85,7 +112,8 @@ def main() -> None:
                       for s in range(args.first_seed, args.first_seed + args.episodes)}
             for vision_only in (False, True):
                 t0 = time.monotonic()
-                reports = [run(rows, depth, s, vision_only, Path(tmp)) for s in oracle]
+                reports = run(rows, depth, range(args.first_seed, args.first_seed + args.episodes), vision_only,
+                              Path(tmp))
                 elapsed = time.monotonic() - t0
                 ok = [r for r in reports if r["success"]]
                 exact = [r for r in reports if r.get("world_model") and r["world_model"] == r.get("ground_truth")]

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import zenoh
 
 from shared.keys import Keys
-from shared.messages import ServiceStats
+from shared.messages import EpisodeReset, ServiceStats
 from shared.wire import decode, encode
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
@@ -41,20 +41,29 @@ def router_config(listen: str) -> zenoh.Config:
     return c
 
 
-def client_config(router: str) -> zenoh.Config:
-    """A client of the router at ``router``; it listens on nothing."""
-    c = _base_config("client")
-    c.insert_json5("listen/endpoints", "[]")
+def client_config(router: str, peer_listen: str | None = None) -> zenoh.Config:
+    """A session that connects to the router at ``router``.
+
+    Without ``peer_listen`` it is a client: it listens on nothing and every message goes
+    through the router. With it, it is a peer listening on ``peer_listen`` (say
+    ``tcp/127.0.0.1:0``): the router's gossip tells the peers of each other and they
+    connect directly, so a message takes one hop instead of two.
+    """
+    c = _base_config("client" if peer_listen is None else "peer")
+    c.insert_json5("listen/endpoints", "[]" if peer_listen is None else f'["{peer_listen}"]')
     c.insert_json5("connect/endpoints", f'["{router}"]')
+    if peer_listen is not None:
+        # fail at once while the router is not up, as a client does, and let open_client retry
+        c.insert_json5("connect/exit_on_failure", "true")
     return c
 
 
-def open_client(router: str, timeout: float = 10.0) -> zenoh.Session:
-    """Opens a client session, retrying while the router is not up yet (a client fails at once then)."""
+def open_client(router: str, timeout: float = 10.0, peer_listen: str | None = None) -> zenoh.Session:
+    """Opens a session to the router (see :func:`client_config`), retrying while the router is not up yet."""
     deadline = time.monotonic() + timeout
     while True:
         try:
-            return zenoh.open(client_config(router))
+            return zenoh.open(client_config(router, peer_listen))
         except zenoh.ZError as e:
             if time.monotonic() > deadline:
                 raise ConnectionError(f"cannot reach the Zenoh router at {router} within {timeout:g} s ({e})") from None
@@ -112,6 +121,33 @@ class Stats:
         """Declares the stats queryable (replies do not block: they only read the counters)."""
         key = keys.stats(self.service)
         return session.declare_queryable(key, lambda q: q.reply(key, encode(self.snapshot())))
+
+
+def answer(query: zenoh.Query, reply: bytes | str) -> None:
+    """Answers a query that a worker thread took from its queue: bytes are the reply, a str
+    is an error reply; then the query is finished (the asker's get ends)."""
+    try:
+        if isinstance(reply, str):
+            query.reply_err(reply.encode("utf-8"))
+        else:
+            query.reply(query.key_expr, reply)
+    finally:
+        query.drop()
+
+
+def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, services: Iterable[str],
+                   timeout: float = 10.0) -> None:
+    """Starts a new episode on the running ``services`` (each answers once it has reset);
+    raises RuntimeError with the service's own message if one refuses, TimeoutError if one is silent."""
+    payload = encode(reset)
+    for service in services:
+        for reply in session.get(keys.reset(service), payload=payload, timeout=timeout):
+            if reply.ok is None:
+                raise RuntimeError(f"{service} refused episode {reset.episode}: "
+                                   f"{reply.err.payload.to_bytes().decode('utf-8', 'replace')}")
+            break
+        else:
+            raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} within {timeout:g} s")
 
 
 def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float = 2.0) -> ServiceStats:

@@ -15,6 +15,7 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | perception/observation               | pub/sub   | Observation        | perception -> reasoner |
 | reasoner/state                       | queryable | ReasonerState      | reasoner -> planner    |
 | <service>/stats                      | queryable | ServiceStats       | any service -> anyone  |
+| arm/reset, reasoner/reset            | queryable | EpisodeReset (echoed back when done) | planner -> arm, reasoner |
 | alive/<service>                      | liveliness token   |           | each service           |
 """
 
@@ -79,6 +80,9 @@ class Keys:
     @property
     def reasoner_state(self) -> str:
         return f"{self.prefix}/reasoner/state"
+
+    def reset(self, service: str) -> str:
+        return f"{self.prefix}/{_service(service)}/reset"
 
     def stats(self, service: str) -> str:
         return f"{self.prefix}/{_service(service)}/stats"

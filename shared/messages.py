@@ -232,17 +232,26 @@ class Observation:
 
 @dataclass(frozen=True)
 class PushResult:
-    """A backward push (+y) of the object at (x, y) by ``distance``; ``success`` from haptics."""
+    """A backward push (+y) of the object at (x, y) by ``distance``; ``success`` from haptics.
+
+    ``travel``: for a blocked push, how far the pusher had moved when haptics stopped it
+    (the pushed chain went that far before it met the block). None: not measured, and
+    the pose stays, as in the paper's Eq. (2), which has the pusher start in contact.
+    """
 
     t: float
     x: float
     y: float
     distance: float
     success: bool
+    travel: float | None = None
 
     def to_dict(self) -> dict[str, object]:
-        return {"type": "action", "schema_version": SCHEMA_VERSION, "action": "push", "t": self.t,
-                "x": self.x, "y": self.y, "distance": self.distance, "success": self.success}
+        d: dict[str, object] = {"type": "action", "schema_version": SCHEMA_VERSION, "action": "push", "t": self.t,
+                                "x": self.x, "y": self.y, "distance": self.distance, "success": self.success}
+        if self.travel is not None:
+            d["travel"] = self.travel
+        return d
 
 
 @dataclass(frozen=True)
@@ -287,11 +296,14 @@ def action_from_dict(d: object, where: str = "action") -> ActionResult:
     y = _number(_field(m, "y", where), f"{where}.y")
     success = _boolean(m["success"], f"{where}.success") if "success" in m else True
     if kind == "push":
-        _check_keys(m, {"action", "t", "x", "y", "distance", "success"}, where)
+        _check_keys(m, {"action", "t", "x", "y", "distance", "success", "travel"}, where)
         if "success" not in m:
             raise MessageError(f"{where}: missing field 'success' (the haptic result of the push)")
         distance = _number(_field(m, "distance", where), f"{where}.distance", positive=True)
-        return PushResult(t=t, x=x, y=y, distance=distance, success=success)
+        travel = None if m.get("travel") is None else _number(m["travel"], f"{where}.travel", nonnegative=True)
+        if travel is not None and travel > distance:
+            raise MessageError(f"{where}.travel: {travel:g} is more than the push's distance {distance:g}")
+        return PushResult(t=t, x=x, y=y, distance=distance, success=success, travel=travel)
     if kind == "place":
         _check_keys(m, {"action", "t", "x", "y", "success"}, where)
         return PlaceResult(t=t, x=x, y=y, success=success)
@@ -722,3 +734,26 @@ class GroundTruth:
     def to_dict(self) -> dict[str, object]:
         return {"type": "ground_truth", "schema_version": SCHEMA_VERSION, "objects": [list(o) for o in self.objects],
                 "row_counts": list(self.row_counts), "full": self.full}
+
+
+@dataclass(frozen=True)
+class EpisodeReset:
+    """Starts a new episode on a running stack: the arm builds a new world (the thesis
+    generator with ``seed``, or the SPEC ``initial``), the reasoner an empty world model."""
+
+    episode: int
+    seed: int
+    initial: str | None = None
+
+    @staticmethod
+    def from_dict(d: object, where: str = "episode_reset") -> EpisodeReset:
+        m = _mapping(d, where)
+        _check_version(m, where)
+        _check_keys(m, {"episode", "seed", "initial"}, where)
+        initial = m.get("initial")
+        return EpisodeReset(episode=_integer(_field(m, "episode", where), f"{where}.episode"),
+                            seed=_integer(_field(m, "seed", where), f"{where}.seed"),
+                            initial=None if initial is None else _string(initial, f"{where}.initial"))
+
+    def to_dict(self) -> dict[str, object]:
+        return {"type": "episode_reset", "schema_version": SCHEMA_VERSION, **asdict(self)}

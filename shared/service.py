@@ -38,6 +38,9 @@ def service_parser(service: str, description: str | None, shelf: bool = True) ->
     ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=description,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--router", default=DEFAULT_ROUTER, help=f"the Zenoh router (default {DEFAULT_ROUTER})")
+    ap.add_argument("--peer-listen", metavar="ENDPOINT",
+                    help="run as a Zenoh peer listening here (e.g. tcp/127.0.0.1:0) and talk to the other "
+                         "services directly; default: a client, everything through the router")
     ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
     if shelf:
@@ -63,7 +66,7 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         ap.error(str(e))
     stop = threading.Event()
     stop_on_signals(stop)
-    session = open_client(args.router)
+    session = open_client(args.router, peer_listen=args.peer_listen)
     rec = open_recording(service, args)
     try:
         return body(ServiceContext(session, keys, stop, rec, shelf), config)

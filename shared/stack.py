@@ -26,9 +26,12 @@ RECORDED = ("haptics", "perception", "reasoner", "planner")
 
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
              listen: str | None = None, vision_only: bool = False,
-             recording: tuple[str, Path] | None = None) -> dict[str, list[str]]:
-    """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts)."""
+             recording: tuple[str, Path] | None = None, peer_listen: str | None = None) -> dict[str, list[str]]:
+    """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts);
+    ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``)."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
+    if peer_listen is not None:
+        common += ["--peer-listen", peer_listen]
     typed = [*common, "--rows", str(rows), "--depth", str(depth)]
     arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
     cmds = {
@@ -79,6 +82,8 @@ def run_episode(args: argparse.Namespace) -> int:
     from shared.ontology import KnowledgeBaseError, grid_shelf
 
     try:
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         shelf = grid_shelf(args.rows, args.depth)
         if not args.random:
             from_spec(shelf, args.initial)
@@ -93,8 +98,13 @@ def run_episode(args: argparse.Namespace) -> int:
     recording_id = f"syrepoe-{uuid.uuid4()}"
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, vision_only=args.vision_only,
-                    recording=None if record is None else (recording_id, parts))
+                    recording=None if record is None else (recording_id, parts),
+                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0")
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
+    if args.episodes != 1:
+        cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
+        if not args.random:
+            cmds["planner"] += ["--initial", args.initial]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     try:
@@ -102,41 +112,54 @@ def run_episode(args: argparse.Namespace) -> int:
             procs[name] = _spawn(cmds[name], log_dir, name)
         planner = procs["planner"]
         try:
-            out, _ = planner.communicate(timeout=args.timeout)
+            out, _ = planner.communicate(timeout=args.timeout * args.episodes)
         except subprocess.TimeoutExpired:
             planner.kill()
-            print(f"error: the episode did not end within {args.timeout:g} s (logs in {log_dir})", file=sys.stderr)
+            print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
+                  file=sys.stderr)
             return 1
         dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
     finally:
         stop_processes(procs.values())
-    try:
-        report = json.loads(out.strip().splitlines()[-1])
-    except (json.JSONDecodeError, IndexError):
+    reports = []
+    for line in out.strip().splitlines():
+        try:
+            reports.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    if not reports:
         print(f"error: the planner gave no report (exit {planner.returncode}); logs in {log_dir}", file=sys.stderr)
         return 1
-    report["recording"] = None
+    recording = None
     if record is not None:
         from shared.recording import merge
 
         try:
-            report["recording"] = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record))
+            recording = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record))
         except (OSError, subprocess.SubprocessError) as e:
-            report["error"] = (report.get("error") or "") + f" (the recording could not be merged: {e})"
-    report["seconds"] = round(time.monotonic() - start, 3)
-    if dead:
-        report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
-    if args.json:
-        print(json.dumps(report))
-    else:
-        print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
-              f"{report['objects_known']}/{report['objects_present']} objects known, rows "
-              f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
-              f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
-              + (f"; error: {report['error']}" if report["error"] else ""))
-        if report["recording"]:
-            print(f"recording: {report['recording']}  (open it with: .venv/bin/rerun {report['recording']})")
-    return 0 if report["success"] else 1
+            reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {e})"
+    seconds = round(time.monotonic() - start, 3)
+    if len(reports) < args.episodes:
+        reports[-1]["error"] = (reports[-1].get("error") or "") + (
+            f" (only {len(reports)} of {args.episodes} episodes ran)")
+        reports[-1]["success"] = False
+    for i, report in enumerate(reports):
+        report["recording"] = recording
+        report["seed"] = args.seed + i
+        report["seconds"] = seconds  # the whole run, processes' start-up included
+        if dead:
+            report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
+        if args.json:
+            print(json.dumps(report))
+        else:
+            print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
+                  f"{report['objects_known']}/{report['objects_present']} objects known, rows "
+                  f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
+                  f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
+                  + (f"; error: {report['error']}" if report["error"] else ""))
+    if recording and not args.json:
+        print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording})")
+    return 0 if all(r["success"] for r in reports) else 1
 
 
 def run_up(args: argparse.Namespace) -> int:
@@ -218,14 +241,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--episodes", type=int, default=1,
+                   help="run N episodes on one stack (seeds --seed, --seed + 1, ...; the arm and the reasoner "
+                        "are reset between them); prints one report (JSON line) per episode")
     p.add_argument("--port", type=int, help="router port (default: a free one)")
-    p.add_argument("--timeout", type=float, default=300.0, help="seconds for the whole episode")
+    p.add_argument("--timeout", type=float, default=300.0, help="seconds per episode (default 300)")
     p.add_argument("--log-dir", default="out/episode", help="where the services' logs go")
     p.add_argument("--max-actions", type=int, default=200, help="the episode fails after this many (default 200)")
     p.add_argument("--record", help="the merged Rerun recording (default <log-dir>/episode.rrd)")
     p.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmark uses it)")
     p.add_argument("--vision-only", action="store_true",
                    help="baseline: the reasoner ignores the haptic result of pushes (no inference of hidden objects)")
+    p.add_argument("--via-router", action="store_true",
+                   help="services as Zenoh clients, every message through the router (default: peers on "
+                        "127.0.0.1 that the router introduces to each other, one hop per message)")
     p.set_defaults(func=run_episode)
     c = sub.add_parser("compose", help="print compose.yaml (generated from the launcher's commands)")
     c.set_defaults(func=compose_main)

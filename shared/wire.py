@@ -19,6 +19,7 @@ from shared.messages import (
     ArmResult,
     BlockedEvent,
     CameraFrame,
+    EpisodeReset,
     GroundTruth,
     HapticVerdict,
     JointEfforts,
@@ -55,6 +56,7 @@ _PARSERS: dict[str, Callable[[object, str], Any]] = {
     "haptic_verdict": HapticVerdict.from_dict,
     "reasoner_state": ReasonerState.from_dict,
     "ground_truth": GroundTruth.from_dict,
+    "episode_reset": EpisodeReset.from_dict,
 }
 
 

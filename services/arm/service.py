@@ -16,19 +16,20 @@ import queue
 import random
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import zenoh
 
 from services.arm.camera import CameraRenderer, PinholeCamera
 from services.arm.kinematic import KinematicWorld, from_spec, generate
-from shared.bus import Stats, publisher
+from shared.bus import Stats, answer, publisher
 from shared.keys import Keys
 from shared.messages import (
     ActionResult,
     ArmCommand,
     ArmResult,
     CameraFrame,
+    EpisodeReset,
     GroundTruth,
     HapticVerdict,
     JointEfforts,
@@ -91,11 +92,14 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
     """Serves commands until ``stop``; returns the counters."""
     stats = Stats("arm")
     arm = KinematicArm(config)
-    commands: queue.Queue[tuple[bytes, float]] = queue.Queue()
+    # commands and resets, in the order they came: (payload, arrival time, the reset query or None)
+    commands: queue.Queue[tuple[bytes, float, zenoh.Query | None]] = queue.Queue()
     verdicts: queue.Queue[bytes] = queue.Queue()
-    subs = [session.declare_subscriber(keys.command, lambda s: commands.put((s.payload.to_bytes(), time.monotonic()))),
+    subs = [session.declare_subscriber(keys.command,
+                                       lambda s: commands.put((s.payload.to_bytes(), time.monotonic(), None))),
             session.declare_subscriber(keys.verdict, lambda s: verdicts.put(s.payload.to_bytes()))]
-    truth_lock = threading.Lock()
+    reset_q = session.declare_queryable(keys.reset("arm"), lambda q: commands.put(
+        (b"" if q.payload is None else q.payload.to_bytes(), time.monotonic(), q)))
     truth = [encode(arm.ground_truth())]
     gt = session.declare_queryable(keys.ground_truth, lambda q: q.reply(keys.ground_truth, truth[0]))
     pubs = {k: publisher(session, k) for k in (keys.efforts, keys.result, keys.camera)}
@@ -106,9 +110,24 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
     try:
         while not stop.is_set():
             try:
-                payload, arrived = commands.get(timeout=0.1)
+                payload, arrived, reset_query = commands.get(timeout=0.1)
             except queue.Empty:
                 _drain(verdicts, stats, keys)  # verdicts while no push runs: count the malformed ones
+                continue
+            if reset_query is not None:
+                try:
+                    reset = decode(payload, EpisodeReset, keys.reset("arm"))
+                    arm = KinematicArm(replace(config, seed=reset.seed, initial=reset.initial))
+                except (WireError, ValueError) as e:
+                    stats.reject(keys.reset("arm"), str(e))
+                    answer(reset_query, str(e))
+                    continue
+                stats.accept(keys.reset("arm"))
+                log.info("episode %d: a new world (seed %d%s)", reset.episode, reset.seed,
+                         "" if reset.initial is None else f", {reset.initial}")
+                truth[0] = encode(arm.ground_truth())
+                last_result = None  # no decision spans two episodes
+                answer(reset_query, payload)
                 continue
             try:
                 cmd = decode(payload, ArmCommand, keys.command)
@@ -136,17 +155,18 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             arm.clock += 0.5
             log.info("action %d: %s row %d -> %s", cmd.action_id, cmd.action, cmd.row,
                      "image only" if result is None else ("success" if result.success else "blocked/failed"))
-            with truth_lock:
-                truth[0] = encode(arm.ground_truth())
+            truth[0] = encode(arm.ground_truth())  # one reference swap: the queryable reads it unlocked
             # The image is taken as part of the action (a real camera's capture is no decision
             # time): result and image go out together, and the decision time starts then.
+            # The frame goes first: perception's detection is the longer branch of the decision path.
             frame = encode(arm.frame(cmd.action_id))
-            pubs[keys.result].put(encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)))
             pubs[keys.camera].put(frame)
+            pubs[keys.result].put(encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)))
             last_result = time.monotonic()
     finally:
         token.undeclare()
         stats_q.undeclare()
+        reset_q.undeclare()
         gt.undeclare()
         for s in subs:
             s.undeclare()
@@ -177,7 +197,8 @@ def _push(arm: KinematicArm, cmd: ArmCommand, efforts: zenoh.Publisher, verdicts
     arm.clock += (k + 1) / c.sample_rate_hz
     if first is not None:
         arm.world.push(cmd.row, travel)  # the chain moves as far as it can, at most this far
-    return PushResult(arm.clock, cmd.x, cmd.y, cmd.distance, success=not blocked)
+    # A blocked push reports how far the pusher got (its own odometry, the filter's lag included).
+    return PushResult(arm.clock, cmd.x, cmd.y, cmd.distance, success=not blocked, travel=travel if blocked else None)
 
 
 def _drain(verdicts: queue.Queue[bytes], stats: Stats, keys: Keys) -> None:

@@ -11,24 +11,29 @@ episode with an error, as does a bound on actions or on the time of a step.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
 import queue
 import sys
 import threading
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 
 import rerun as rr
 import zenoh
 
-from services.planner.planner import solve
+from services.planner.grounding import ground
+from services.planner.pddl import parse_domain, parse_problem
+from services.planner.planner import solve_task
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from shared.bus import publisher, query_stats, wait_alive
+from shared.bus import publisher, query_stats, reset_services, wait_alive
 from shared.keys import Keys
 from shared.messages import (
     ArmAction,
     ArmCommand,
     ArmResult,
+    EpisodeReset,
     GroundTruth,
     PlaceResult,
     ReasonerState,
@@ -40,7 +45,7 @@ from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
 REQUIRED = ("arm", "reasoner", "perception", "haptics")
-DOMAIN = DOMAIN_FILES["strips"].read_text(encoding="utf-8")
+DOMAIN = parse_domain(DOMAIN_FILES["strips"].read_text(encoding="utf-8"), str(DOMAIN_FILES["strips"]))
 
 
 class EpisodeFailed(RuntimeError):
@@ -76,13 +81,12 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
     if state.suggestions:
         s = state.suggestions[0]
         return ArmCommand(action_id, "push_sideways", x=s.x, y=s.y, dx=s.dx)
-    rows = [Row.from_state(r) for r in state.rows]
-    result = solve(DOMAIN, problem(rows))
-    if not result.plan:
+    plan = _plan(problem([Row.from_state(r) for r in state.rows]))
+    if not plan:
         return None
     if plan_out is not None:
-        plan_out.extend(result.plan)
-    words = result.plan[0].strip("()").split()
+        plan_out.extend(plan)
+    words = plan[0].strip("()").split()
     action: ArmAction = "place" if words[0] == "place" else "push"
     row = int(words[1].removeprefix("row"))
     d = shelf.object_type.depth
@@ -91,6 +95,14 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
     in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
     front = min(in_row, key=lambda o: o.y)
     return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=d)
+
+
+@functools.lru_cache(maxsize=4096)
+def _plan(problem_text: str) -> tuple[str, ...]:
+    """The plan for a row problem. The search is deterministic, so a problem seen before
+    (rows recur within an episode and across episodes) is answered from the cache."""
+    task = ground(DOMAIN, parse_problem(problem_text, DOMAIN, "rows problem"))
+    return tuple(solve_task(task).plan or ())
 
 
 def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
@@ -105,7 +117,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
     pub = publisher(session, keys.command)
     # warm up on this shelf's size before the first decision counts
     cap = config.shelf.row_capacity
-    solve(DOMAIN, problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
+    _plan(problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
     token = session.liveliness().declare_token(keys.alive("planner"))
     watch = None
     try:
@@ -166,6 +178,25 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
             s.undeclare()
         pub.undeclare()
     return report
+
+
+def run_episodes(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
+                 resets: Sequence[EpisodeReset], rec: rr.RecordingStream | None = None) -> Iterator[EpisodeReport]:
+    """Runs one episode per reset on the running stack: the arm and the reasoner start
+    afresh (a new world, an empty world model), then :func:`run`. Yields each report."""
+    for reset in resets:
+        if stop.is_set():
+            return
+        try:
+            wait_alive(session, keys, ("arm", "reasoner"), 30.0)
+            reset_services(session, keys, reset, ("arm", "reasoner"))
+        except (RuntimeError, TimeoutError) as e:
+            yield EpisodeReport(error=str(e))
+            return
+        if rec is not None:
+            rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
+                                      + ("" if reset.initial is None else f", {reset.initial}")))
+        yield run(session, keys, config, stop, rec=rec)
 
 
 def _await_state(states: queue.Queue[bytes], lost: queue.Queue[str], action_id: int, timeout: float,
@@ -237,20 +268,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step-timeout", type=float, default=30.0)
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
+    ap.add_argument("--episodes", type=int, default=1,
+                    help="run this many episodes on the running stack, seeds --seed, --seed + 1, ...; each "
+                         "starts with a reset of the arm's world and the reasoner (default 1: the world the "
+                         "arm started with, no reset); one JSON line per episode")
+    ap.add_argument("--seed", type=int, default=0, help="the first episode's seed (with --episodes)")
+    ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
 
-    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[PlannerConfig, bool]:
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[PlannerConfig, bool, list[EpisodeReset]]:
         assert shelf is not None  # the parser has the shelf options
-        return PlannerConfig(shelf, args.max_actions, args.step_timeout), args.stay
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
+        resets = [] if args.episodes == 1 else [EpisodeReset(i, args.seed + i, args.initial)
+                                                for i in range(args.episodes)]
+        return PlannerConfig(shelf, args.max_actions, args.step_timeout), args.stay, resets
 
-    def body(ctx: ServiceContext, config: tuple[PlannerConfig, bool]) -> int:
-        planner_config, stay = config
-        report = run(ctx.session, ctx.keys, planner_config, ctx.stop, rec=ctx.rec)
-        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+    def body(ctx: ServiceContext, config: tuple[PlannerConfig, bool, list[EpisodeReset]]) -> int:
+        planner_config, stay, resets = config
+        reports = (run_episodes(ctx.session, ctx.keys, planner_config, ctx.stop, resets, ctx.rec) if resets
+                   else iter([run(ctx.session, ctx.keys, planner_config, ctx.stop, rec=ctx.rec)]))
+        ok = True
+        for report in reports:
+            print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+            ok &= report.success
         if stay:
             token = ctx.session.liveliness().declare_token(ctx.keys.alive("planner"))
             ctx.stop.wait()
             token.undeclare()
-        return 0 if report.success else 1
+        return 0 if ok else 1
 
     return serve("planner", ap, argv, configure, body)
 

@@ -1,6 +1,7 @@
 """The reasoner service: the world model, updated from action results (``arm/result``) and
 observations (``perception/observation``), served on ``reasoner/state`` (a queryable, and
-published after every update).
+published once an action's result and the observation after it are both applied; a result
+whose observation is more than 0.1 s late is published on its own).
 
 An observation is applied only after the result of the action it follows, whatever
 order the two arrive in. janus is not thread-safe: one worker thread owns the world
@@ -21,9 +22,9 @@ import zenoh
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.bus import Stats, publisher
+from shared.bus import Stats, answer, publisher
 from shared.keys import Keys
-from shared.messages import ArmResult, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
+from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
 from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL
 from shared.service import ServiceContext, serve, service_parser
 from shared.wire import WireError, decode, encode
@@ -46,11 +47,15 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
     warm.observe(Observation(0.0, ((shelf.row_centre(0), shelf.object_type.depth / 2),)))
     warm.rows()
     model = WorldModel(shelf, pose_margin)
-    inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
+    # results, observations and resets in the order they came: (key, payload, the reset query or None)
+    inbox: queue.Queue[tuple[str, bytes, zenoh.Query | None]] = queue.Queue()
     def forward(key: str) -> Callable[[zenoh.Sample], None]:
-        return lambda s: inbox.put((key, s.payload.to_bytes()))
+        return lambda s: inbox.put((key, s.payload.to_bytes(), None))
 
     subs = [session.declare_subscriber(k, forward(k)) for k in (keys.result, keys.observation)]
+    reset_key = keys.reset("reasoner")
+    reset_q = session.declare_queryable(reset_key, lambda q: inbox.put(
+        (reset_key, b"" if q.payload is None else q.payload.to_bytes(), q)))
     pub = publisher(session, keys.reasoner_state)
     applied, observed, errors = -1, -1, 0
     current = [encode(ReasonerState(applied, observed, model.state()))]
@@ -58,11 +63,38 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
     stats_q = stats.serve(session, keys)
     token = session.liveliness().declare_token(keys.alive("reasoner"))
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
+    unpublished = False
+
+    def publish() -> None:
+        state = model.state()
+        current[0] = encode(ReasonerState(applied, observed, state, errors))
+        pub.put(current[0])
+        if rec is not None:
+            show_world_model(rec, shelf, state, max(applied, observed))
+
     try:
         while not stop.is_set():
             try:
-                key, payload = inbox.get(timeout=0.1)
+                key, payload, reset_query = inbox.get(timeout=0.1)
             except queue.Empty:
+                if unpublished:  # an action's result whose observation has not come (yet): show it anyway
+                    publish()
+                    unpublished = False
+                continue
+            if reset_query is not None:
+                try:
+                    reset = decode(payload, EpisodeReset, key)
+                except WireError as e:
+                    stats.reject(key, str(e))
+                    answer(reset_query, str(e))
+                    continue
+                stats.accept(key)
+                log.info("episode %d: an empty world model", reset.episode)
+                model = WorldModel(shelf, pose_margin)
+                applied, observed, errors, unpublished = -1, -1, 0, False
+                waiting.clear()
+                current[0] = encode(ReasonerState(applied, observed, model.state()))
+                answer(reset_query, payload)
                 continue
             try:
                 if key == keys.result:
@@ -90,14 +122,16 @@ def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float
                 continue
             stats.accept(key)
             log.info("applied action %d, observation after %d", applied, observed)
-            state = model.state()
-            current[0] = encode(ReasonerState(applied, observed, state, errors))
-            pub.put(current[0])
-            if rec is not None:
-                show_world_model(rec, shelf, state, max(applied, observed))
+            # The planner waits for the state after an action's result *and* the observation
+            # after it; the state in between is published only if the observation is late, so
+            # it is never computed on the decision path.
+            unpublished = observed < applied
+            if not unpublished:
+                publish()
     finally:
         token.undeclare()
         stats_q.undeclare()
+        reset_q.undeclare()
         queryable.undeclare()
         for s in subs:
             s.undeclare()

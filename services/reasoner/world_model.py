@@ -120,8 +120,8 @@ class WorldModel:
         self._check_time(a.t, kind)
         self._check_pose(a.x, a.y, kind)
         if isinstance(a, PushResult):
-            self._call("reasoner:apply_push(X, Y, D, S, T)", X=a.x, Y=a.y, D=a.distance,
-                       S="true" if a.success else "false", T=a.t)
+            self._call("reasoner:apply_push(X, Y, D, S, M, T)", X=a.x, Y=a.y, D=a.distance,
+                       S="true" if a.success else "false", M=0.0 if a.travel is None else a.travel, T=a.t)
         elif isinstance(a, PlaceResult):
             self._call("reasoner:apply_place(X, Y, S, T)", X=a.x, Y=a.y, S="true" if a.success else "false", T=a.t)
         else:

@@ -20,6 +20,32 @@ def test_failed_push_keeps_pose_and_makes_object_not_manipulable(sim_shelf: Shel
     assert (o.detection, o.t) == ("sight", 1.0)  # no new detection: nothing moved
 
 
+def test_blocked_push_after_travel_moves_the_chain_then_infers_behind(real_shelf: ShelfSpec) -> None:
+    # Physics of a push with a gap: the front carton (slot 0 + 3 cm) moves 4 cm until the
+    # hidden one at the back stops it. With the travel reported, the model moves it there,
+    # makes it non-manipulable and infers the one object that fits between it and the back.
+    m = WorldModel(real_shelf)
+    x = real_shelf.row_centre(0)
+    d = real_shelf.object_type.depth
+    seen(m, 1.0, (x, d / 2 + 0.03))
+    m.apply_action(PushResult(t=2.0, x=x, y=d / 2 + 0.03, distance=d, success=False, travel=0.04))
+    front = at(m, x, d / 2 + 0.07)
+    assert (front.manipulable, front.detection) == (False, "action")
+    assert sorted(round(o.y, 3) for o in m.objects()) == [round(d / 2 + 0.07, 3), round(2.5 * d, 3)]
+    row = m.rows()[0]
+    assert (row.count, row.front_occupied) == (2, False)  # room at the front for a third
+
+
+def test_blocked_push_with_a_travel_within_the_margin_keeps_the_pose(real_shelf: ShelfSpec) -> None:
+    # the filter's lag: the pusher was in contact at once, so Eq. (2) as it stands
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 2)
+    seen(m, 1.0, (x, y))
+    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.07, success=False, travel=0.002))
+    o = at(m, x, y)
+    assert (o.manipulable, o.detection, o.t) == (False, "sight", 1.0)
+
+
 def test_successful_push_moves_object_with_action_detection(sim_shelf: ShelfSpec) -> None:
     m = WorldModel(sim_shelf)
     x, y = slot(sim_shelf, 1, 0)

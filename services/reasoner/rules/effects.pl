@@ -2,20 +2,29 @@
     The action intent and result (from haptics) come in; the effect on the
     objects is concluded here.
 */
-:- module(effects, [push_effect/5, place_effect/4, sideways_push_effect/5]).
+:- module(effects, [push_effect/6, place_effect/4, sideways_push_effect/5]).
 :- use_module(world_model).
 :- use_module(spatial).
 
-%!  push_effect(+X, +Y, +Distance, +Success, +T)
-%   A backward push (along +y) started at the object at (X, Y).
-push_effect(X, Y, Delta, Success, T) :-
+%!  push_effect(+X, +Y, +Distance, +Success, +Travel, +T)
+%   A backward push (along +y) started at the object at (X, Y). Travel: for a
+%   blocked push, how far the pusher got before the block stopped it (0: it was in
+%   contact from the start, the paper's case).
+push_effect(X, Y, Delta, Success, Travel, T) :-
     (   object_at(X, Y, O)
     ->  true
     ;   throw(error(existence_error(object_at, [X, Y]),
-                    context(push_effect/5, 'no known object within the pose error margin of the push start')))
+                    context(push_effect/6, 'no known object within the pose error margin of the push start')))
     ),
     (   Success == false
-    ->  % Eq. (2): the pose stays, the object is not manipulable.
+    ->  % The chain moved by Travel before it met the block (Eq. (3)-(5) for that
+        % distance); then Eq. (2): the pose stays, the object is not manipulable.
+        margins(_, MY),
+        (   Travel > MY
+        ->  push_chain(O, Travel, T, Moved),
+            keep_behind_back(Moved)
+        ;   true
+        ),
         set_asserted_manipulability(O, false)
     ;   % Eq. (3)-(5): the pushed object and every object it reaches move.
         push_chain(O, Delta, T, Moved),

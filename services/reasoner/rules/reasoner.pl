@@ -4,7 +4,7 @@
     occluded objects, repeated until nothing more is inferred.
 */
 :- module(reasoner,
-          [ configure_shelf/7, apply_push/5, apply_place/4, apply_sideways_push/5,
+          [ configure_shelf/7, apply_push/6, apply_place/4, apply_sideways_push/5,
             apply_observation/2, analyse/1, world_state/1, rows/1, done/1,
             suggestions/1, relation/3, load_object/6, finish_load/0
           ]).
@@ -18,7 +18,7 @@
 
 configure_shelf(W, D, C, G, Type, Dims, Margin) :- configure(W, D, C, G, Type, Dims, Margin).
 
-apply_push(X, Y, Delta, Success, T) :- push_effect(X, Y, Delta, Success, T), analyse(T).
+apply_push(X, Y, Delta, Success, Travel, T) :- push_effect(X, Y, Delta, Success, Travel, T), analyse(T).
 apply_place(X, Y, Success, T) :- place_effect(X, Y, Success, T), analyse(T).
 apply_sideways_push(X, Y, DX, Success, T) :- sideways_push_effect(X, Y, DX, Success, T), analyse(T).
 apply_observation(Poses, T) :- observe(Poses, T), analyse(T).
