@@ -3,13 +3,14 @@
 One stack (the router and the five services, ``syrepoe episode --episodes N``) runs
 all the episodes of a shelf and mode, each on a shelf from the thesis' generator
 (Sec. 4.3.3), until the reasoner says done or a bound is hit; between episodes the arm
-builds the next world and the reasoner starts an empty world model. The same seeds run twice: with haptic inference (SyRePOE) and without
-(the reasoner takes every push as successful). Reported per shelf and mode: success
-(the shelf is full and the reasoner said done), exact world model (every row's count
-equals the ground truth), situational awareness (known / present objects), actions
-against an oracle's minimum (a search over places and pushes on the true world, which it sees whole), decision
-latency across the processes (p50, p99), and episodes per second including the
-processes' start-up (once per shelf and mode). "Mean actions / oracle's" is the mean number of actions of the
+builds the next world and the reasoner starts an empty world model. The same seeds run
+twice: with haptic inference (SyRePOE) and without (the reasoner takes every push as
+successful). Reported per shelf and mode: success (the shelf is full and the reasoner
+said done), exact world model (every row's count equals the ground truth), situational
+awareness (known / present objects), actions against an oracle's minimum (a search over
+places and pushes on the true world, which it sees whole), decision latency across the
+processes (p50, p99), and episodes per second including the processes' start-up (once
+per shelf and mode). "Mean actions / oracle's" is the mean number of actions of the
 successful episodes over the oracle's mean on the same episodes.
 
     .venv/bin/python -m bench.bench_stack [--episodes 100] [--sizes 2x3,2x5,5x10]
