@@ -143,8 +143,8 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
     for service in services:
         for reply in session.get(keys.reset(service), payload=payload, timeout=timeout):
             if reply.ok is None:
-                raise RuntimeError(f"{service} refused episode {reset.episode}: "
-                                   f"{reply.err.payload.to_bytes().decode('utf-8', 'replace')}")
+                why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
+                raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")
             break
         else:
             raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} within {timeout:g} s")

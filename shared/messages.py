@@ -710,30 +710,60 @@ class ReasonerState:
 
 
 @dataclass(frozen=True)
+class PushTruth:
+    """What the simulation knows of one push: whether the world blocked it, whether the arm
+    stopped it as blocked, and the time from the block's contact to the stop (ms; None when
+    the world did not block it)."""
+
+    should_block: bool
+    blocked: bool
+    contact_to_stop_ms: float | None
+
+    @staticmethod
+    def from_dict(d: object, where: str = "push_truth") -> PushTruth:
+        m = _mapping(d, where)
+        _check_keys(m, {"should_block", "blocked", "contact_to_stop_ms"}, where)
+        c = m.get("contact_to_stop_ms")
+        return PushTruth(should_block=_boolean(_field(m, "should_block", where), f"{where}.should_block"),
+                         blocked=_boolean(_field(m, "blocked", where), f"{where}.blocked"),
+                         contact_to_stop_ms=None if c is None else _number(c, f"{where}.contact_to_stop_ms"))
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
 class GroundTruth:
-    """The world as it is (simulation only): object centres and objects per row."""
+    """The world as it is (simulation only): object centres and objects per row; the
+    simulated time and the pushes so far (where the world records them)."""
 
     objects: tuple[tuple[float, float], ...]
     row_counts: tuple[int, ...]
     full: bool
+    sim_time: float = 0.0
+    pushes: tuple[PushTruth, ...] = ()
 
     @staticmethod
     def from_dict(d: object, where: str = "ground_truth") -> GroundTruth:
         m = _mapping(d, where)
         _check_version(m, where)
-        _check_keys(m, {"objects", "row_counts", "full"}, where)
+        _check_keys(m, {"objects", "row_counts", "full", "sim_time", "pushes"}, where)
         objs = _field(m, "objects", where)
         counts = _field(m, "row_counts", where)
-        if not isinstance(objs, list) or not isinstance(counts, list):
-            raise MessageError(f"{where}: objects and row_counts must be lists")
+        pushes = m.get("pushes", [])
+        if not isinstance(objs, list) or not isinstance(counts, list) or not isinstance(pushes, list):
+            raise MessageError(f"{where}: objects, row_counts and pushes must be lists")
         return GroundTruth(objects=tuple((_number(o[0], f"{where}.objects[{i}][0]"),
                                           _number(o[1], f"{where}.objects[{i}][1]")) for i, o in enumerate(objs)),
                            row_counts=tuple(_integer(c, f"{where}.row_counts[{i}]") for i, c in enumerate(counts)),
-                           full=_boolean(_field(m, "full", where), f"{where}.full"))
+                           full=_boolean(_field(m, "full", where), f"{where}.full"),
+                           sim_time=_number(m.get("sim_time", 0.0), f"{where}.sim_time", nonnegative=True),
+                           pushes=tuple(PushTruth.from_dict(p, f"{where}.pushes[{i}]") for i, p in enumerate(pushes)))
 
     def to_dict(self) -> dict[str, object]:
         return {"type": "ground_truth", "schema_version": SCHEMA_VERSION, "objects": [list(o) for o in self.objects],
-                "row_counts": list(self.row_counts), "full": self.full}
+                "row_counts": list(self.row_counts), "full": self.full, "sim_time": self.sim_time,
+                "pushes": [p.to_dict() for p in self.pushes]}
 
 
 @dataclass(frozen=True)

@@ -39,26 +39,27 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
     return rec
 
 
-def blueprint() -> rrb.Blueprint:
-    """Camera with the detected markers, the world model from above, the effort signal, the log."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera and detected markers"),
-                         rrb.TimeSeriesView(origin="haptics", name="effort, filtered, threshold")),
-            rrb.Vertical(rrb.Spatial2DView(origin="world_model", name="world model from above (front at the bottom)"),
-                         rrb.TextLogView(origin="log", name="actions, results, plans")),
-        ),
-        collapse_panels=True,
-    )
+def blueprint(scene: bool = False) -> rrb.Blueprint:
+    """Camera with the detected markers, the world model from above, the effort signal, the
+    log; ``scene``: and the simulated scene in 3D (PyBullet)."""
+    columns = [
+        rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera and detected markers"),
+                     rrb.TimeSeriesView(origin="haptics", name="effort, filtered, threshold")),
+        rrb.Vertical(rrb.Spatial2DView(origin="world_model", name="world model from above (front at the bottom)"),
+                     rrb.TextLogView(origin="log", name="actions, results, plans")),
+    ]
+    if scene:
+        columns.append(rrb.Spatial3DView(origin="scene", name="simulated scene (Panda, shelf, objects, target)"))
+    return rrb.Blueprint(rrb.Horizontal(*columns), collapse_panels=True)
 
 
-def merge(parts: list[Path], recording_id: str, out: Path) -> Path:
+def merge(parts: list[Path], recording_id: str, out: Path, scene: bool = False) -> Path:
     """Merges the services' parts and a blueprint into ``out`` (with the rerun CLI)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     bp_path = out.with_suffix(".blueprint.rrd")
     bp = rr.RecordingStream(APP_ID, recording_id=recording_id)
     bp.save(str(bp_path))
-    bp.send_blueprint(blueprint())
+    bp.send_blueprint(blueprint(scene))
     bp.flush()
     bp.disconnect()
     cli = Path(sys.executable).parent / "rerun"

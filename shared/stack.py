@@ -21,12 +21,13 @@ BIN = Path(sys.executable).parent
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
-RECORDED = ("haptics", "perception", "reasoner", "planner")
+RECORDED = ("haptics", "perception", "reasoner", "planner", "arm")
 
 
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
              listen: str | None = None, vision_only: bool = False,
-             recording: tuple[str, Path] | None = None, peer_listen: str | None = None) -> dict[str, list[str]]:
+             recording: tuple[str, Path] | None = None, peer_listen: str | None = None,
+             world: str = "kinematic") -> dict[str, list[str]]:
     """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts);
     ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``)."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
@@ -34,6 +35,8 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
         common += ["--peer-listen", peer_listen]
     typed = [*common, "--rows", str(rows), "--depth", str(depth)]
     arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
+    if world != "kinematic":
+        arm += ["--world", world]
     cmds = {
         "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
         "haptics": ["syrepoe-haptics", *common],
@@ -99,7 +102,7 @@ def run_episode(args: argparse.Namespace) -> int:
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, vision_only=args.vision_only,
                     recording=None if record is None else (recording_id, parts),
-                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0")
+                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world)
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
     if args.episodes != 1:
         cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
@@ -135,7 +138,8 @@ def run_episode(args: argparse.Namespace) -> int:
         from shared.recording import merge
 
         try:
-            recording = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record))
+            recording = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record,
+                                  scene=args.world == "pybullet"))
         except (OSError, subprocess.SubprocessError) as e:
             reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {e})"
     seconds = round(time.monotonic() - start, 3)
@@ -180,7 +184,7 @@ def run_up(args: argparse.Namespace) -> int:
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
-                    args.seed)
+                    args.seed, world=args.world)
     cmds["planner"].append("--stay")
     stop = threading.Event()
     ended: dict[str, int] = {}
@@ -228,11 +232,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                     "partly full shelf)")
     ug.add_argument("--random", action="store_true", help="the thesis generator")
     u.add_argument("--seed", type=int, default=0)
+    u.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
     u.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1 (default 7447)")
     u.add_argument("--log-dir", default="out/up")
     u.set_defaults(func=run_up)
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit")
-    p.add_argument("--world", choices=["kinematic"], default="kinematic")
+    p.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic",
+                   help="the arm's world: the kinematic one (fast) or PyBullet with a Franka Panda")
     p.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
     p.add_argument("--depth", type=int, default=3,
                    help="objects per row (default 3; 2 x 3 is the paper's real shelf, 2 x 5 its simulated one)")

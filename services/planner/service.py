@@ -72,6 +72,8 @@ class EpisodeReport:
     objects_known: int = 0
     decision_ms: list[float] = field(default_factory=list)
     error: str = ""
+    # simulation only: simulated seconds and the pushes as the world saw them
+    simulation: dict[str, object] = field(default_factory=dict)
 
 
 def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
@@ -171,6 +173,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
             report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
             report.objects_present = len(truth.objects)
             report.success = report.done_reported and truth.full and not report.error
+            report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
         token.undeclare()
         if watch is not None:
             watch.undeclare()

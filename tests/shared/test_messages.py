@@ -25,6 +25,7 @@ SHELF = {"type": "shelf", "width": 0.3, "depth": 0.21, "capacity": 6, "inter_row
     ShelfSpec.from_dict(SHELF),
     Observation(t=1.0, poses=((0.1, 0.2), (0.2, 0.1))),
     PushResult(t=2.0, x=0.1, y=0.2, distance=0.07, success=False),
+    PushResult(t=2.0, x=0.1, y=0.2, distance=0.07, success=False, travel=0.03),
     PlaceResult(t=3.0, x=0.1, y=0.035),
     SidewaysPushResult(t=4.0, x=0.1, y=0.1, dx=-0.02),
 ])
@@ -65,6 +66,8 @@ def test_bad_shelf(change: dict[str, object], message: str) -> None:
      "action.success: expected true or false"),
     ({"type": "action", "t": 1, "action": "push", "x": 0.1, "y": 0.1, "distance": -0.07, "success": True},
      "action.distance: must be > 0"),
+    ({"type": "action", "t": 1, "action": "push", "x": 0.1, "y": 0.1, "distance": 0.07, "success": False,
+      "travel": 0.09}, "action.travel: 0.09 is more than the push's distance 0.07"),
     ({"type": "action", "t": 1, "action": "place", "x": True, "y": 0.1}, "action.x: expected a number"),
     ({"type": "teleport"}, "expected 'shelf', 'observation' or 'action'"),
     ([1, 2], "expected an object"),

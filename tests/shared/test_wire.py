@@ -6,7 +6,7 @@ import msgpack
 import pytest
 
 from shared.keys import Keys
-from shared.messages import BlockedEvent, JointEfforts, Observation, PushResult, ServiceStats
+from shared.messages import BlockedEvent, EpisodeReset, JointEfforts, Observation, PushResult, ServiceStats
 from shared.wire import WireError, decode, encode
 
 
@@ -16,6 +16,8 @@ from shared.wire import WireError, decode, encode
     ServiceStats("haptics", {"k": 2}, {"k": 1}, "bad"),
     Observation(1.0, ((0.1, 0.2),)),
     PushResult(2.0, 0.1, 0.2, 0.07, False),
+    EpisodeReset(2, 7, ".x,x."),
+    EpisodeReset(0, 1),
 ])
 def test_round_trip(message: object) -> None:
     assert decode(encode(message), type(message)) == message  # type: ignore[arg-type]
@@ -32,6 +34,8 @@ def test_round_trip(message: object) -> None:
     (msgpack.packb({"type": "joint_efforts", "schema_version": 1, "action_id": 1, "seq": 0, "t": 0.0,
                     "efforts": []}), "non-empty list"),
     (encode(BlockedEvent(1, 0, 0.0, 1.0, 2.0)), "expected a JointEfforts, got a BlockedEvent"),
+    (msgpack.packb({"type": "episode_reset", "schema_version": 1, "episode": 1, "seed": 2, "initial": 5}),
+     "initial: expected a non-empty string"),
 ])
 def test_bad_payloads(payload: bytes, message: str) -> None:
     with pytest.raises(WireError, match=message):

@@ -55,3 +55,18 @@ def test_wide_shelf_with_hidden_rows(tmp_path: Path) -> None:
     r = episode(tmp_path, "--rows", "5", "--depth", "10", "--random", "--seed", "4")
     assert r["success"], r["error"]
     assert r["world_model"] == r["ground_truth"] and r["objects_known"] == r["objects_present"] == 50
+
+
+def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
+    # one stack, three seeded episodes with resets in between: each the same as on a fresh stack
+    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--json", "--random", "--seed", "5",
+                        "--episodes", "3", "--no-record", "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
+                       capture_output=True, text=True, timeout=300, check=False)
+    reports = [json.loads(line) for line in p.stdout.splitlines()]
+    assert [r["seed"] for r in reports] == [5, 6, 7], p.stderr
+    assert p.returncode == 0 and all(r["success"] for r in reports), [r["error"] for r in reports]
+    fresh = episode(tmp_path, "--random", "--seed", "6", "--no-record")
+    for r in (reports[1], fresh):
+        for volatile in ("decision_ms", "seconds", "recording"):
+            r.pop(volatile)
+    assert reports[1] == fresh

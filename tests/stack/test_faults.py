@@ -12,10 +12,11 @@ from collections.abc import Iterator
 
 import msgpack
 import pytest
+import zenoh
 
 from shared.bus import open_client, query_stats, wait_alive
 from shared.keys import Keys
-from shared.messages import ArmCommand, ArmResult, Observation, PushResult, ReasonerState
+from shared.messages import ArmCommand, ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
 from shared.stack import commands, stop_processes
 from shared.wire import decode, encode
 from tests.processes import Stack, free_port
@@ -80,6 +81,14 @@ def test_malformed_messages_on_every_key(stack: Stack) -> None:
                     break
             assert s.rejected.get(key, 0) == len(payloads), (key, s)
             assert s.accepted.get(key, 0) == 0, (key, s)
+        # resets (queries): a malformed one is refused with the reason, as is a world the arm cannot build
+        refusals = {"arm": [*_bad_messages(), encode(EpisodeReset(1, 1, "xxxx,x"))], "reasoner": _bad_messages()}
+        for service, payloads in refusals.items():
+            for p in payloads:
+                (reply,) = list(session.get(KEYS.reset(service), payload=p, timeout=10.0))
+                assert reply.ok is None and reply.err is not None
+            assert query_stats(session, KEYS, service).rejected[KEYS.reset(service)] == len(payloads)
+        assert "xxxx" in reply_text(session, KEYS.reset("arm"), encode(EpisodeReset(1, 1, "xxxx,x")))
         for name in SERVICES:
             assert stack.processes[name].poll() is None, f"{name} died"
         # the reasoner's state is untouched
@@ -97,6 +106,12 @@ def test_malformed_messages_on_every_key(stack: Stack) -> None:
     logs = "".join(stack.output(n) for n in SERVICES)
     assert "not msgpack" in logs and "schema_version 7" in logs and "outside the shelf" in logs
     assert "row 9 is not a row of the shelf" in logs and "efforts[1]" in logs and "no known object" in logs
+
+
+def reply_text(session: zenoh.Session, key: str, payload: bytes) -> str:
+    (reply,) = list(session.get(key, payload=payload, timeout=10.0))
+    assert reply.err is not None
+    return str(reply.err.payload.to_bytes().decode("utf-8"))
 
 
 def test_service_killed_mid_episode_fails_the_episode_clearly(stack: Stack) -> None:
