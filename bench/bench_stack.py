@@ -24,7 +24,6 @@ import platform
 import random
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -33,6 +32,7 @@ from shared.messages import ShelfSpec
 from shared.ontology import grid_shelf
 
 ROOT = Path(__file__).resolve().parents[1]
+LOGS = ROOT / "out" / "bench-stack"
 
 
 def oracle_actions(world: KinematicWorld) -> int:
@@ -106,34 +106,34 @@ def main() -> None:
     print("| shelf | mode | episodes | success | exact world model | known / present | mean actions / oracle's "
           "| decision p50 (ms) | decision p99 (ms) | episodes/s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    with tempfile.TemporaryDirectory() as tmp:
-        for rows, depth in sizes:
-            shelf = grid_shelf(rows, depth)
-            oracle = {s: oracle_actions(generate(shelf, random.Random(s)))
-                      for s in range(args.first_seed, args.first_seed + args.episodes)}
-            for vision_only in (False, True):
-                t0 = time.monotonic()
-                reports = run(rows, depth, range(args.first_seed, args.first_seed + args.episodes), vision_only,
-                              Path(tmp))
-                elapsed = time.monotonic() - t0
-                ok = [r for r in reports if r["success"]]
-                exact = [r for r in reports if r.get("world_model") and r["world_model"] == r.get("ground_truth")]
-                known = sum(int(r.get("objects_known", 0)) for r in reports)  # type: ignore[call-overload]
-                present = sum(int(r.get("objects_present", 0)) for r in reports)  # type: ignore[call-overload]
-                done = [(len(r["actions"]), oracle[s]) for s, r in zip(oracle, reports, strict=True)  # type: ignore[arg-type]
-                        if r["success"]]
-                # mean actions against the oracle's mean, over the successful episodes
-                ratio = sum(a for a, _ in done) / max(1, sum(o for _, o in done))
-                lat = [float(x) for r in reports for x in r["decision_ms"]]  # type: ignore[attr-defined]
-                n = len(reports)
-                print(f"| {rows}x{depth} | {'vision only' if vision_only else 'SyRePOE'} | {n} "
-                      f"| {100 * len(ok) / n:.0f}% | {100 * len(exact) / n:.0f}% "
-                      f"| {100 * known / max(1, present):.1f}% "
-                      f"| {ratio:.3f} "
-                      f"| {_pct(lat, 0.5):.1f} | {_pct(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
-                for s, r in zip(oracle, reports, strict=True):
-                    if not r["success"]:
-                        print(f"  seed {s}: {str(r.get('error', ''))[:160]}", file=sys.stderr)
+    print(f"# the services' logs: {LOGS}", file=sys.stderr)
+    for rows, depth in sizes:
+        shelf = grid_shelf(rows, depth)
+        oracle = {s: oracle_actions(generate(shelf, random.Random(s)))
+                  for s in range(args.first_seed, args.first_seed + args.episodes)}
+        for vision_only in (False, True):
+            t0 = time.monotonic()
+            reports = run(rows, depth, range(args.first_seed, args.first_seed + args.episodes), vision_only,
+                          LOGS / f"{rows}x{depth}-{'vision-only' if vision_only else 'syrepoe'}")
+            elapsed = time.monotonic() - t0
+            ok = [r for r in reports if r["success"]]
+            exact = [r for r in reports if r.get("world_model") and r["world_model"] == r.get("ground_truth")]
+            known = sum(int(r.get("objects_known", 0)) for r in reports)  # type: ignore[call-overload]
+            present = sum(int(r.get("objects_present", 0)) for r in reports)  # type: ignore[call-overload]
+            done = [(len(r["actions"]), oracle[s]) for s, r in zip(oracle, reports, strict=True)  # type: ignore[arg-type]
+                    if r["success"]]
+            # mean actions against the oracle's mean, over the successful episodes
+            ratio = sum(a for a, _ in done) / max(1, sum(o for _, o in done))
+            lat = [float(x) for r in reports for x in r["decision_ms"]]  # type: ignore[attr-defined]
+            n = len(reports)
+            print(f"| {rows}x{depth} | {'vision only' if vision_only else 'SyRePOE'} | {n} "
+                  f"| {100 * len(ok) / n:.0f}% | {100 * len(exact) / n:.0f}% "
+                  f"| {100 * known / max(1, present):.1f}% "
+                  f"| {ratio:.3f} "
+                  f"| {_pct(lat, 0.5):.1f} | {_pct(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
+            for s, r in zip(oracle, reports, strict=True):
+                if not r["success"]:
+                    print(f"  seed {s}: {r.get('error', '')}", file=sys.stderr)
 
 
 if __name__ == "__main__":

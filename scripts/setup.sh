@@ -110,6 +110,13 @@ if ! python3 -c 'import sys, venv, ensurepip; sys.exit(sys.version_info < (3, 11
   apt_install python3 python3-venv python3-dev
 fi
 python3 -c 'import sys; sys.exit(sys.version_info < (3, 11))' || die "Python >= 3.11 is required, found $(python3 --version)"
+# PyPI has no pybullet wheel for Python >= 3.13 (Debian 13): pip builds it from source, which
+# needs a C++ compiler and the Python headers (about 5 minutes on 2 cores, once).
+if ! python3 -c 'import sys; sys.exit(sys.version_info >= (3, 13))'; then
+  command -v g++ >/dev/null 2>&1 || apt_install g++
+  python3 -c 'import os, sys, sysconfig; sys.exit(not os.path.exists(sysconfig.get_paths()["include"] + "/Python.h"))' \
+    || apt_install python3-dev
+fi
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
 # Reinstall only when the dependencies or the SWI-Prolog that janus-swi is built against change.

@@ -42,7 +42,7 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
 def blueprint(scene: bool = False) -> rrb.Blueprint:
     """Camera with the detected markers, the world model from above, the effort signal, the
     log; ``scene``: and the simulated scene in 3D (PyBullet)."""
-    columns = [
+    columns: list[rrb.Vertical | rrb.Spatial3DView] = [
         rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera and detected markers"),
                      rrb.TimeSeriesView(origin="haptics", name="effort, filtered, threshold")),
         rrb.Vertical(rrb.Spatial2DView(origin="world_model", name="world model from above (front at the bottom)"),

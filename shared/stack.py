@@ -79,6 +79,15 @@ def _spawn(argv: list[str], log_dir: Path, name: str) -> subprocess.Popen[str]:
                             stderr=log, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
+def _exit_on_sigterm() -> None:
+    import signal
+
+    def stop(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
+
+
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
     from services.arm.kinematic import from_spec
@@ -110,6 +119,7 @@ def run_episode(args: argparse.Namespace) -> int:
             cmds["planner"] += ["--initial", args.initial]
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
+    _exit_on_sigterm()  # so that the services are stopped below, not left running
     try:
         for name in ORDER:
             procs[name] = _spawn(cmds[name], log_dir, name)

@@ -54,6 +54,7 @@ REST = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8)          # the IK's preferred postu
 AWAY = (-1.6, -1.0, 0.0, -2.6, 0.0, 1.8, 0.8)         # swung to the right, out of the camera's view
 # hand frame in the world: approach axis (z) into the shelf (+x), finger axis (y) vertical
 HAND_DOWN_THE_SHELF = (0.5, 0.5, 0.5, 0.5)  # quaternion (x, y, z, w) of [[0,0,1],[1,0,0],[0,1,0]]
+FINGERTIPS = 0.0075  # how far the fingertips reach beyond the TCP along the approach axis (measured: first contact)
 MIN_REACH = 0.34  # x below which the hand, fingers forward, cramps the arm (joint 4 at its limit)
 QUAD_OBJ = """v -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1
 vn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"""
@@ -122,7 +123,8 @@ class PyBulletArm:
         self._dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
         self.p = BulletClient(connection_mode=pb.DIRECT)
         self.p.setAdditionalSearchPath(pybullet_data.getDataPath())
-        self.p.setPhysicsEngineParameter(fixedTimeStep=s.time_step, deterministicOverlappingPairs=1)
+        self.p.setPhysicsEngineParameter(fixedTimeStep=s.time_step, deterministicOverlappingPairs=1,
+                                     numSolverIterations=200)  # stiff chains: a full row blocks like a wall
         self.p.setGravity(0.0, 0.0, -9.81)
         self.p.loadURDF("plane.urdf")
         self.panda = self.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True)
@@ -130,6 +132,7 @@ class PyBulletArm:
         self.objects: list[_Object] = []
         for x, y in start.objects:
             self._spawn(*self.to_world(x, y, self.shelf.object_type.height / 2 + 0.0005))
+        self._check_reach()
         self._ready_q = self._ik_from_rest(self._ready())
         for j, q in zip(ARM_JOINTS, AWAY, strict=True):
             self.p.resetJointState(self.panda, j, q)
@@ -250,6 +253,23 @@ class PyBulletArm:
                 self.p.resetJointState(self.panda, j, qj)
         return q
 
+    def _check_reach(self) -> None:
+        """ValueError unless the hand can reach every row's front and its back less one object
+        depth (where a push ends) at the push height."""
+        sh, s, t = self.shelf, self.settings, self.shelf.object_type
+        z = min(s.push_height, 0.7 * t.height)
+        for row in range(sh.rows):
+            for y in (-s.clearance, sh.depth - t.depth):
+                goal = self.to_world(sh.row_centre(row), y, z)
+                self._ik_from_rest(goal)
+                error = float(np.linalg.norm(np.array(self.tcp()) - np.array(goal)))
+                if error > 0.005:
+                    self.close()
+                    raise ValueError(f"the {sh.name} shelf ({sh.rows} x {sh.row_capacity}) is out of the Panda's "
+                                     f"reach: row {row} at {y:.2f} m into the shelf is {error * 100:.0f} cm beyond "
+                                     f"what the hand reaches (the PyBullet world takes the paper's 2 x 3 and 2 x 5 "
+                                     "shelves)")
+
     def _joints(self) -> list[float]:
         return [float(st[0]) for st in self.p.getJointStates(self.panda, ARM_JOINTS)]
 
@@ -349,7 +369,7 @@ class PyBulletArm:
         new = self._spawn(sx, sy, s.shelf_floor + t.height / 2 + 0.0005)
         self._run(0.1)
         grip_z = s.shelf_floor + min(s.push_height, 0.7 * t.height)
-        self._approach((sx - t.depth / 2 - 0.004, sy, grip_z))
+        self._approach((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z))
         hand = self.p.getLinkState(self.panda, TCP)
         body_pos, body_orn = self.p.getBasePositionAndOrientation(new.body)
         inv_pos, inv_orn = self.p.invertTransform(hand[4], hand[5])
@@ -361,12 +381,12 @@ class PyBulletArm:
         for link in hand_links:  # the constraint is the grip: the fingers must not fight it
             self.p.setCollisionFilterPair(self.panda, new.body, link, -1, 0)
         lift = 0.01
-        self._move_line((sx - t.depth / 2 - 0.004, sy, grip_z + lift))
+        self._move_line((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z + lift))
         gx, gy, _ = self.to_world(x, 0.0, 0.0)
         # in front of the row with the carried object wholly in front of the shelf (2 cm to spare)
-        self._move_line((max(MIN_REACH, gx - t.depth - 0.004 - 0.02), gy, grip_z + lift))
-        self._move_line((gx - 0.004, gy, grip_z + lift), speed=0.1)
-        self._move_line((gx - 0.004, gy, grip_z + 0.002), speed=0.05)
+        self._move_line((max(MIN_REACH, gx - t.depth - FINGERTIPS - 0.02), gy, grip_z + lift))
+        self._move_line((gx - FINGERTIPS - 0.001, gy, grip_z + lift), speed=0.1)
+        self._move_line((gx - FINGERTIPS - 0.001, gy, grip_z + 0.002), speed=0.05)
         self.p.removeConstraint(grip)
         self._run(0.2)
         self._leave()
@@ -449,8 +469,8 @@ class PyBulletArm:
 
 @dataclass
 class _PyBulletPush:
-    """A push of the row's front object: the hand goes to ``clearance`` in front of the face
-    the command names, then moves ``clearance + distance`` at the push speed, one sample per step."""
+    """A push of the row's front object: the fingertips go to ``clearance`` in front of the face
+    the command names, then move ``clearance + distance`` at the push speed, one sample per step."""
 
     arm: PyBulletArm
     cmd: ArmCommand
@@ -467,8 +487,8 @@ class _PyBulletPush:
     def __post_init__(self) -> None:
         a, s, t = self.arm, self.arm.settings, self.arm.shelf.object_type
         z = min(s.push_height, 0.7 * t.height)
-        self.face_x = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2, z)[0]
-        self.start = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2 - s.clearance, z)
+        self.face_x = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2, z)[0] - FINGERTIPS  # TCP at the face
+        self.start = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2 - s.clearance - FINGERTIPS, z)
         a.target = a.to_world(self.cmd.x, self.cmd.y + self.cmd.distance, t.height / 2)
         a._approach(self.start)
         # ground truth, for the benchmark: the row's front object and how far it can go
@@ -497,7 +517,7 @@ class _PyBulletPush:
             # far as the chain behind it lets it (true geometry at the push's start)
             body = a.objects[self.front].body
             moved = a.positions()[self.front][1] - self.true_y0
-            if moved >= self.free_travel - 0.001 and a.p.getContactPoints(a.panda, body):
+            if moved >= self.free_travel - 0.0003 and a.p.getContactPoints(a.panda, body):
                 self.contact_t = a.clock
         return a.clock, a.efforts()
 

@@ -100,7 +100,13 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             if rec is not None:
                 rec.set_time("action", sequence=cmd.action_id)
             if cmd.action == "push":
-                result = _push(arm, cmd, pubs[keys.efforts], verdicts, config.verdict_timeout, stats, keys)
+                try:
+                    result = _push(arm, cmd, pubs[keys.efforts], verdicts, config.verdict_timeout, stats, keys)
+                except TimeoutError as e:
+                    # the push was stopped; without haptics its result is unknown, so none is
+                    # reported (the planner sees haptics gone, or times out on this action)
+                    log.error("action %d: %s; the push was stopped", cmd.action_id, e)
+                    continue
             elif cmd.action == "place":
                 ok = arm.place(cmd.row)
                 result = PlaceResult(arm.clock, config.shelf.row_centre(cmd.row), d / 2, ok)
@@ -119,8 +125,10 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             if rec is not None:
                 arm.show(rec)
             pubs[keys.camera].put(frame)
-            pubs[keys.result].put(encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)))
+            # the decision time starts here, before the result goes out: the next command can
+            # arrive (in Zenoh's thread) before this thread runs again after the put
             last_result = time.monotonic()
+            pubs[keys.result].put(encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)))
     finally:
         token.undeclare()
         stats_q.undeclare()
@@ -144,7 +152,11 @@ def _push(arm: ArmBackend, cmd: ArmCommand, efforts: zenoh.Publisher, verdicts: 
     while (sample := motion.step()) is not None:
         t, joint_efforts = sample
         efforts.put(encode(JointEfforts(cmd.action_id, seq, t, joint_efforts)))
-        verdict = _await_verdict(verdicts, cmd.action_id, seq, timeout, stats, keys)
+        try:
+            verdict = _await_verdict(verdicts, cmd.action_id, seq, timeout, stats, keys)
+        except TimeoutError:
+            motion.finish(True)  # stop the hand where it is, and take it out of the shelf
+            raise
         seq += 1
         if verdict.blocked:
             blocked = True

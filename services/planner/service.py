@@ -17,6 +17,7 @@ import logging
 import queue
 import sys
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 
@@ -74,6 +75,7 @@ class EpisodeReport:
     error: str = ""
     # simulation only: simulated seconds and the pushes as the world saw them
     simulation: dict[str, object] = field(default_factory=dict)
+    episode_seconds: float = 0.0  # wall time of this episode, from the first command to the report
 
 
 def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
@@ -122,6 +124,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
     _plan(problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
     token = session.liveliness().declare_token(keys.alive("planner"))
     watch = None
+    started: float | None = None
     try:
         wait_alive(session, keys, REQUIRED, alive_timeout)
 
@@ -132,6 +135,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
 
         watch = session.liveliness().declare_subscriber(keys.alive_all, on_token)
         action_id = 0
+        started = time.monotonic()
         pub.put(encode(ArmCommand(0, "observe")))
         state = _await_state(states, lost, action_id, config.step_timeout, keys)
         while not state.state.done:
@@ -174,6 +178,8 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
             report.objects_present = len(truth.objects)
             report.success = report.done_reported and truth.full and not report.error
             report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
+        if started is not None:
+            report.episode_seconds = round(time.monotonic() - started, 3)
         token.undeclare()
         if watch is not None:
             watch.undeclare()

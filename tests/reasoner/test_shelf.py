@@ -93,3 +93,17 @@ def test_spatial_queries(real_shelf: ShelfSpec) -> None:
     assert m.related("in_contact", a) == [b]
     assert m.related("in_contact", c) == []
     assert m.related("behind", b) == []
+
+
+def test_a_failed_place_makes_the_row_front_occupied_until_its_front_object_moves(sim_shelf: ShelfSpec) -> None:
+    # the front object's face is 1 mm beyond "in front" by its pose, yet the place found the slot taken
+    m = WorldModel(sim_shelf)
+    d = sim_shelf.object_type.depth
+    x = sim_shelf.row_centre(0)
+    seen(m, 1.0, (x, 1.3 * d))
+    assert m.rows()[0].front_occupied is False
+    m.apply_action(PlaceResult(t=2.0, x=x, y=d / 2, success=False))
+    seen(m, 2.5, (x, 1.3 * d))  # seen again where it was: still in the way
+    assert m.rows()[0].front_occupied is True
+    m.apply_action(PushResult(t=3.0, x=x, y=1.3 * d, distance=d, success=True))
+    assert m.rows()[0].front_occupied is False  # pushed back: the slot is free again

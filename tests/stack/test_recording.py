@@ -37,3 +37,16 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     fill = last["/world_model/objects/fill"]
     assert border.column("Boxes2D:colors").to_pylist()[-1] == [_rgba(BORDER_BLOCKED)] * 6  # type: ignore[attr-defined]
     assert _rgba(FILL["inference"]) in fill.column("Boxes2D:colors").to_pylist()[-1]  # type: ignore[attr-defined]
+
+
+def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path) -> None:
+    # the paper's partly full shelf in PyBullet: a Panda, rendered markers, real joint torques
+    out = tmp_path / "pybullet.rrd"
+    r = episode(tmp_path, "--world", "pybullet", "--initial", ".xx,x..", "--seed", "1", "--record", str(out))
+    assert r["success"] and r["done_reported"], r["error"]
+    assert r["world_model"] == r["ground_truth"] == {"rows": [{"count": 3}, {"count": 3}]}
+    pushes = r["simulation"]["pushes"]
+    assert pushes and all(p["should_block"] == p["blocked"] for p in pushes), pushes  # no false or missed block
+    assert r["simulation"]["sim_time"] > 0
+    paths = {str(ch.entity_path) for ch in RrdReader(out).stream().to_chunks()}
+    assert {"/scene/panda", "/scene/objects", "/scene/shelf", "/scene/target", "/camera/image"} <= paths

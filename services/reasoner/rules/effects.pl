@@ -96,7 +96,9 @@ clamp_chain([Y-M|T], Limit, D) :-
 
 %!  place_effect(+X, +Y, +Success, +T)  a new object from the supply at (X, Y).
 place_effect(X, Y, Success, T) :-
-    (   Success == false -> true
+    (   Success == false
+    ->  % the arm found the slot taken: remembered until the row's front object moves
+        assertz(failed_place(X, T))
     ;   new_object(X, Y, action, T, _)
     ).
 

@@ -17,17 +17,24 @@ row_states(Rows) :-
             ( between(0, K1, R), row_centre(R, XC),
               ( memberchk(R-Members, Groups) -> true ; Members = [] ),
               length(Members, N),
-              front_state(Members, Occ, Blk) ),
+              front_state(R, Members, Occ, Blk) ),
             Rows).
 
-front_state([], false, false).
-front_state([M|Ms], Occ, Blk) :-
+%   A front object that is not in_front by its pose still occupies the front when a
+%   place into that row failed since an action last moved it (its pose is off by
+%   more than the margin, or it stands askew): then only a push can make room.
+front_state(_, [], false, false).
+front_state(R, [M|Ms], Occ, Blk) :-
     min_member(_-O, [M|Ms]),
-    (   in_front(O)
+    (   ( in_front(O) ; place_refused(R, O) )
     ->  Occ = true,
         ( has_manipulability(O, false) -> Blk = true ; Blk = false )
     ;   Occ = false, Blk = false
     ).
+
+place_refused(R, O) :-
+    failed_place(X, TF), row_of_x(X, R),
+    \+ ( has_detection(O, action, T), T > TF ).   % seen again since, but not moved
 
 %!  shelf_done
 %   Eq. (3.1) as the text explains it: the world model holds as many objects as

@@ -1,0 +1,111 @@
+"""The PyBullet world: real physics, real joint torques through the thesis filter, real
+rendering through ArUco detection."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from services.arm.backend import ArmConfig
+from services.arm.pybullet_world import PyBulletArm
+from services.haptics.detector import BlockDetector
+from services.perception.aruco import MarkerPerception
+from shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
+from shared.ontology import grid_shelf
+
+SHELF: ShelfSpec = grid_shelf(2, 3)  # the real shelf: milk cartons
+D = SHELF.object_type.depth
+
+
+@pytest.fixture
+def world(request: pytest.FixtureRequest) -> Iterator[PyBulletArm]:
+    spec, seed = request.param
+    arm = PyBulletArm(ArmConfig(SHELF, spec, seed, world="pybullet"))
+    try:
+        yield arm
+    finally:
+        arm.close()
+
+
+def push(arm: PyBulletArm, row: int, x: float, y: float) -> PushResult:
+    """A push with the haptics service's filter in the loop, as the arm service runs it."""
+    motion = arm.start_push(ArmCommand(1, "push", row=row, x=x, y=y, distance=D))
+    detector, blocked = BlockDetector(), False
+    while (sample := motion.step()) is not None:
+        if detector.update(sample[1]).blocked:
+            blocked = True
+            break
+    return motion.finish(blocked)
+
+
+def detect(arm: PyBulletArm) -> tuple[tuple[float, float], ...]:
+    f: CameraFrame = arm.frame(0)
+    image = np.frombuffer(f.pixels, dtype=np.uint8).reshape(f.height, f.width)
+    k = np.array([[f.fx, 0.0, f.cx], [0.0, f.fy, f.cy], [0.0, 0.0, 1.0]])
+    return MarkerPerception(SHELF.object_type).detect(image, k).poses
+
+
+@pytest.mark.parametrize("world", [("x..,...", 1)], indirect=True)
+def test_free_push_moves_the_carton_and_does_not_trigger(world: PyBulletArm) -> None:
+    r = push(world, 0, SHELF.row_centre(0), D / 2)
+    assert r.success and r.travel is None
+    (truth,) = world.pushes
+    assert (truth.should_block, truth.blocked) == (False, False)
+    (_, y), = world.ground_truth().objects
+    assert y == pytest.approx(1.5 * D, abs=0.01)  # one depth back
+
+
+@pytest.mark.parametrize("world", [("xxx,...", 1)], indirect=True)
+def test_blocked_push_triggers_on_the_real_torques_and_stops_at_once(world: PyBulletArm) -> None:
+    before = world.ground_truth().objects
+    r = push(world, 0, SHELF.row_centre(0), D / 2)
+    assert not r.success and r.travel is not None and r.travel < 0.01
+    (truth,) = world.pushes
+    assert truth.should_block and truth.blocked and truth.contact_t is not None
+    assert truth.stop_t - truth.contact_t < 0.1  # simulated seconds: stopped before the joints saturate
+    after = world.ground_truth().objects  # nothing shoved out of place
+    by_depth = sorted(before, key=lambda o: o[1]), sorted(after, key=lambda o: o[1])
+    assert max(abs(a[1] - b[1]) for a, b in zip(*by_depth, strict=True)) < 0.005
+
+
+@pytest.mark.parametrize("world", [(".x.,xx.", 3)], indirect=True)
+def test_marker_poses_on_a_rendered_scene(world: PyBulletArm) -> None:
+    seen = detect(world)
+    truth = world.ground_truth().objects
+    # line of sight from the front: the front object of each row (row 1's second is hidden)
+    assert len(seen) == 2
+    for x, y in seen:
+        error = min(np.hypot(x - tx, y - ty) for tx, ty in truth)
+        assert error < 0.010, (seen, truth)
+
+
+@pytest.mark.parametrize("world", [("x..,xx.", 1)], indirect=True)
+def test_place_fills_a_free_front_and_fails_on_a_taken_one(world: PyBulletArm) -> None:
+    assert not world.place(0)                         # row 0's front slot is taken
+    assert world.ground_truth().row_counts == (1, 2)
+    push(world, 1, SHELF.row_centre(1), D / 2)         # row 1: both back one depth
+    assert world.place(1)
+    assert world.ground_truth().row_counts == (1, 3)
+    assert world.ground_truth().full is False
+
+
+def test_same_seed_same_run() -> None:
+    runs = []
+    for _ in range(2):
+        arm = PyBulletArm(ArmConfig(SHELF, None, 7, world="pybullet"))
+        try:
+            arm.place(0)
+            front = min((o for o in arm.ground_truth().objects if o[0] > SHELF.width / 2), key=lambda o: o[1],
+                        default=(SHELF.row_centre(1), D / 2))
+            push(arm, 1, front[0], front[1])
+            runs.append((arm.ground_truth(), arm.frame(1).pixels))
+        finally:
+            arm.close()
+    assert runs[0] == runs[1]
+
+
+def test_a_shelf_out_of_reach_is_refused() -> None:
+    with pytest.raises(ValueError, match="out of the Panda's reach"):
+        PyBulletArm(ArmConfig(grid_shelf(5, 10), None, 1, world="pybullet"))
