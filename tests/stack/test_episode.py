@@ -44,8 +44,8 @@ def test_same_seed_same_episode(tmp_path: Path) -> None:
     a = episode(tmp_path, "--random", "--seed", "5")
     b = episode(tmp_path, "--random", "--seed", "5")
     for r in (a, b):
-        r.pop("decision_ms")
-        r.pop("seconds")
+        for volatile in ("decision_ms", "seconds", "episode_seconds", "recording"):
+            r.pop(volatile)
     assert a == b
 
 
@@ -67,6 +67,6 @@ def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
     assert p.returncode == 0 and all(r["success"] for r in reports), [r["error"] for r in reports]
     fresh = episode(tmp_path, "--random", "--seed", "6", "--no-record")
     for r in (reports[1], fresh):
-        for volatile in ("decision_ms", "seconds", "recording"):
+        for volatile in ("decision_ms", "seconds", "episode_seconds", "recording"):
             r.pop(volatile)
     assert reports[1] == fresh
