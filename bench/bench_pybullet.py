@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.stats import percentile
 from services.arm.backend import ArmConfig
 from services.arm.pybullet_world import PyBulletArm
 from services.perception.aruco import MarkerPerception, NoShelfMarker
@@ -36,9 +37,8 @@ from shared.ontology import grid_shelf
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _pct(xs: list[float], q: float) -> float:
-    s = sorted(xs)
-    return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float("nan")
+def _spread(xs: list[float]) -> str:
+    return f"{percentile(xs, 0.5):.1f} / {percentile(xs, 0.95):.1f} / {max(xs, default=float('nan')):.1f}"
 
 
 def episodes(rows: int, depth: int, first_seed: int, n: int, logs: Path) -> tuple[list[dict[str, object]], float]:
@@ -117,9 +117,7 @@ def main() -> None:
         errors, no_marker, stray = pose_errors(rows, depth, range(args.first_seed, args.first_seed + args.episodes))
         print(f"| {rows}x{depth} | {n} | {100 * ok / max(1, n):.0f}% | {100 * exact / max(1, n):.0f}% "
               f"| {false_triggers} / {len(free)} | {missed} / {len(blocking)} "
-              f"| {_pct(c2s, 0.5):.1f} / {_pct(c2s, 0.95):.1f} / {max(c2s, default=float('nan')):.1f} "
-              f"| {sim / max(wall, 1e-9):.1f}x | {wall / max(1, n):.1f} "
-              f"| {_pct(errors, 0.5):.1f} / {_pct(errors, 0.95):.1f} / {max(errors, default=float('nan')):.1f} |",
+              f"| {_spread(c2s)} | {sim / max(wall, 1e-9):.1f}x | {wall / max(1, n):.1f} | {_spread(errors)} |",
               flush=True)
         if no_marker or stray:
             print(f"  {rows}x{depth}: {no_marker} images without the shelf marker, {stray} detections "

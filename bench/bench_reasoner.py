@@ -19,6 +19,7 @@ import random
 import time
 from collections.abc import Callable
 
+from bench.stats import percentile
 from services.reasoner.world_model import WorldModel
 from shared.messages import ObjectType, Observation, PushResult, ShelfSpec
 from shared.ontology import knowledge_base_shelf
@@ -36,11 +37,6 @@ SHELVES: list[tuple[str, Callable[[], ShelfSpec]]] = [
     ("50 (5x10)", lambda: _grid_shelf(5, 10)),
     ("200 (20x10)", lambda: _grid_shelf(20, 10)),
 ]
-
-
-def _percentile(xs: list[float], q: float) -> float:
-    s = sorted(xs)
-    return s[min(len(s) - 1, round(q * (len(s) - 1)))]
 
 
 def bench_shelf(shelf: ShelfSpec, updates: int, rng: random.Random) -> dict[str, list[float]]:
@@ -88,10 +84,10 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|")
     for label, make in SHELVES:
         ts = bench_shelf(make(), args.updates, rng)
-        print(f"| {label} | {_percentile(ts['action'], .5):.3f} | {_percentile(ts['action'], .99):.3f} "
-              f"| {_percentile(ts['observation'], .5):.3f} | {_percentile(ts['observation'], .99):.3f} "
-              f"| {_percentile(ts['rows+done'], .5):.3f} "
-              f"| {_percentile(ts['update'], .5):.3f} | {_percentile(ts['update'], .99):.3f} |")
+        print(f"| {label} | {percentile(ts['action'], .5):.3f} | {percentile(ts['action'], .99):.3f} "
+              f"| {percentile(ts['observation'], .5):.3f} | {percentile(ts['observation'], .99):.3f} "
+              f"| {percentile(ts['rows+done'], .5):.3f} "
+              f"| {percentile(ts['update'], .5):.3f} | {percentile(ts['update'], .99):.3f} |")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import sys
 import time
 from pathlib import Path
 
+from bench.stats import percentile
 from services.arm.kinematic import KinematicWorld, generate
 from shared.messages import ShelfSpec
 from shared.ontology import grid_shelf
@@ -73,11 +74,6 @@ def _row_oracle(shelf: ShelfSpec, objects: list[tuple[float, float]], row: int) 
                     nxt.append(w.objects)
         frontier = nxt
     raise ValueError(f"row {row}: no sequence of places and pushes fills it ({objects})")
-
-
-def _pct(xs: list[float], q: float) -> float:
-    s = sorted(xs)
-    return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float("nan")
 
 
 def run(rows: int, depth: int, seeds: range, vision_only: bool, logs: Path) -> list[dict[str, object]]:
@@ -130,7 +126,7 @@ def main() -> None:
                   f"| {100 * len(ok) / n:.0f}% | {100 * len(exact) / n:.0f}% "
                   f"| {100 * known / max(1, present):.1f}% "
                   f"| {ratio:.3f} "
-                  f"| {_pct(lat, 0.5):.1f} | {_pct(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
+                  f"| {percentile(lat, 0.5):.1f} | {percentile(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
             for s, r in zip(oracle, reports, strict=True):
                 if not r["success"]:
                     print(f"  seed {s}: {r.get('error', '')}", file=sys.stderr)
