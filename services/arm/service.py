@@ -115,7 +115,7 @@ def run(session: zenoh.Session, keys: Keys, config: ArmConfig, stop: threading.E
             else:
                 result = None
             arm.pass_time(0.5)
-            log.info("action %d: %s row %d -> %s", cmd.action_id, cmd.action, cmd.row,
+            log.info("action %d: %s row %d at (%.4f, %.4f) -> %s", cmd.action_id, cmd.action, cmd.row, cmd.x, cmd.y,
                      "image only" if result is None else ("success" if result.success else "blocked/failed"))
             truth[0] = encode(arm.ground_truth())  # one reference swap: the queryable reads it unlocked
             # The image is taken as part of the action (a real camera's capture is no decision

@@ -48,7 +48,8 @@ def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: thread
                 continue
             try:
                 sample = decode(payload, JointEfforts, keys.efforts)
-                if sample.action_id != action:
+                # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
+                if sample.action_id != action or sample.seq == 0:
                     detector.reset()
                     action, reported = sample.action_id, False
                 out = detector.update(sample.efforts)

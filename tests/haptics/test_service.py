@@ -63,6 +63,19 @@ def test_blocked_push_gives_one_event_and_a_free_push_none(
     assert events.empty()  # one event for action 2, none for the free push 1
 
 
+def test_a_push_that_reuses_an_action_id_starts_afresh(
+        haptics: tuple[Stack, zenoh.Session, queue.Queue[BlockedEvent]]) -> None:
+    # a new episode on a running stack numbers its actions from 1 again: the filter must not
+    # carry the last push into the next one with the same id (a posture with a higher load
+    # would look like a block)
+    _, session, events = haptics
+    light, heavy = [[4.0] * 7] * 120, [[9.0] * 7] * 120
+    _stream(session, 2, light)
+    _stream(session, 2, heavy)
+    _processed(session, len(light) + len(heavy))
+    assert events.empty()
+
+
 def test_malformed_messages_are_counted_and_the_service_goes_on(
         haptics: tuple[Stack, zenoh.Session, queue.Queue[BlockedEvent]]) -> None:
     stack, session, events = haptics
