@@ -6,7 +6,8 @@ Two parts, per shelf (the paper's 2 x 3 milk-carton shelf and its 2 x 5 simulate
    --episodes N``) runs seeded episodes from the thesis generator (Sec. 4.3.3). Reported:
    success (the shelf full and the reasoner said done), exact world model (every row's
    count equals the ground truth), haptic false triggers (pushes the arm stopped as
-   blocked that the world did not block) and missed blocks (the reverse), time from
+   blocked that the world did not block) and missed blocks (the reverse; pushes whose
+   chain stops less than 3 mm short of the push's end count as neither), time from
    the block's contact to the stop (simulated ms: p50 / p95 / max), simulated time over
    wall time, wall time per episode.
 2. Perception against PyBullet's ground truth, in one process: the generator's initial
@@ -30,7 +31,7 @@ import numpy as np
 
 from bench.stats import percentile
 from services.arm.backend import ArmConfig
-from services.arm.pybullet_world import PyBulletArm
+from services.arm.pybullet_world import GRAZING, PyBulletArm
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.ontology import grid_shelf
 
@@ -106,8 +107,9 @@ def main() -> None:
         ok = sum(bool(r["success"]) for r in reports)
         exact = sum(bool(r.get("world_model")) and r["world_model"] == r.get("ground_truth") for r in reports)
         pushes = [p for r in reports for p in r.get("simulation", {}).get("pushes", [])]  # type: ignore[attr-defined]
-        free = [p for p in pushes if not p["should_block"]]
-        blocking = [p for p in pushes if p["should_block"]]
+        free = [p for p in pushes if p["should_block"] is False]
+        blocking = [p for p in pushes if p["should_block"] is True]
+        grazing = [p for p in pushes if p["should_block"] is None]
         false_triggers = sum(p["blocked"] for p in free)
         missed = sum(not p["blocked"] for p in blocking)
         c2s = [float(p["contact_to_stop_ms"]) for p in blocking if p["blocked"] and
@@ -119,6 +121,8 @@ def main() -> None:
               f"| {false_triggers} / {len(free)} | {missed} / {len(blocking)} "
               f"| {_spread(c2s)} | {sim / max(wall, 1e-9):.1f}x | {wall / max(1, n):.1f} | {_spread(errors)} |",
               flush=True)
+        print(f"  {rows}x{depth}: {len(grazing)} pushes grazed a block at their very end ({GRAZING * 1000:g} mm), "
+              f"{sum(p['blocked'] for p in grazing)} of them stopped as blocked", file=sys.stderr)
         if no_marker or stray:
             print(f"  {rows}x{depth}: {no_marker} images without the shelf marker, {stray} detections "
                   "farther than 3 cm from any object", file=sys.stderr)

@@ -711,11 +711,12 @@ class ReasonerState:
 
 @dataclass(frozen=True)
 class PushTruth:
-    """What the simulation knows of one push: whether the world blocked it, whether the arm
-    stopped it as blocked, and the time from the block's contact to the stop (ms; None when
-    the world did not block it)."""
+    """What the simulation knows of one push: whether the world blocked it (None: only just,
+    at the very end of the push, so that either verdict is right), whether the arm stopped it
+    as blocked, and the time from the block's contact to the stop (ms; None when the world
+    did not block it)."""
 
-    should_block: bool
+    should_block: bool | None
     blocked: bool
     contact_to_stop_ms: float | None
 
@@ -724,7 +725,8 @@ class PushTruth:
         m = _mapping(d, where)
         _check_keys(m, {"should_block", "blocked", "contact_to_stop_ms"}, where)
         c = m.get("contact_to_stop_ms")
-        return PushTruth(should_block=_boolean(_field(m, "should_block", where), f"{where}.should_block"),
+        sb = _field(m, "should_block", where)
+        return PushTruth(should_block=None if sb is None else _boolean(sb, f"{where}.should_block"),
                          blocked=_boolean(_field(m, "blocked", where), f"{where}.blocked"),
                          contact_to_stop_ms=None if c is None else _number(c, f"{where}.contact_to_stop_ms"))
 

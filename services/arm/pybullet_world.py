@@ -56,6 +56,7 @@ AWAY = (-1.6, -1.0, 0.0, -2.6, 0.0, 1.8, 0.8)         # swung to the right, out 
 HAND_DOWN_THE_SHELF = (0.5, 0.5, 0.5, 0.5)  # quaternion (x, y, z, w) of [[0,0,1],[1,0,0],[0,1,0]]
 FINGERTIPS = 0.0075  # how far the fingertips reach beyond the TCP along the approach axis (measured: first contact)
 MIN_REACH = 0.34  # x below which the hand, fingers forward, cramps the arm (joint 4 at its limit)
+GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
 QUAD_OBJ = """v -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1
 vn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"""
 
@@ -85,10 +86,11 @@ class PyBulletSettings:
 
 @dataclass
 class PushRecord:
-    """Ground truth about one push, for the benchmark: whether the world blocked it, when the
-    chain met the block (simulated seconds) and when the push stopped."""
+    """Ground truth about one push, for the benchmark: whether the world blocked it (None: it
+    stopped the chain less than GRAZING short of the push's end, so either verdict is right),
+    when the chain met the block (simulated seconds) and when the push stopped."""
 
-    should_block: bool
+    should_block: bool | None  # None: the chain stops within GRAZING of the push's end
     blocked: bool
     contact_t: float | None
     stop_t: float
@@ -529,7 +531,9 @@ class _PyBulletPush:
         # the push aims the face the command names ``distance`` back; the true front object
         # would have to go that far from where it really is
         needed = self.cmd.distance + (self.cmd.y - self.true_y0)
-        should_block = self.free_travel < needed - 0.002
+        # a chain that stops within GRAZING of the push's end is neither: the hand only grazes the block
+        short = needed - self.free_travel
+        should_block = True if short > GRAZING else False if short < 0.0005 else None
         a.pushes.append(PushRecord(should_block, blocked, self.contact_t if should_block else None, self.stop_t))
         a._run(0.05)
         a._leave()

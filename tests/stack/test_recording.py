@@ -46,7 +46,7 @@ def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path)
     assert r["success"] and r["done_reported"], r["error"]
     assert r["world_model"] == r["ground_truth"] == {"rows": [{"count": 3}, {"count": 3}]}
     pushes = r["simulation"]["pushes"]
-    assert pushes and all(p["should_block"] == p["blocked"] for p in pushes), pushes  # no false or missed block
+    assert pushes and all(p["should_block"] in (None, p["blocked"]) for p in pushes), pushes  # no false or missed block
     assert r["simulation"]["sim_time"] > 0
     paths = {str(ch.entity_path) for ch in RrdReader(out).stream().to_chunks()}
     assert {"/scene/panda", "/scene/objects", "/scene/shelf", "/scene/target", "/camera/image"} <= paths
