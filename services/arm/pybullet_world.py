@@ -28,7 +28,7 @@ import math
 import random
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -112,10 +112,8 @@ class PyBulletArm:
         self.rng = random.Random(config.seed)
         start = (from_spec(self.shelf, config.initial) if config.initial is not None
                  else generate(self.shelf, self.rng))
-        if self.shelf.location is not None:
-            s = PyBulletSettings(**{**s.__dict__, "shelf_front": self.shelf.location[0],
-                                    "shelf_floor": self.shelf.location[2]})
-            self.settings = s
+        if self.shelf.location is not None:  # the knowledge base's shelf pose: front and floor
+            s = self.settings = replace(s, shelf_front=self.shelf.location[0], shelf_floor=self.shelf.location[2])
         self.layout = MarkerLayout()
         self.clock = 0.0
         self.pushes: list[PushRecord] = []
@@ -130,11 +128,11 @@ class PyBulletArm:
         self.p.setGravity(0.0, 0.0, -9.81)
         self.p.loadURDF("plane.urdf")
         self.panda = self.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True)
+        self._check_reach()
         self._build_shelf()
         self.objects: list[_Object] = []
         for x, y in start.objects:
             self._spawn(*self.to_world(x, y, self.shelf.object_type.height / 2 + 0.0005))
-        self._check_reach()
         self._ready_q = self._ik_from_rest(self._ready())
         for j, q in zip(ARM_JOINTS, AWAY, strict=True):
             self.p.resetJointState(self.panda, j, q)
