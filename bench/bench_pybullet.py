@@ -50,6 +50,8 @@ def episodes(rows: int, depth: int, first_seed: int, n: int, logs: Path) -> tupl
     t0 = time.monotonic()
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=900 * n, check=False)
     wall = time.monotonic() - t0
+    logs.mkdir(parents=True, exist_ok=True)
+    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
     reports = [json.loads(line) for line in p.stdout.splitlines() if line.strip()]
     if len(reports) < n:
         print(f"  only {len(reports)} of {n} episodes reported: {p.stderr.strip()[-300:]}", file=sys.stderr)
@@ -117,7 +119,7 @@ def main() -> None:
         sim = sum(float(r.get("simulation", {}).get("sim_time", 0.0)) for r in reports)  # type: ignore[attr-defined]
         wall = sum(float(r.get("episode_seconds", 0.0)) for r in reports)  # type: ignore[arg-type]
         errors, no_marker, stray = pose_errors(rows, depth, range(args.first_seed, args.first_seed + args.episodes))
-        print(f"| {rows}x{depth} | {n} | {100 * ok / max(1, n):.0f}% | {100 * exact / max(1, n):.0f}% "
+        print(f"| {rows}x{depth} | {n} | {100 * ok / max(1, n):.1f}% | {100 * exact / max(1, n):.1f}% "
               f"| {false_triggers} / {len(free)} | {missed} / {len(blocking)} "
               f"| {_spread(c2s)} | {sim / max(wall, 1e-9):.1f}x | {wall / max(1, n):.1f} | {_spread(errors)} |",
               flush=True)

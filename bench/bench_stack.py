@@ -85,6 +85,8 @@ def run(rows: int, depth: int, seeds: range, vision_only: bool, logs: Path) -> l
     if vision_only:
         cmd.append("--vision-only")
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=600 * len(seeds), check=False)
+    logs.mkdir(parents=True, exist_ok=True)
+    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
     reports = {int(r["seed"]): r for r in (json.loads(line) for line in p.stdout.splitlines() if line.strip())}
     missing = {"success": False, "error": p.stderr.strip()[-300:] or "did not run", "actions": [], "decision_ms": []}
     return [reports.get(s, missing) for s in seeds]
@@ -123,7 +125,7 @@ def main() -> None:
             lat = [float(x) for r in reports for x in r["decision_ms"]]  # type: ignore[attr-defined]
             n = len(reports)
             print(f"| {rows}x{depth} | {'vision only' if vision_only else 'SyRePOE'} | {n} "
-                  f"| {100 * len(ok) / n:.0f}% | {100 * len(exact) / n:.0f}% "
+                  f"| {100 * len(ok) / n:.1f}% | {100 * len(exact) / n:.1f}% "
                   f"| {100 * known / max(1, present):.1f}% "
                   f"| {ratio:.3f} "
                   f"| {percentile(lat, 0.5):.1f} | {percentile(lat, 0.99):.1f} | {n / elapsed:.2f} |", flush=True)
