@@ -99,6 +99,10 @@ def run_episode(args: argparse.Namespace) -> int:
         shelf = grid_shelf(args.rows, args.depth)
         if not args.random:
             from_spec(shelf, args.initial)
+        if args.world == "pybullet":
+            from services.arm.pybullet_world import check_reach
+
+            check_reach(shelf)
     except (KnowledgeBaseError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -102,6 +102,13 @@ class _Object:
     marker: int
 
 
+def check_reach(shelf: ShelfSpec) -> None:
+    """ValueError (saying why) if the Panda cannot reach every row of ``shelf`` (an empty one is
+    built to find out, without objects)."""
+    PyBulletArm(ArmConfig(shelf, ",".join("." * shelf.row_capacity for _ in range(shelf.rows)), 0,
+                          world="pybullet")).close()
+
+
 class PyBulletArm:
     """The PyBullet backend of the arm service (see the module docstring)."""
 

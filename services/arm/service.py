@@ -207,6 +207,10 @@ def main(argv: list[str] | None = None) -> int:
         config = ArmConfig(shelf, args.initial, args.seed, world=args.world)
         if args.initial is not None:
             from_spec(shelf, args.initial)  # a bad SPEC is a usage error, before connecting
+        if args.world == "pybullet":
+            from services.arm.pybullet_world import check_reach
+
+            check_reach(shelf)  # so is a shelf the Panda cannot reach
         return config
 
     def body(ctx: ServiceContext, config: ArmConfig) -> int:

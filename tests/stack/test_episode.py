@@ -70,3 +70,11 @@ def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
         for volatile in ("decision_ms", "seconds", "episode_seconds", "recording"):
             r.pop(volatile)
     assert reports[1] == fresh
+
+
+def test_pybullet_refuses_a_shelf_out_of_reach_before_starting_anything(tmp_path: Path) -> None:
+    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--world", "pybullet", "--rows", "5",
+                        "--depth", "10", "--random", "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
+                       capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 2 and "out of the Panda's reach" in p.stderr
+    assert not (tmp_path / "logs").exists()  # no service was started
