@@ -4,8 +4,9 @@
     and the next thing behind it in its lane. The paper takes that to be the back
     of the shelf; here it is also a known object further back (the case the
     paper's simplified equations leave out). If the block fits an integer number
-    N >= 1 of objects (within the pose error margin), N objects are asserted in
-    it, in contact, with an 'inference' detection.
+    N >= 1 of objects (within twice the pose error margin: the gap lies between two
+    poses, each known within the margin), N objects are asserted in it, in contact,
+    with an 'inference' detection.
 */
 :- module(inference, [infer_occluded/3]).
 :- use_module(world_model).
@@ -33,7 +34,8 @@ block_behind(Map, O, N, Span) :-
     Gap is Limit - (Y + D/2),
     N is round(Gap / D),
     N >= 1,
-    abs(Gap - N*D) =< MY,
+    % the gap is measured between two poses, each known within the margin
+    abs(Gap - N*D) =< 2*MY,
     Span is Gap + D.
 
 fill_block(T, O-N-Span, A0, A) :-
