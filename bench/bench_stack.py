@@ -97,6 +97,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf and mode (default 100)")
     ap.add_argument("--sizes", default="2x3,2x5,5x10")
     ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--modes", default="syrepoe,vision-only", help="syrepoe and/or vision-only (default both)")
     args = ap.parse_args()
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     print(f"# {args.episodes} episodes per shelf and mode, seeds {args.first_seed}.."
@@ -109,7 +110,7 @@ def main() -> None:
         shelf = grid_shelf(rows, depth)
         oracle = {s: oracle_actions(generate(shelf, random.Random(s)))
                   for s in range(args.first_seed, args.first_seed + args.episodes)}
-        for vision_only in (False, True):
+        for vision_only in [m == "vision-only" for m in args.modes.split(",")]:
             t0 = time.monotonic()
             reports = run(rows, depth, range(args.first_seed, args.first_seed + args.episodes), vision_only,
                           LOGS / f"{rows}x{depth}-{'vision-only' if vision_only else 'syrepoe'}")
