@@ -99,6 +99,9 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--modes", default="syrepoe,vision-only", help="syrepoe and/or vision-only (default both)")
     args = ap.parse_args()
+    modes = args.modes.split(",")
+    if not set(modes) <= {"syrepoe", "vision-only"}:
+        ap.error(f"--modes: expected syrepoe and/or vision-only, got {args.modes!r}")
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     print(f"# {args.episodes} episodes per shelf and mode, seeds {args.first_seed}.."
           f"{args.first_seed + args.episodes - 1}; {platform.machine()}, Python {platform.python_version()}")
@@ -110,7 +113,7 @@ def main() -> None:
         shelf = grid_shelf(rows, depth)
         oracle = {s: oracle_actions(generate(shelf, random.Random(s)))
                   for s in range(args.first_seed, args.first_seed + args.episodes)}
-        for vision_only in [m == "vision-only" for m in args.modes.split(",")]:
+        for vision_only in [m == "vision-only" for m in modes]:
             t0 = time.monotonic()
             reports = run(rows, depth, range(args.first_seed, args.first_seed + args.episodes), vision_only,
                           LOGS / f"{rows}x{depth}-{'vision-only' if vision_only else 'syrepoe'}")
