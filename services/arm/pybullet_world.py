@@ -24,24 +24,46 @@ shelf, z up from the floor. World: the robot's base frame.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import random
 import shutil
+import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
-import pybullet as pb
-import pybullet_data
 import rerun as rr
-from pybullet_utils.bullet_client import BulletClient
 
 from services.arm.backend import ArmConfig, PushMotion
 from services.arm.kinematic import KinematicWorld, from_spec, generate
 from shared.markers import SHELF_MARKER_ID, MarkerLayout
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth, ShelfSpec
+
+
+@contextlib.contextmanager
+def _c_stdout_to_stderr() -> Iterator[None]:
+    """PyBullet's C code prints banners ("pybullet build time", "argv[0]=") on stdout, where
+    ``syrepoe episode --json`` writes its report: send them to stderr instead."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+with _c_stdout_to_stderr():
+    import pybullet as pb
+    import pybullet_data
+    from pybullet_utils.bullet_client import BulletClient
+
 
 ARM_JOINTS = tuple(range(7))
 FINGERS = (9, 10)
@@ -128,7 +150,8 @@ class PyBulletArm:
         (self._tmp / "quad.obj").write_text(QUAD_OBJ, encoding="utf-8")
         self._textures: dict[int, int] = {}
         self._dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
-        self.p = BulletClient(connection_mode=pb.DIRECT)
+        with _c_stdout_to_stderr():
+            self.p = BulletClient(connection_mode=pb.DIRECT)
         self.p.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.p.setPhysicsEngineParameter(fixedTimeStep=s.time_step, deterministicOverlappingPairs=1,
                                      numSolverIterations=200)  # stiff chains: a full row blocks like a wall

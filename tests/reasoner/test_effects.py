@@ -36,12 +36,12 @@ def test_blocked_push_after_travel_moves_the_chain_then_infers_behind(real_shelf
     assert (row.count, row.front_occupied) == (2, False)  # room at the front for a third
 
 
-def test_blocked_push_with_a_travel_within_the_margin_keeps_the_pose(real_shelf: ShelfSpec) -> None:
+def test_blocked_push_with_a_travel_within_the_filter_lag_keeps_the_pose(real_shelf: ShelfSpec) -> None:
     # the filter's lag: the pusher was in contact at once, so Eq. (2) as it stands
     m = WorldModel(real_shelf)
     x, y = slot(real_shelf, 0, 2)
     seen(m, 1.0, (x, y))
-    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.07, success=False, travel=0.002))
+    m.apply_action(PushResult(t=2.0, x=x, y=y, distance=0.07, success=False, travel=0.0005))
     o = at(m, x, y)
     assert (o.manipulable, o.detection, o.t) == (False, "sight", 1.0)
 

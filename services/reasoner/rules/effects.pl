@@ -19,8 +19,7 @@ push_effect(X, Y, Delta, Success, Travel, T) :-
     (   Success == false
     ->  % The chain moved by Travel before it met the block (Eq. (3)-(5) for that
         % distance); then Eq. (2): the pose stays, the object is not manipulable.
-        margins(_, MY),
-        (   Travel > MY
+        (   Travel > 0.001     % more than the filter's lag (a sample or two at 4 cm/s)
         ->  push_chain(O, Travel, T, Moved),
             keep_behind_back(Moved)
         ;   true
