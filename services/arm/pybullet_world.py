@@ -25,6 +25,7 @@ shelf, z up from the floor. World: the robot's base frame.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import random
@@ -55,6 +56,8 @@ def _c_stdout_to_stderr() -> Iterator[None]:
     try:
         yield
     finally:
+        # C's stdout is buffered when it is not a terminal: flush it while it still goes to stderr
+        ctypes.CDLL(None).fflush(None)
         os.dup2(saved, 1)
         os.close(saved)
 
