@@ -80,6 +80,7 @@ AWAY = (-1.6, -1.0, 0.0, -2.6, 0.0, 1.8, 0.8)         # swung to the right, out 
 # hand frame in the world: approach axis (z) into the shelf (+x), finger axis (y) vertical
 HAND_DOWN_THE_SHELF = (0.5, 0.5, 0.5, 0.5)  # quaternion (x, y, z, w) of [[0,0,1],[1,0,0],[0,1,0]]
 FINGERTIPS = 0.0075  # how far the fingertips reach beyond the TCP along the approach axis (measured: first contact)
+FINGER_HALF_WIDTH = 0.012  # of the closed fingers across the hand (the side that pushes sideways)
 MIN_REACH = 0.34  # x below which the hand, fingers forward, cramps the arm (joint 4 at its limit)
 GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
 QUAD_OBJ = """v -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1
@@ -439,11 +440,13 @@ class PyBulletArm:
         before = self.to_shelf(self.p.getBasePositionAndOrientation(body)[0])
         side = -math.copysign(1.0, dx)  # the hand starts on the side away from the motion
         z = min(s.push_height, 0.7 * t.height)
-        start = self.to_world(x + side * (t.width / 2 + 0.035), y - t.depth / 2 + 0.025, z)
+        start = self.to_world(x + side * (t.width / 2 + FINGER_HALF_WIDTH + 0.005), y - t.depth / 2 + 0.025, z)
         self.target = self.to_world(x + dx, y, t.height / 2)
         self._approach((start[0] - 0.05, start[1], start[2]))
         self._move_line(start, speed=0.05)
-        self._move_line(self.to_world(x + side * (t.width / 2 + 0.035) + dx, y - t.depth / 2 + 0.025, z), speed=0.03)
+        # the fingers' side ends where the object's side face should be
+        self._move_line(self.to_world(x + dx + side * (t.width / 2 + FINGER_HALF_WIDTH), y - t.depth / 2 + 0.025, z),
+                        speed=0.03)
         self._leave()
         after = self.to_shelf(self.p.getBasePositionAndOrientation(body)[0])
         return abs((after[0] - before[0]) - dx) < abs(dx) / 2

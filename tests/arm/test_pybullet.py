@@ -109,3 +109,13 @@ def test_same_seed_same_run() -> None:
 def test_a_shelf_out_of_reach_is_refused() -> None:
     with pytest.raises(ValueError, match="out of the Panda's reach"):
         PyBulletArm(ArmConfig(grid_shelf(5, 10), None, 1, world="pybullet"))
+
+
+@pytest.mark.parametrize("world", [("...,...", 1)], indirect=True)
+def test_sideways_push_moves_a_carton_back_towards_its_row_centre(world: PyBulletArm) -> None:
+    t = SHELF.object_type
+    world._spawn(*world.to_world(0.09, D / 2, t.height / 2 + 0.0005))  # 15 mm right of row 0's centre
+    world.pass_time(0.3)
+    assert world.push_sideways(0.09, D / 2, -0.015)
+    ((x, _),) = world.ground_truth().objects
+    assert abs(x - SHELF.row_centre(0)) < 0.008
