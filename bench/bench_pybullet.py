@@ -20,42 +20,20 @@ Two parts, per shelf (the paper's 2 x 3 milk-carton shelf and its 2 x 5 simulate
 from __future__ import annotations
 
 import argparse
-import json
 import platform
-import subprocess
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
 
-from bench.stats import percentile
+from bench.stats import ROOT, percentile, run_episodes
 from services.arm.backend import ArmConfig
 from services.arm.pybullet_world import GRAZING, PyBulletArm
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.ontology import grid_shelf
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 def _spread(xs: list[float]) -> str:
     return f"{percentile(xs, 0.5):.1f} / {percentile(xs, 0.95):.1f} / {max(xs, default=float('nan')):.1f}"
-
-
-def episodes(rows: int, depth: int, first_seed: int, n: int, logs: Path) -> tuple[list[dict[str, object]], float]:
-    """The reports of ``n`` seeded episodes on one stack, and the run's wall time (s)."""
-    cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--world", "pybullet", "--rows", str(rows), "--depth",
-           str(depth), "--random", "--seed", str(first_seed), "--episodes", str(n), "--json", "--no-record",
-           "--log-dir", str(logs), "--max-actions", str(8 * rows * depth + 10)]
-    t0 = time.monotonic()
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=900 * n, check=False)
-    wall = time.monotonic() - t0
-    logs.mkdir(parents=True, exist_ok=True)
-    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
-    reports = [json.loads(line) for line in p.stdout.splitlines() if line.strip()]
-    if len(reports) < n:
-        print(f"  only {len(reports)} of {n} episodes reported: {p.stderr.strip()[-300:]}", file=sys.stderr)
-    return reports, wall
 
 
 def pose_errors(rows: int, depth: int, seeds: range) -> tuple[list[float], int, int]:
@@ -104,7 +82,11 @@ def main() -> None:
     logs = ROOT / "out" / "bench-pybullet"
     print(f"# the services' logs: {logs}", file=sys.stderr)
     for rows, depth in sizes:
-        reports, _ = episodes(rows, depth, args.first_seed, args.episodes, logs / f"{rows}x{depth}")
+        reports, stderr = run_episodes(rows, depth, range(args.first_seed, args.first_seed + args.episodes),
+                                       logs / f"{rows}x{depth}", "--world", "pybullet", timeout_per_episode=900)
+        if len(reports) < args.episodes:
+            print(f"  only {len(reports)} of {args.episodes} episodes reported: {stderr.strip()[-300:]}",
+                  file=sys.stderr)
         n = len(reports)
         ok = sum(bool(r["success"]) for r in reports)
         exact = sum(bool(r.get("world_model")) and r["world_model"] == r.get("ground_truth") for r in reports)

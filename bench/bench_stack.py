@@ -19,20 +19,17 @@ successful episodes over the oracle's mean on the same episodes.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import random
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-from bench.stats import percentile
+from bench.stats import ROOT, percentile, run_episodes
 from services.arm.kinematic import KinematicWorld, generate
 from shared.messages import ShelfSpec
 from shared.ontology import grid_shelf
 
-ROOT = Path(__file__).resolve().parents[1]
 LOGS = ROOT / "out" / "bench-stack"
 
 
@@ -79,16 +76,10 @@ def _row_oracle(shelf: ShelfSpec, objects: list[tuple[float, float]], row: int) 
 def run(rows: int, depth: int, seeds: range, vision_only: bool, logs: Path) -> list[dict[str, object]]:
     """The episodes of ``seeds`` on one stack (its processes start once; the arm and the
     reasoner are reset between episodes); one report per seed, a failed one if it did not run."""
-    cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth), "--random",
-           "--seed", str(seeds.start), "--episodes", str(len(seeds)), "--json", "--log-dir", str(logs),
-           "--max-actions", str(8 * rows * depth + 10), "--no-record"]
-    if vision_only:
-        cmd.append("--vision-only")
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600 * len(seeds), check=False)
-    logs.mkdir(parents=True, exist_ok=True)
-    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
-    reports = {int(r["seed"]): r for r in (json.loads(line) for line in p.stdout.splitlines() if line.strip())}
-    missing = {"success": False, "error": p.stderr.strip()[-300:] or "did not run", "actions": [], "decision_ms": []}
+    reports_list, stderr = run_episodes(rows, depth, seeds, logs, *(["--vision-only"] if vision_only else []),
+                                        timeout_per_episode=600)
+    reports = {int(r["seed"]): r for r in reports_list}  # type: ignore[call-overload]
+    missing = {"success": False, "error": stderr.strip()[-300:] or "did not run", "actions": [], "decision_ms": []}
     return [reports.get(s, missing) for s in seeds]
 
 

@@ -2,8 +2,27 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def percentile(xs: list[float], q: float) -> float:
     """The ``q`` quantile (0..1) of ``xs`` by the nearest rank; NaN for no values."""
     s = sorted(xs)
     return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float("nan")
+
+
+def run_episodes(rows: int, depth: int, seeds: range, logs: Path, *extra: str,
+                 timeout_per_episode: float) -> tuple[list[dict[str, object]], str]:
+    """``syrepoe episode --random --episodes N`` for ``seeds`` on one stack (``extra``: more
+    options); the reports, also kept in ``logs/reports.jsonl``, and what it wrote on stderr."""
+    cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth), "--random",
+           "--seed", str(seeds.start), "--episodes", str(len(seeds)), "--json", "--no-record", "--log-dir",
+           str(logs), "--max-actions", str(8 * rows * depth + 10), *extra]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_per_episode * len(seeds), check=False)
+    logs.mkdir(parents=True, exist_ok=True)
+    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
+    return [json.loads(line) for line in p.stdout.splitlines() if line.strip()], p.stderr

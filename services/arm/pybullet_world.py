@@ -552,7 +552,7 @@ class _PyBulletPush:
             # the block meets the push when the hand is on the front object and that has gone as
             # far as the chain behind it lets it (true geometry at the push's start)
             body = a.objects[self.front].body
-            moved = a.positions()[self.front][1] - self.true_y0
+            moved = a.to_shelf(a.p.getBasePositionAndOrientation(body)[0])[1] - self.true_y0
             if moved >= self.free_travel - 0.0003 and a.p.getContactPoints(a.panda, body):
                 self.contact_t = a.clock
         return a.clock, a.efforts()
