@@ -1,20 +1,23 @@
-"""The wire format: messages as msgpack maps with a type and a schema version.
+"""The wire format: each message a MessagePack map with its ``type`` and ``schema_version``.
 
-``encode`` writes a message's ``to_dict()``; ``decode`` checks the bytes, the type,
-the version and every field (through the message's ``from_dict``) and raises
-:class:`WireError` saying what is wrong, so that a service can log it, count it and
-go on with its state untouched.
+``encode`` writes a message (:mod:`shared.messages`) as MessagePack; ``decode`` checks the
+bytes, the type and the version, then validates every field while it decodes (msgspec,
+one cached decoder per message type), and raises :class:`WireError` saying what is wrong,
+so that a service can log it, count it and go on with its state untouched. The maps are
+plain MessagePack: a client with any MessagePack library reads and writes them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Protocol, TypeVar
+import functools
+from typing import Any, TypeVar
 
-import msgpack
+import msgspec
 
 from shared.messages import (
+    ACTION_RESULTS,
     SCHEMA_VERSION,
+    ActionResult,
     ArmCommand,
     ArmResult,
     BlockedEvent,
@@ -23,12 +26,13 @@ from shared.messages import (
     GroundTruth,
     HapticVerdict,
     JointEfforts,
-    MessageError,
+    Message,
     Observation,
     ReasonerState,
     ServiceStats,
     ShelfSpec,
-    action_from_dict,
+    explain,
+    type_name,
 )
 
 
@@ -36,58 +40,70 @@ class WireError(ValueError):
     """Bytes that are not a valid message of the expected type."""
 
 
-class _Message(Protocol):
-    def to_dict(self) -> dict[str, object]: ...
+M = TypeVar("M", bound=Message)
+
+# every message type by the ``type`` it carries ("action": the three action results)
+MESSAGE_TYPES: dict[str, tuple[type[Message], ...]] = {
+    type_name(kind): (kind,) for kind in (ShelfSpec, Observation, JointEfforts, BlockedEvent, ServiceStats,
+                                          ArmCommand, ArmResult, CameraFrame, HapticVerdict, ReasonerState,
+                                          GroundTruth, EpisodeReset)
+} | {"action": ACTION_RESULTS}
 
 
-M = TypeVar("M")
+class _Header(msgspec.Struct):
+    """The two fields read before a message is decoded as its type (the rest is skipped)."""
 
-# type field -> parser; "action" covers the three action results
-_PARSERS: dict[str, Callable[[object, str], Any]] = {
-    "shelf": ShelfSpec.from_dict,
-    "observation": Observation.from_dict,
-    "action": action_from_dict,
-    "joint_efforts": JointEfforts.from_dict,
-    "blocked": BlockedEvent.from_dict,
-    "service_stats": ServiceStats.from_dict,
-    "arm_command": ArmCommand.from_dict,
-    "arm_result": ArmResult.from_dict,
-    "camera_frame": CameraFrame.from_dict,
-    "haptic_verdict": HapticVerdict.from_dict,
-    "reasoner_state": ReasonerState.from_dict,
-    "ground_truth": GroundTruth.from_dict,
-    "episode_reset": EpisodeReset.from_dict,
-}
+    type: Any = None
+    schema_version: Any = msgspec.UNSET
 
 
-def encode(message: _Message) -> bytes:
-    """The message as msgpack bytes."""
-    d = message.to_dict()
-    d.setdefault("schema_version", SCHEMA_VERSION)
-    return bytes(msgpack.packb(d, use_bin_type=True))
+_ENCODER = msgspec.msgpack.Encoder()
+_HEADER = msgspec.msgpack.Decoder(_Header)
+
+
+@functools.cache
+def _decoder(kind: Any) -> msgspec.msgpack.Decoder[Any]:
+    return msgspec.msgpack.Decoder(kind)
+
+
+def encode(message: Message) -> bytes:
+    """The message as MessagePack bytes."""
+    return _ENCODER.encode(message)
 
 
 def decode(payload: bytes, expected: type[M], where: str = "message") -> M:
     """The message of type ``expected`` in ``payload``; WireError otherwise."""
     try:
-        d = msgpack.unpackb(payload, raw=False, strict_map_key=True)
-    except Exception as e:  # msgpack raises several types for bad bytes
-        raise WireError(f"{where}: not msgpack ({type(e).__name__}: {e})") from None
-    if not isinstance(d, dict):
-        raise WireError(f"{where}: expected a map, got {type(d).__name__}")
-    kind = d.get("type")
-    if "schema_version" not in d:
+        header = _HEADER.decode(payload)
+    except (msgspec.ValidationError, msgspec.DecodeError):
+        # not a map: the error path only, decoded once more to tell bad bytes from another value
+        try:
+            value = msgspec.msgpack.decode(payload)
+        except msgspec.DecodeError as e:
+            raise WireError(f"{where}: not msgpack ({e})") from None
+        raise WireError(f"{where}: expected a map, got {type(value).__name__}") from None
+    kind = header.type
+    if header.schema_version is msgspec.UNSET:
         raise WireError(f"{where}: no schema_version (this is version {SCHEMA_VERSION})")
-    if d["schema_version"] != SCHEMA_VERSION:
-        raise WireError(f"{where}: schema_version {d['schema_version']!r} is not supported "
+    if header.schema_version != SCHEMA_VERSION:
+        raise WireError(f"{where}: schema_version {header.schema_version!r} is not supported "
                         f"(this is version {SCHEMA_VERSION})")
-    parser = _PARSERS.get(kind) if isinstance(kind, str) else None
-    if parser is None:
+    kinds = MESSAGE_TYPES.get(kind) if isinstance(kind, str) else None
+    if kinds is None:
         raise WireError(f"{where}: unknown message type {kind!r}")
-    try:
-        message = parser(d, str(kind))
-    except MessageError as e:
-        raise WireError(f"{where}: {e}") from None
+    # a message of another type is still validated first: its own errors say more than "not this type"
+    message = _decode(payload, expected if expected in kinds else kinds[0] if len(kinds) == 1 else ActionResult,
+                      kind, where)
     if not isinstance(message, expected):
         raise WireError(f"{where}: expected a {expected.__name__}, got a {type(message).__name__}")
     return message
+
+
+def _decode(payload: bytes, kind: Any, type_field: str, where: str) -> Any:
+    try:
+        return _decoder(kind).decode(payload)
+    except msgspec.ValidationError as e:
+        # the error path only: decode once more without a type to show the offending value
+        raise WireError(f"{where}: {explain(e, type_field, msgspec.msgpack.decode(payload))}") from None
+    except msgspec.DecodeError as e:
+        raise WireError(f"{where}: not msgpack ({e})") from None

@@ -6,8 +6,33 @@ import msgpack
 import pytest
 
 from shared.keys import Keys
-from shared.messages import BlockedEvent, EpisodeReset, JointEfforts, Observation, PushResult, ServiceStats
-from shared.wire import WireError, decode, encode
+from shared.messages import (
+    SCHEMA_VERSION,
+    ArmCommand,
+    ArmResult,
+    BlockedEvent,
+    CameraFrame,
+    EpisodeReset,
+    GroundTruth,
+    HapticVerdict,
+    JointEfforts,
+    Message,
+    ObjectState,
+    ObjectType,
+    Observation,
+    PlaceResult,
+    PushResult,
+    PushTruth,
+    ReasonerState,
+    RowState,
+    ServiceStats,
+    ShelfSpec,
+    SidewaysPushResult,
+    SidewaysPushSuggestion,
+    WorldModelState,
+    type_name,
+)
+from shared.wire import MESSAGE_TYPES, WireError, decode, encode
 
 
 @pytest.mark.parametrize("message", [
@@ -19,8 +44,8 @@ from shared.wire import WireError, decode, encode
     EpisodeReset(2, 7, ".x,x."),
     EpisodeReset(0, 1),
 ])
-def test_round_trip(message: object) -> None:
-    assert decode(encode(message), type(message)) == message  # type: ignore[arg-type]
+def test_round_trip(message: Message) -> None:
+    assert decode(encode(message), type(message)) == message
 
 
 @pytest.mark.parametrize(("payload", "message"), [
@@ -51,3 +76,41 @@ def test_keys_are_namespaced_and_checked() -> None:
         Keys("Robot/1")
     with pytest.raises(ValueError, match="unknown service 'camera'"):
         k.alive("camera")
+
+
+# One message of every type on the wire, for the plain-MessagePack client below.
+EVERY_TYPE = [
+    ShelfSpec(0.3, 0.21, 6, 0.08, ObjectType("milk_carton", 0.07, 0.07, 0.2), "real_shelf", (0.45, 0.0, 0.3, 0.0)),
+    Observation(1.0, ((0.1, 0.2),), 3),
+    PushResult(2.0, 0.1, 0.2, 0.07, False, 0.03),
+    PlaceResult(3.0, 0.1, 0.035),
+    SidewaysPushResult(4.0, 0.1, 0.1, -0.02),
+    JointEfforts(3, 17, 0.07, (1.0, -2.5, 3.25)),
+    BlockedEvent(3, 17, 0.07, 9.5, 7.0),
+    ServiceStats("haptics", {"k": 2}, {"k": 1}, "bad"),
+    ArmCommand(4, "push", 1, 0.225, 0.035, 0.07),
+    ArmResult(4, "push", 1, PushResult(9.0, 0.225, 0.035, 0.07, True), 4.5),
+    ArmResult(0, "observe", 0, None),
+    CameraFrame(4, 9.0, 4, 2, 600.0, 600.0, 1.5, 0.5, bytes(range(8))),
+    HapticVerdict(3, 17, 15.2, 14.9, None, False),
+    ReasonerState(4, 4, WorldModelState(
+        (ObjectState("object_1", 0.075, 0.035, None, "sight", 1.0),),
+        (RowState(0, 0.075, 1, 3, True, False),), False, (SidewaysPushSuggestion("object_1", 0.1, 0.035, -0.025),))),
+    GroundTruth(((0.075, 0.035),), (1, 0), False, 2.5, (PushTruth(True, True, 16.7),)),
+    EpisodeReset(2, 7, ".x,x."),
+]
+
+
+def test_every_message_type_is_covered() -> None:
+    assert {type(m) for m in EVERY_TYPE} == {k for kinds in MESSAGE_TYPES.values() for k in kinds}
+
+
+@pytest.mark.parametrize("message", EVERY_TYPE, ids=lambda m: type(m).__name__)
+def test_a_plain_msgpack_client_reads_and_writes_every_message(message: Message) -> None:
+    # what a non-Python client sees: a map with its type and version, nothing msgspec-specific
+    plain = msgpack.unpackb(encode(message), raw=False)
+    assert isinstance(plain, dict) and plain["schema_version"] == SCHEMA_VERSION
+    assert plain["type"] == type_name(type(message))
+    assert plain == msgpack.unpackb(msgpack.packb(message.to_dict()))  # the same shape as to_dict's
+    # and what it writes back, from its own dict, is accepted as the same message
+    assert decode(msgpack.packb(plain, use_bin_type=True), type(message)) == message
