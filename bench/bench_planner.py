@@ -27,10 +27,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from services.planner.pddl import parse_domain, parse_problem
-from services.planner.planner import solve
+from planning.pddl import parse_domain, parse_problem
+from planning.solver import solve
+from planning.validate import validate
 from services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
-from services.planner.validate import validate
 
 SIZES = [(k, m) for k in (2, 5, 10, 20, 50) for m in (3, 5, 10)]
 ROOT = Path(__file__).resolve().parents[1]

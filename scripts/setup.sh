@@ -132,7 +132,7 @@ if [ "$(cat "$venv/.syrepoe-setup" 2>/dev/null)" != "$stamp" ]; then
 fi
 # Byte-compile the project once: where PYTHONDONTWRITEBYTECODE is set, Python would otherwise
 # compile every module at every start of a command (compileall skips what is up to date).
-"$venv/bin/python" -m compileall -q "$repo/shared" "$repo/services" >/dev/null \
+"$venv/bin/python" -m compileall -q "$repo/shared" "$repo/services" "$repo/planning" "$repo/syrepoe" >/dev/null \
   || die "byte-compiling the project failed"
 "$venv/bin/syrepoe" --help >/dev/null || die "the syrepoe command does not run from $venv"
 log "ready: $venv/bin/syrepoe"

@@ -10,7 +10,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from shared.stack import BIN, free_port, stop_processes
+from syrepoe.launch import BIN, free_port, stop_processes
 
 ROOT = Path(__file__).resolve().parents[1]
 __all__ = ["ROOT", "Stack", "free_port", "router"]
@@ -26,7 +26,7 @@ class Stack:
         return self._popen(name, [sys.executable, "-m", module, *args])
 
     def start_command(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
-        """Runs a command of shared.stack.commands (an installed console script)."""
+        """Runs a command of syrepoe.launch.commands (an installed console script)."""
         return self._popen(name, [str(BIN / argv[0]), *argv[1:]])
 
     def _popen(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
@@ -48,7 +48,7 @@ class Stack:
 def router() -> Iterator[Stack]:
     """A router process on a free port; every process started through the stack is stopped at the end."""
     stack = Stack(f"tcp/127.0.0.1:{free_port()}")
-    stack.start("router", "shared.bus_router", "--listen", stack.endpoint)
+    stack.start_command("router", ["syrepoe-router", "--listen", stack.endpoint])
     try:
         yield stack
     finally:

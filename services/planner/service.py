@@ -24,9 +24,9 @@ from dataclasses import asdict, dataclass, field
 import rerun as rr
 import zenoh
 
-from services.planner.grounding import ground
-from services.planner.pddl import parse_domain, parse_problem
-from services.planner.planner import solve_task
+from planning.grounding import ground
+from planning.pddl import parse_domain, parse_problem
+from planning.solver import solve_task
 from services.planner.rows import DOMAIN_FILES, Row, problem
 from shared.bus import publisher, query_stats, reset_services, wait_alive
 from shared.keys import Keys

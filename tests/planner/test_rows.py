@@ -8,11 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from services.planner.pddl import parse_domain, parse_problem
-from services.planner.planner import solve
+from planning.pddl import parse_domain, parse_problem
+from planning.solver import solve
 from services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
 from shared.messages import RowState
-from tests.planner.conftest import check_plan
+from tests.planning.conftest import check_plan
 
 STRIPS = DOMAIN_FILES["strips"].read_text()
 PLAIN = DOMAIN_FILES["plain"].read_text()

@@ -13,7 +13,7 @@ from services.reasoner.replay import replay
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
-SYREPOE = [sys.executable, "-m", "shared.cli"]
+SYREPOE = [sys.executable, "-m", "syrepoe.cli"]
 
 
 def _run(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess[str]:

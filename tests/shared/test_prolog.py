@@ -44,7 +44,7 @@ def test_cli_prints_one_line_not_a_traceback(tmp_path: Path) -> None:
     fake = tmp_path / "janus_swi"
     fake.mkdir()
     (fake / "__init__.py").write_text("raise ImportError('libswipl.so.9: cannot open shared object file')\n")
-    p = subprocess.run([sys.executable, "-m", "shared.cli", "demo"], cwd=ROOT, capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "demo"], cwd=ROOT, capture_output=True, text=True,
                        env={"PYTHONPATH": f"{tmp_path}:{ROOT}", "PATH": "/usr/bin:/bin"}, check=False)
     assert p.returncode == 3
     assert "Traceback" not in p.stderr

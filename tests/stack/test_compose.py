@@ -9,7 +9,8 @@ from pathlib import Path
 
 import yaml
 
-from shared.stack import COMPOSE_ROUTER, ORDER, commands, compose_yaml
+from syrepoe.compose import COMPOSE_ROUTER, compose_yaml
+from syrepoe.launch import ORDER, commands
 from tests.processes import router
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def episode(tmp_path: Path, *args: str) -> dict[str, Any]:
-    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--json", "--timeout", "120",
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--json", "--timeout", "120",
                         "--log-dir", str(tmp_path / "logs"), *args], cwd=ROOT, capture_output=True, text=True,
                        timeout=180, check=False)
     assert p.stdout, f"no report (exit {p.returncode}): {p.stderr}"
@@ -59,7 +59,7 @@ def test_wide_shelf_with_hidden_rows(tmp_path: Path) -> None:
 
 def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
     # one stack, three seeded episodes with resets in between: each the same as on a fresh stack
-    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--json", "--random", "--seed", "5",
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--json", "--random", "--seed", "5",
                         "--episodes", "3", "--no-record", "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
                        capture_output=True, text=True, timeout=300, check=False)
     reports = [json.loads(line) for line in p.stdout.splitlines()]
@@ -73,7 +73,7 @@ def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
 
 
 def test_pybullet_refuses_a_shelf_out_of_reach_before_starting_anything(tmp_path: Path) -> None:
-    p = subprocess.run([sys.executable, "-m", "shared.cli", "episode", "--world", "pybullet", "--rows", "5",
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--world", "pybullet", "--rows", "5",
                         "--depth", "10", "--random", "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
                        capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 2 and "out of the Panda's reach" in p.stderr

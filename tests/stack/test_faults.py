@@ -17,8 +17,8 @@ import zenoh
 from shared.bus import open_client, query_stats, wait_alive
 from shared.keys import Keys
 from shared.messages import ArmCommand, ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
-from shared.stack import commands, stop_processes
 from shared.wire import decode, encode
+from syrepoe.launch import commands, stop_processes
 from tests.processes import Stack, free_port
 
 KEYS = Keys()

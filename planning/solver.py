@@ -5,10 +5,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from services.planner.decomposition import decompose
-from services.planner.grounding import Task, ground
-from services.planner.pddl import parse_domain, parse_problem
-from services.planner.search import SearchResult, search
+from planning.decomposition import decompose
+from planning.grounding import Task, ground
+from planning.pddl import parse_domain, parse_problem
+from planning.search import SearchResult, search
 
 DEFAULT_SEARCH = "astar"
 DEFAULT_HEURISTIC = "hmax"  # admissible: the default search proves its plan optimal

@@ -8,8 +8,8 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
-from services.planner import heuristics
-from services.planner.grounding import Task
+from planning import heuristics
+from planning.grounding import Task
 
 ALGORITHMS = ("astar", "gbfs", "lazy-gbfs", "bfs")
 

@@ -16,16 +16,17 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     # Sub-command modules import their heavy dependencies (rdflib, janus) only when run,
     # so that a quick command such as `syrepoe plan` starts fast.
-    from services.planner import cli as planner_cli
+    from planning import cli as planner_cli
     from services.reasoner import cli as reasoner_cli
-    from shared import stack
+    from syrepoe import compose, launch
 
     parser = argparse.ArgumentParser(prog="syrepoe", description="SyRePOE: symbolic reasoning about unseen objects "
                                      "on a shelf, from what a robot sees and feels.")
     sub = parser.add_subparsers(dest="command", required=True)
     reasoner_cli.add_parser(sub)
     planner_cli.add_parser(sub)
-    stack.add_parser(sub)
+    launch.add_parser(sub)
+    compose.add_parser(sub)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
                           "world model")
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")

@@ -1,4 +1,4 @@
-"""``syrepoe plan``: Fast Downward's plan format and documented exit statuses."""
+"""``syrepoe plan``: Fast Downward's plan format and its driver's exit codes."""
 
 from __future__ import annotations
 
@@ -6,14 +6,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from planning import returncodes
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from tests.planner.conftest import PDDL, check_plan
+from tests.planning.conftest import PDDL, check_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def plan(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "shared.cli", "plan", *args], cwd=ROOT, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "syrepoe.cli", "plan", *args], cwd=ROOT, capture_output=True,
                           text=True, check=False)
 
 
@@ -39,17 +40,17 @@ def test_unit_cost_domains_say_unit_cost() -> None:
 
 def test_exit_statuses(tmp_path: Path) -> None:
     unsolvable = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "unsolvable-gripper.pddl"))
-    assert unsolvable.returncode == 11 and "unsolvable" in unsolvable.stderr
+    assert unsolvable.returncode == returncodes.SEARCH_UNSOLVABLE == 11 and "unsolvable" in unsolvable.stderr
     bad = tmp_path / "bad.pddl"
     bad.write_text("(define (domain x)\n  (:predicates (p)\n")
     syntax = plan(str(bad), str(PDDL / "gripper-4.pddl"))
-    assert syntax.returncode == 30 and f"{bad}:2:3: this '(' is never closed" in syntax.stderr
+    assert syntax.returncode == returncodes.TRANSLATE_INPUT_ERROR == 31 and f"{bad}:2:3: this '(' is never closed" in syntax.stderr
     unsupported = plan(str(DOMAIN_FILES["numeric"]), str(PDDL / "gripper-4.pddl"))
-    assert unsupported.returncode == 34 and ":numeric-fluents" in unsupported.stderr
+    assert unsupported.returncode == returncodes.SEARCH_UNSUPPORTED == 34 and ":numeric-fluents" in unsupported.stderr
     missing = plan("/nonexistent.pddl", str(PDDL / "gripper-4.pddl"))
-    assert missing.returncode == 30 and "cannot read /nonexistent.pddl" in missing.stderr
+    assert missing.returncode == returncodes.TRANSLATE_INPUT_ERROR and "cannot read /nonexistent.pddl" in missing.stderr
     usage = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"), "--search", "dfs")
     assert usage.returncode == 2
     timeout = plan(str(PDDL / "logistics-domain.pddl"), str(PDDL / "logistics-2.pddl"), "--search", "bfs",
                    "--time-limit", "0.000001")
-    assert timeout.returncode == 12 and "time limit" in timeout.stderr
+    assert timeout.returncode == returncodes.SEARCH_OUT_OF_TIME == 23 and "time limit" in timeout.stderr

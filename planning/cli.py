@@ -3,9 +3,10 @@
 Prints the plan as Fast Downward writes ``sas_plan`` (one ground action per line,
 lower case, in parentheses, then ``; cost = N (unit cost|general cost)``).
 
-Exit status, as Fast Downward's where they overlap:
-  0  a plan was found            11  proven unsolvable
-  12 no plan within the limits   30  the PDDL could not be read (FILE:LINE:COL)
+Exit status, Fast Downward's (driver/returncodes.py):
+  0  a plan was found                11  proven unsolvable
+  12 the search ended without a plan  23  no plan within --time-limit
+  31 the PDDL could not be read (a missing file; FILE:LINE:COL for a syntax error)
   34 the PDDL uses a requirement or construct this planner does not support
   2  bad command-line arguments
 """
@@ -17,7 +18,8 @@ import sys
 import time
 from pathlib import Path
 
-EXIT_PLAN, EXIT_UNSOLVABLE, EXIT_NO_PLAN, EXIT_INPUT, EXIT_UNSUPPORTED = 0, 11, 12, 30, 34
+from planning import returncodes
+
 SEARCHES = ("astar", "gbfs", "lazy-gbfs", "bfs")
 HEURISTICS = ("blind", "hmax", "hadd", "hff")
 
@@ -54,29 +56,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def run(args: argparse.Namespace) -> int:
     """Runs ``syrepoe plan``."""
-    from services.planner.pddl import PddlError, UnsupportedFeature
-    from services.planner.planner import solve
-    from services.planner.search import SearchTimeout
+    from planning.pddl import PddlError, UnsupportedFeature
+    from planning.search import SearchTimeout
+    from planning.solver import solve
 
     try:
         domain_text = args.domain.read_text(encoding="utf-8")
         problem_text = args.problem.read_text(encoding="utf-8")
     except OSError as e:
         print(f"error: cannot read {e.filename}: {e.strerror}", file=sys.stderr)
-        return EXIT_INPUT
+        return returncodes.TRANSLATE_INPUT_ERROR
     start = time.perf_counter()
     try:
         result = solve(domain_text, problem_text, args.search, args.heuristic, decomposed=not args.no_decompose,
                        time_limit=args.time_limit, domain_source=str(args.domain), problem_source=str(args.problem))
     except UnsupportedFeature as e:
         print(f"error: unsupported: {e}", file=sys.stderr)
-        return EXIT_UNSUPPORTED
+        return returncodes.SEARCH_UNSUPPORTED
     except PddlError as e:
         print(f"error: {e}", file=sys.stderr)
-        return EXIT_INPUT
+        return returncodes.TRANSLATE_INPUT_ERROR
     except SearchTimeout:
         print(f"error: no plan found within the time limit of {args.time_limit} s", file=sys.stderr)
-        return EXIT_NO_PLAN
+        return returncodes.SEARCH_OUT_OF_TIME
     if args.statistics:
         print(f"; search {args.search}, heuristic {args.heuristic}; components {result.components}; expanded "
               f"{result.expanded}, generated {result.generated}, evaluated {result.evaluated}; search time "
@@ -84,9 +86,9 @@ def run(args: argparse.Namespace) -> int:
               + ("; optimal" if result.optimal else ""), file=sys.stderr)
     if result.plan is None:
         print("no plan: the problem is unsolvable" if result.unsolvable else "no plan found", file=sys.stderr)
-        return EXIT_UNSOLVABLE if result.unsolvable else EXIT_NO_PLAN
+        return returncodes.SEARCH_UNSOLVABLE if result.unsolvable else returncodes.SEARCH_UNSOLVED_INCOMPLETE
     text = result.sas_plan()
     sys.stdout.write(text)
     if args.plan_file:
         args.plan_file.write_text(text, encoding="utf-8")
-    return EXIT_PLAN
+    return returncodes.SUCCESS

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from services.planner.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
+from planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
 from services.planner.rows import DOMAIN_FILES
-from tests.planner.conftest import load
+from tests.planning.conftest import load
 
 GOOD = """(define (domain d) (:requirements :strips)
   (:predicates (p) (q))

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.planner.validate import validate
-from tests.planner.conftest import load, parsed
+from planning.validate import validate
+from tests.planning.conftest import load, parsed
 
 
 def test_validator_rejects_what_is_wrong() -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from services.planner.pddl import Atom, Domain, Problem
+from planning.pddl import Atom, Domain, Problem
 
 
 @dataclass

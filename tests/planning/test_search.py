@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from services.planner.planner import solve
-from services.planner.search import ALGORITHMS
-from tests.planner.conftest import check_plan, load
+from planning.search import ALGORITHMS
+from planning.solver import solve
+from tests.planning.conftest import check_plan, load
 
 PROBLEMS = [("blocksworld", "blocksworld-sussman.pddl", 6), ("blocksworld", "blocksworld-4.pddl", 8),
             ("gripper", "gripper-4.pddl", 11), ("logistics", "logistics-2.pddl", 13)]
@@ -88,7 +88,7 @@ def test_decomposition_keeps_the_optimum() -> None:
 
 
 def test_time_limit() -> None:
-    from services.planner.search import SearchTimeout
+    from planning.search import SearchTimeout
 
     d, p = load("logistics", "logistics-2.pddl")
     with pytest.raises(SearchTimeout):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from services.planner.pddl import Domain, Problem, parse_domain, parse_problem
-from services.planner.validate import validate
+from planning.pddl import Domain, Problem, parse_domain, parse_problem
+from planning.validate import validate
 
 PDDL = Path(__file__).with_name("pddl")
 

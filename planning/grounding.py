@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
 
-from services.planner.pddl import Action, Atom, Domain, Problem
+from planning.pddl import Action, Atom, Domain, Problem
 
 Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
 

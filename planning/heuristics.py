@@ -10,7 +10,7 @@ from __future__ import annotations
 import heapq
 from collections.abc import Callable
 
-from services.planner.grounding import Task
+from planning.grounding import Task
 
 Heuristic = Callable[[int], float | None]
 ADMISSIBLE = frozenset({"blind", "hmax"})
