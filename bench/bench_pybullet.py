@@ -26,8 +26,8 @@ import sys
 import numpy as np
 
 from bench.stats import ROOT, percentile, run_episodes
-from services.arm.backend import ArmConfig
-from services.arm.pybullet_world import GRAZING, PyBulletArm
+from services.arm.worlds import ArmConfig
+from services.arm.worlds.pybullet import GRAZING, PyBulletArm
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.ontology import grid_shelf
 

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from bench.stats import ROOT, percentile, run_episodes
-from services.arm.kinematic import KinematicWorld, generate
+from services.arm.worlds.geometry import KinematicWorld, generate
 from shared.messages import ShelfSpec
 from shared.ontology import grid_shelf
 

@@ -91,19 +91,14 @@ def _exit_on_sigterm() -> None:
 
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
-    from services.arm.kinematic import from_spec
+    from services.arm.worlds import check_world
     from shared.ontology import KnowledgeBaseError, grid_shelf
 
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         shelf = grid_shelf(args.rows, args.depth)
-        if not args.random:
-            from_spec(shelf, args.initial)
-        if args.world == "pybullet":
-            from services.arm.pybullet_world import check_reach
-
-            check_reach(shelf)
+        check_world(shelf, None if args.random else args.initial, args.world)
     except (KnowledgeBaseError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -20,8 +20,7 @@ from dataclasses import replace
 import rerun as rr
 import zenoh
 
-from services.arm.backend import ArmBackend, ArmConfig, make_backend
-from services.arm.kinematic import from_spec
+from services.arm.worlds import ArmBackend, ArmConfig, check_world, make_backend
 from shared.bus import Stats, answer, publisher
 from shared.keys import Keys
 from shared.messages import (
@@ -204,14 +203,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
         assert shelf is not None  # the parser has the shelf options
-        config = ArmConfig(shelf, args.initial, args.seed, world=args.world)
-        if args.initial is not None:
-            from_spec(shelf, args.initial)  # a bad SPEC is a usage error, before connecting
-        if args.world == "pybullet":
-            from services.arm.pybullet_world import check_reach
-
-            check_reach(shelf)  # so is a shelf the Panda cannot reach
-        return config
+        check_world(shelf, args.initial, args.world)  # a usage error, before connecting
+        return ArmConfig(shelf, args.initial, args.seed, world=args.world)
 
     def body(ctx: ServiceContext, config: ArmConfig) -> int:
         run(ctx.session, ctx.keys, config, ctx.stop, ctx.rec)

@@ -8,8 +8,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from services.arm.backend import ArmConfig
-from services.arm.pybullet_world import PyBulletArm
+from services.arm.worlds import ArmConfig
+from services.arm.worlds.pybullet import PyBulletArm
 from services.haptics.detector import BlockDetector
 from services.perception.aruco import MarkerPerception
 from shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
@@ -114,7 +114,7 @@ def test_a_shelf_out_of_reach_is_refused() -> None:
 @pytest.mark.parametrize("world", [("...,...", 1)], indirect=True)
 def test_sideways_push_moves_a_carton_back_towards_its_row_centre(world: PyBulletArm) -> None:
     t = SHELF.object_type
-    world._spawn(*world.to_world(0.09, D / 2, t.height / 2 + 0.0005))  # 15 mm right of row 0's centre
+    world.scene.spawn(*world.scene.to_world(0.09, D / 2, t.height / 2 + 0.0005))  # 15 mm right of row 0's centre
     world.pass_time(0.3)
     assert world.push_sideways(0.09, D / 2, -0.015)
     ((x, _),) = world.ground_truth().objects

@@ -7,8 +7,8 @@ import random
 import numpy as np
 import pytest
 
-from services.arm.camera import CameraRenderer, PinholeCamera
-from services.arm.kinematic import KinematicWorld, generate
+from services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from services.arm.worlds.geometry import KinematicWorld, generate
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.markers import MarkerLayout
 from shared.messages import ShelfSpec

@@ -44,7 +44,8 @@ def test_exit_statuses(tmp_path: Path) -> None:
     bad = tmp_path / "bad.pddl"
     bad.write_text("(define (domain x)\n  (:predicates (p)\n")
     syntax = plan(str(bad), str(PDDL / "gripper-4.pddl"))
-    assert syntax.returncode == returncodes.TRANSLATE_INPUT_ERROR == 31 and f"{bad}:2:3: this '(' is never closed" in syntax.stderr
+    assert syntax.returncode == returncodes.TRANSLATE_INPUT_ERROR == 31
+    assert f"{bad}:2:3: this '(' is never closed" in syntax.stderr
     unsupported = plan(str(DOMAIN_FILES["numeric"]), str(PDDL / "gripper-4.pddl"))
     assert unsupported.returncode == returncodes.SEARCH_UNSUPPORTED == 34 and ":numeric-fluents" in unsupported.stderr
     missing = plan("/nonexistent.pddl", str(PDDL / "gripper-4.pddl"))

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from services.arm.kinematic import KinematicWorld
+from services.arm.worlds.geometry import KinematicWorld
 from shared.markers import SHELF_MARKER_ID, MarkerLayout, marker_corners
 from shared.messages import ShelfSpec
 

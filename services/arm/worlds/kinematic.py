@@ -1,87 +1,19 @@
-"""The arm's world backends: what the arm service needs of a world, and the kinematic one.
-
-A backend carries out the actions (thesis Sec. 4.3.1): place a new object at the
-front of a row, push the front object of a row back, push an object sideways; it
-takes camera images and knows the ground truth. A push runs as a :class:`PushMotion`
-that the service steps one effort sample at a time, so that it can stop the push on
-the first blocked verdict of the haptics service.
-"""
+"""The kinematic world's arm: the shelf's geometry as physics (Eq. 4-5), its camera, and an
+effort model of a push: the load rises against a block, so that haptics has a real signal."""
 
 from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass
-from typing import Literal, Protocol
 
 import rerun as rr
 
-from services.arm.camera import CameraRenderer, PinholeCamera
-from services.arm.kinematic import KinematicWorld, from_spec, generate
-from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
+from services.arm.worlds.base import ArmConfig, PushMotion
+from services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult
 
-WorldName = Literal["kinematic", "pybullet"]
 BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm
-
-
-@dataclass(frozen=True)
-class ArmConfig:
-    """How the arm and its world behave."""
-
-    shelf: ShelfSpec
-    initial: str | None = None      # a SPEC; None: the thesis generator
-    seed: int = 0
-    world: WorldName = "kinematic"
-    sample_rate_hz: float = 240.0
-    push_speed: float = 0.04        # m/s (FIELD-NOTES: the Panda pushed at 4 cm/s)
-    press_rate: float = 250.0       # Nm/s: how fast the load grows against a block (kinematic)
-    press_limit: float = 15.0       # Nm above the free load: the force limit (kinematic)
-    effort_noise: float = 0.05      # Nm (kinematic)
-    verdict_timeout: float = 5.0    # s: haptics must answer every sample
-
-
-class PushMotion(Protocol):
-    """A push under way, one effort sample at a time."""
-
-    def step(self) -> tuple[float, tuple[float, ...]] | None:
-        """Moves on by one sample: (simulated time, joint efforts), or None once the push
-        has covered its distance."""
-
-    def finish(self, blocked: bool) -> PushResult:
-        """Ends the push (``blocked``: haptics stopped it) and says what happened."""
-
-
-class ArmBackend(Protocol):
-    """A world the arm acts in."""
-
-    clock: float  # simulated seconds
-
-    def start_push(self, cmd: ArmCommand) -> PushMotion: ...
-
-    def place(self, row: int) -> bool: ...
-
-    def push_sideways(self, x: float, y: float, dx: float) -> bool: ...
-
-    def pass_time(self, seconds: float) -> None:
-        """Lets simulated time pass (the motion between actions)."""
-
-    def frame(self, action_id: int) -> CameraFrame: ...
-
-    def ground_truth(self) -> GroundTruth: ...
-
-    def show(self, rec: rr.RecordingStream) -> None:
-        """Logs the simulated scene (where the backend has one)."""
-
-    def close(self) -> None: ...
-
-
-def make_backend(config: ArmConfig) -> ArmBackend:
-    """The backend ``config.world`` names, with its initial configuration; ValueError for a bad SPEC."""
-    if config.world == "pybullet":
-        from services.arm.pybullet_world import PyBulletArm  # pybullet loads only when asked for
-
-        return PyBulletArm(config)
-    return KinematicArm(config)
 
 
 class KinematicArm:
@@ -103,7 +35,7 @@ class KinematicArm:
         return tuple(b + extra * b / norm + self.rng.gauss(0.0, c.effort_noise) for b in BASE_EFFORTS)
 
     def start_push(self, cmd: ArmCommand) -> PushMotion:
-        return _KinematicPush(self, cmd)
+        return KinematicPush(self, cmd)
 
     def place(self, row: int) -> bool:
         self.clock += 3.0
@@ -133,7 +65,7 @@ class KinematicArm:
         pass
 
 
-class _KinematicPush:
+class KinematicPush:
     """Steps of ``push_speed / sample_rate``; against a block the load rises at ``press_rate``."""
 
     def __init__(self, arm: KinematicArm, cmd: ArmCommand) -> None:

@@ -1,0 +1,72 @@
+"""What the arm service needs of a world: the backend protocol, a push under way, the config.
+
+A backend carries out the actions (thesis Sec. 4.3.1): place a new object at the
+front of a row, push the front object of a row back, push an object sideways; it
+takes camera images and knows the ground truth. A push runs as a :class:`PushMotion`
+that the service steps one effort sample at a time, so that it can stop the push on
+the first blocked verdict of the haptics service.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import rerun as rr
+
+from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
+
+WorldName = Literal["kinematic", "pybullet"]
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """How the arm and its world behave."""
+
+    shelf: ShelfSpec
+    initial: str | None = None      # a SPEC; None: the thesis generator
+    seed: int = 0
+    world: WorldName = "kinematic"
+    sample_rate_hz: float = 240.0
+    push_speed: float = 0.04        # m/s (FIELD-NOTES: the Panda pushed at 4 cm/s)
+    press_rate: float = 250.0       # Nm/s: how fast the load grows against a block (kinematic)
+    press_limit: float = 15.0       # Nm above the free load: the force limit (kinematic)
+    effort_noise: float = 0.05      # Nm (kinematic)
+    verdict_timeout: float = 5.0    # s: haptics must answer every sample
+
+
+class PushMotion(Protocol):
+    """A push under way, one effort sample at a time."""
+
+    def step(self) -> tuple[float, tuple[float, ...]] | None:
+        """Moves on by one sample: (simulated time, joint efforts), or None once the push
+        has covered its distance."""
+
+    def finish(self, blocked: bool) -> PushResult:
+        """Ends the push (``blocked``: haptics stopped it) and says what happened."""
+
+
+class ArmBackend(Protocol):
+    """A world the arm acts in."""
+
+    @property
+    def clock(self) -> float:
+        """Simulated seconds."""
+
+    def start_push(self, cmd: ArmCommand) -> PushMotion: ...
+
+    def place(self, row: int) -> bool: ...
+
+    def push_sideways(self, x: float, y: float, dx: float) -> bool: ...
+
+    def pass_time(self, seconds: float) -> None:
+        """Lets simulated time pass (the motion between actions)."""
+
+    def frame(self, action_id: int) -> CameraFrame: ...
+
+    def ground_truth(self) -> GroundTruth: ...
+
+    def show(self, rec: rr.RecordingStream) -> None:
+        """Logs the simulated scene (where the backend has one)."""
+
+    def close(self) -> None: ...

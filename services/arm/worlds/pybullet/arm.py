@@ -1,0 +1,151 @@
+"""The PyBullet backend of the arm service: the scene, the Panda, and the actions."""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import replace
+
+import rerun as rr
+
+from services.arm.worlds.base import ArmConfig, PushMotion
+from services.arm.worlds.geometry import from_spec, generate
+from services.arm.worlds.pybullet.panda import ARM_JOINTS, FINGER_HALF_WIDTH, FINGERS, FINGERTIPS, MIN_REACH, TCP, Panda
+from services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
+from services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
+from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
+
+
+def check_reach(shelf: ShelfSpec) -> None:
+    """ValueError (saying why) if the Panda cannot reach every row of ``shelf`` (an empty one is
+    built to find out, without objects)."""
+    PyBulletArm(ArmConfig(shelf, ",".join("." * shelf.row_capacity for _ in range(shelf.rows)), 0,
+                          world="pybullet")).close()
+
+
+class PyBulletArm:
+    """The PyBullet backend of the arm service (see the package docstring)."""
+
+    def __init__(self, config: ArmConfig, settings: PyBulletSettings | None = None) -> None:
+        self.config = config
+        s = settings or PyBulletSettings()
+        self.shelf: ShelfSpec = config.shelf
+        self.rng = random.Random(config.seed)
+        start = (from_spec(self.shelf, config.initial) if config.initial is not None
+                 else generate(self.shelf, self.rng))
+        if self.shelf.location is not None:  # the knowledge base's shelf pose: front and floor
+            s = replace(s, shelf_front=self.shelf.location[0], shelf_floor=self.shelf.location[2])
+        self.settings = s
+        self.pushes: list[PushRecord] = []
+        self.scene = Scene(self.shelf, s)
+        self.panda = Panda(self.scene)  # before the shelf: the bodies' order makes the run
+        try:
+            self.panda.check_reach()
+        except ValueError:
+            self.scene.close()
+            raise
+        self.scene.build_shelf()
+        for x, y in start.objects:
+            self.scene.spawn(*self.scene.to_world(x, y, self.shelf.object_type.height / 2 + 0.0005))
+        self.panda.park()
+        self.scene.run(0.3)  # settle
+        self.target: tuple[float, float, float] | None = None  # of the current action, for the 3D view
+        self._camera = self.scene.camera_matrices()
+
+    @property
+    def clock(self) -> float:
+        """Simulated seconds."""
+        return self.scene.clock
+
+    def ground_truth(self) -> GroundTruth:
+        w = self.scene.model()
+        pushes = tuple(PushTruth(r.should_block, r.blocked, None if r.contact_t is None else
+                                 round(1000.0 * (r.stop_t - r.contact_t), 3)) for r in self.pushes)
+        return GroundTruth(tuple(w.objects), tuple(w.row_counts()), w.is_full(), round(self.clock, 4), pushes)
+
+    # --- actions ------------------------------------------------------------------------------
+
+    def start_push(self, cmd: ArmCommand) -> PushMotion:
+        t = self.shelf.object_type
+        self.target = self.scene.to_world(cmd.x, cmd.y + cmd.distance, t.height / 2)
+        return PyBulletPush(self.scene, self.panda, cmd, self.config.push_speed, self.pushes)
+
+    def place(self, row: int) -> bool:
+        s, t = self.settings, self.shelf.object_type
+        x = self.shelf.row_centre(row)
+        w = self.scene.model()
+        in_slot = [y for ox, y in w.objects if abs(ox - x) < t.width and y - t.depth / 2 < t.depth * (1 - s.nudge)]
+        self.target = self.scene.to_world(x, t.depth / 2, t.height / 2)
+        if in_slot:  # the hand feels the slot taken before it lets go
+            self.scene.run(1.0)
+            return False
+        sx, sy = s.supply
+        new = self.scene.spawn(sx, sy, s.shelf_floor + t.height / 2 + 0.0005)
+        self.scene.run(0.1)
+        grip_z = s.shelf_floor + min(s.push_height, 0.7 * t.height)
+        self.panda.approach((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z))
+        hand = self.scene.p.getLinkState(self.panda.body, TCP)
+        body_pos, body_orn = self.scene.p.getBasePositionAndOrientation(new.body)
+        inv_pos, inv_orn = self.scene.p.invertTransform(hand[4], hand[5])
+        rel_pos, rel_orn = self.scene.p.multiplyTransforms(inv_pos, inv_orn, body_pos, body_orn)
+        grip = self.scene.p.createConstraint(self.panda.body, TCP, new.body, -1, pb.JOINT_FIXED, [0, 0, 0], rel_pos,
+                                             [0, 0, 0], rel_orn, [0, 0, 0, 1])
+        self.scene.p.changeConstraint(grip, maxForce=300)
+        hand_links = (7, 8, *FINGERS, TCP)
+        for link in hand_links:  # the constraint is the grip: the fingers must not fight it
+            self.scene.p.setCollisionFilterPair(self.panda.body, new.body, link, -1, 0)
+        lift = 0.01
+        self.panda.move_line((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z + lift))
+        gx, gy, _ = self.scene.to_world(x, 0.0, 0.0)
+        # in front of the row with the carried object wholly in front of the shelf (2 cm to spare)
+        self.panda.move_line((max(MIN_REACH, gx - t.depth - FINGERTIPS - 0.02), gy, grip_z + lift))
+        self.panda.move_line((gx - FINGERTIPS - 0.001, gy, grip_z + lift), speed=0.1)
+        self.panda.move_line((gx - FINGERTIPS - 0.001, gy, grip_z + 0.002), speed=0.05)
+        self.scene.p.removeConstraint(grip)
+        self.scene.run(0.2)
+        self.panda.leave()
+        for link in hand_links:
+            self.scene.p.setCollisionFilterPair(self.panda.body, new.body, link, -1, 1)
+        ox, oy, oz = self.scene.to_shelf(self.scene.p.getBasePositionAndOrientation(new.body)[0])
+        return abs(ox - x) < 0.01 and abs(oy - t.depth / 2) < 0.01 and abs(oz - t.height / 2) < 0.01
+
+    def push_sideways(self, x: float, y: float, dx: float) -> bool:
+        t, s = self.shelf.object_type, self.settings
+        near = [(abs(ox - x) + abs(oy - y), i) for i, (ox, oy, _) in enumerate(self.scene.positions())
+                if abs(ox - x) < t.width / 2 and abs(oy - y) < t.depth / 2]
+        if not near:
+            self.scene.run(1.0)
+            return False
+        body = self.scene.objects[min(near)[1]].body
+        before = self.scene.to_shelf(self.scene.p.getBasePositionAndOrientation(body)[0])
+        side = -math.copysign(1.0, dx)  # the hand starts on the side away from the motion
+        z = min(s.push_height, 0.7 * t.height)
+        start = self.scene.to_world(x + side * (t.width / 2 + FINGER_HALF_WIDTH + 0.005), y - t.depth / 2 + 0.025, z)
+        self.target = self.scene.to_world(x + dx, y, t.height / 2)
+        self.panda.approach((start[0] - 0.05, start[1], start[2]))
+        self.panda.move_line(start, speed=0.05)
+        # the fingers' side ends where the object's side face should be
+        self.panda.move_line(self.scene.to_world(x + dx + side * (t.width / 2 + FINGER_HALF_WIDTH),
+                                                 y - t.depth / 2 + 0.025, z), speed=0.03)
+        self.panda.leave()
+        after = self.scene.to_shelf(self.scene.p.getBasePositionAndOrientation(body)[0])
+        return abs((after[0] - before[0]) - dx) < abs(dx) / 2
+
+    def pass_time(self, seconds: float) -> None:
+        self.scene.run(seconds)
+
+    def frame(self, action_id: int) -> CameraFrame:
+        return self.scene.frame(action_id, self._camera, self.rng)
+
+    def show(self, rec: rr.RecordingStream) -> None:
+        """The scene in 3D: shelf panels, objects, the Panda's links, the current action's target."""
+        self.scene.show(rec)
+        p, body = self.scene.p, self.panda.body
+        links = [p.getBasePositionAndOrientation(body)[0]]
+        links += [p.getLinkState(body, j)[4] for j in (*ARM_JOINTS, 8, TCP)]
+        rec.log("scene/panda", rr.LineStrips3D([links], colors=[(250, 130, 30)], radii=0.02))
+        if self.target is not None:
+            rec.log("scene/target", rr.Points3D([self.target], colors=[(220, 30, 30)], radii=0.015))
+
+    def close(self) -> None:
+        self.scene.close()

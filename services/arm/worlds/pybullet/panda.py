@@ -1,0 +1,145 @@
+"""The Franka Panda of ``pybullet_data`` and its motions: inverse kinematics, position control
+with the Panda's force limits (87 / 12 Nm), straight lines and joint moves between waypoints."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.arm.worlds.pybullet.scene import Scene, pb
+
+ARM_JOINTS = tuple(range(7))
+FINGERS = (9, 10)
+TCP = 11  # panda_grasptarget: between the fingertips
+FORCE_LIMITS = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+LOWER = (-2.9, -1.8, -2.9, -3.07, -2.9, -0.08, -2.9)
+UPPER = (2.9, 1.8, 2.9, -0.07, 2.9, 3.8, 2.9)
+RANGES = tuple(u - lo for lo, u in zip(LOWER, UPPER, strict=True))
+REST = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8)          # the IK's preferred posture at the shelf
+AWAY = (-1.6, -1.0, 0.0, -2.6, 0.0, 1.8, 0.8)         # swung to the right, out of the camera's view
+# hand frame in the world: approach axis (z) into the shelf (+x), finger axis (y) vertical
+HAND_DOWN_THE_SHELF = (0.5, 0.5, 0.5, 0.5)  # quaternion (x, y, z, w) of [[0,0,1],[1,0,0],[0,1,0]]
+FINGERTIPS = 0.0075  # how far the fingertips reach beyond the TCP along the approach axis (measured: first contact)
+FINGER_HALF_WIDTH = 0.012  # of the closed fingers across the hand (the side that pushes sideways)
+MIN_REACH = 0.34  # x below which the hand, fingers forward, cramps the arm (joint 4 at its limit)
+
+
+class Panda:
+    """The robot in ``scene``: loaded when made (before the shelf: the bodies' order is the scene's)."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.body = scene.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True)
+        self.ready_q: list[float] = []
+
+    def park(self) -> None:
+        """Out of the camera's view, fingers closed; the ready posture found from REST for later."""
+        self.ready_q = self.ik_from_rest(self.ready())
+        for j, q in zip(ARM_JOINTS, AWAY, strict=True):
+            self.scene.p.resetJointState(self.body, j, q)
+        for j in FINGERS:
+            self.scene.p.resetJointState(self.body, j, 0.0)
+        self.hold(AWAY)
+
+    def hold(self, q: tuple[float, ...] | list[float]) -> None:
+        """Position control towards the joint positions ``q``, fingers closed."""
+        self.scene.p.setJointMotorControlArray(self.body, ARM_JOINTS, pb.POSITION_CONTROL, targetPositions=list(q),
+                                         forces=FORCE_LIMITS)
+        self.scene.p.setJointMotorControlArray(self.body, FINGERS, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
+                                         forces=[20.0, 20.0])
+
+    def ik(self, pos: tuple[float, float, float]) -> list[float]:
+        """Joint positions that put the hand at ``pos``, fingers into the shelf."""
+        q = self.scene.p.calculateInverseKinematics(self.body, TCP, pos, HAND_DOWN_THE_SHELF, lowerLimits=LOWER,
+                                              upperLimits=UPPER, jointRanges=RANGES, restPoses=REST,
+                                              maxNumIterations=50, residualThreshold=1e-4)
+        return list(q[:7])
+
+    def ik_from_rest(self, pos: tuple[float, float, float]) -> list[float]:
+        """An IK solution found from the REST posture (before the episode starts: it moves the
+        arm there). From an arbitrary posture the IK can land on a twisted branch on which the
+        hand cannot follow lines at the shelf."""
+        for j, q0 in zip(ARM_JOINTS, REST, strict=True):
+            self.scene.p.resetJointState(self.body, j, q0)
+        for _ in range(10):
+            q = self.ik(pos)
+            for j, qj in zip(ARM_JOINTS, q, strict=True):
+                self.scene.p.resetJointState(self.body, j, qj)
+        return q
+
+    def check_reach(self) -> None:
+        """ValueError unless the hand can reach every row's front and its back less one object
+        depth (where a push ends) at the push height."""
+        sh, s, t = self.scene.shelf, self.scene.settings, self.scene.shelf.object_type
+        z = min(s.push_height, 0.7 * t.height)
+        for row in range(sh.rows):
+            for y in (-s.clearance, sh.depth - t.depth):
+                goal = self.scene.to_world(sh.row_centre(row), y, z)
+                self.ik_from_rest(goal)
+                error = float(np.linalg.norm(np.array(self.tcp()) - np.array(goal)))
+                if error > 0.005:
+                    raise ValueError(f"the {sh.name} shelf ({sh.rows} x {sh.row_capacity}) is out of the Panda's "
+                                     f"reach: row {row} at {y:.2f} m into the shelf is {error * 100:.0f} cm beyond "
+                                     f"what the hand reaches (the PyBullet world takes the paper's 2 x 3 and 2 x 5 "
+                                     "shelves)")
+
+    def joints(self) -> list[float]:
+        """The arm's joint positions."""
+        return [float(st[0]) for st in self.scene.p.getJointStates(self.body, ARM_JOINTS)]
+
+    def tcp(self) -> tuple[float, float, float]:
+        """Where the hand is (between the fingertips), in the world."""
+        pos = self.scene.p.getLinkState(self.body, TCP, computeForwardKinematics=True)[4]
+        return float(pos[0]), float(pos[1]), float(pos[2])
+
+    def efforts(self) -> tuple[float, ...]:
+        """The applied joint torques (Nm) of the 7 arm joints (FIELD-NOTES: index 3 of the joint state)."""
+        return tuple(float(st[3]) for st in self.scene.p.getJointStates(self.body, ARM_JOINTS))
+
+    def move_joints(self, q: tuple[float, ...] | list[float], seconds: float = 1.0) -> None:
+        """The joints to ``q`` in ``seconds``, smoothly."""
+        q0 = self.joints()
+        n = max(1, round(seconds / self.scene.settings.time_step))
+        for k in range(1, n + 1):
+            a = 0.5 - 0.5 * math.cos(math.pi * k / n)  # smooth start and stop
+            self.hold([a0 + a * (a1 - a0) for a0, a1 in zip(q0, q, strict=True)])
+            self.scene.step()
+        self.scene.run(0.1)
+
+    def move_line(self, goal: tuple[float, float, float], speed: float | None = None) -> None:
+        """The hand along a straight line to ``goal`` (one IK solution per step)."""
+        start = np.array(self.tcp())
+        end = np.array(goal)
+        n = max(1, math.ceil(float(np.linalg.norm(end - start)) / ((speed or self.scene.settings.move_speed)
+                                                                     * self.scene.settings.time_step)))
+        for k in range(1, n + 1):
+            p = start + (end - start) * k / n
+            self.hold(self.ik((float(p[0]), float(p[1]), float(p[2]))))
+            self.scene.step()
+        for _ in range(round(1.0 / self.scene.settings.time_step)):  # position control lags: let it arrive
+            if float(np.linalg.norm(np.array(self.tcp()) - end)) < 0.002:
+                break
+            self.hold(self.ik(goal))
+            self.scene.step()
+
+    def ready(self) -> tuple[float, float, float]:
+        """Where the hand waits between the out-of-view pose and a waypoint: well in front of the shelf."""
+        s = self.scene.settings
+        return s.shelf_front - 0.25, 0.0, s.shelf_floor + 0.25
+
+    def approach(self, goal: tuple[float, float, float]) -> None:
+        """From out of view to ``goal``: joints to the ready pose, then straight lines that stay in
+        front of the shelf until the last one."""
+        self.move_joints(self.ready_q, 1.0)
+        near = (min(goal[0], self.scene.settings.shelf_front) - 0.05, goal[1], goal[2])
+        if near[0] > MIN_REACH:
+            self.move_line(near)
+        self.move_line(goal)
+
+    def leave(self) -> None:
+        """Out of the shelf along -x, to the ready pose, then out of the camera's view."""
+        x, y, z = self.tcp()
+        self.move_line((min(x, self.scene.settings.shelf_front) - 0.10, y, z))
+        self.move_line(self.ready())
+        self.move_joints(AWAY, 1.0)

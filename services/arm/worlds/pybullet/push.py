@@ -1,0 +1,100 @@
+"""A push in the PyBullet world, one effort sample (simulation step) at a time, with the ground
+truth of what the world did (blocked or not, when the chain met the block, when it stopped)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from services.arm.worlds.pybullet.panda import FINGERTIPS, Panda
+from services.arm.worlds.pybullet.scene import Scene
+from shared.messages import ArmCommand, PushResult
+
+GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
+
+
+@dataclass
+class PushRecord:
+    """Ground truth about one push, for the benchmark: whether the world blocked it (None: it
+    stopped the chain less than GRAZING short of the push's end, so either verdict is right),
+    when the chain met the block (simulated seconds) and when the push stopped."""
+
+    should_block: bool | None  # None: the chain stops within GRAZING of the push's end
+    blocked: bool
+    contact_t: float | None
+    stop_t: float
+
+
+@dataclass
+class PyBulletPush:
+    """A push of the row's front object: the fingertips go to ``clearance`` in front of the face
+    the command names, then move ``clearance + distance`` at ``speed``, one sample per step.
+    What the world did goes to ``records`` when it finishes."""
+
+    scene: Scene
+    panda: Panda
+    cmd: ArmCommand
+    speed: float
+    records: list[PushRecord]
+    k: int = 0
+    steps: int = 0
+    contact_t: float | None = None
+    stop_t: float = 0.0
+    front: int | None = None
+    free_travel: float = math.inf
+    true_y0: float = 0.0
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    face_x: float = 0.0
+
+    def __post_init__(self) -> None:
+        a, s, t = self.scene, self.scene.settings, self.scene.shelf.object_type
+        z = min(s.push_height, 0.7 * t.height)
+        self.face_x = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2, z)[0] - FINGERTIPS  # TCP at the face
+        self.start = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2 - s.clearance - FINGERTIPS, z)
+        self.panda.approach(self.start)
+        # ground truth, for the benchmark: the row's front object and how far it can go
+        w = a.model()
+        front = w.front_object(self.cmd.row)
+        if front is not None:
+            self.free_travel = w.free_travel(front, {})
+            on_shelf = w.objects[front]
+            poses = a.positions()
+            self.front = min(range(len(poses)), key=lambda i: abs(poses[i][0] - on_shelf[0])
+                             + abs(poses[i][1] - on_shelf[1]))
+            self.true_y0 = on_shelf[1]
+        travel = s.clearance + self.cmd.distance
+        self.steps = max(1, math.ceil(travel / (self.speed * s.time_step)))
+
+    def step(self) -> tuple[float, tuple[float, ...]] | None:
+        a, s = self.scene, self.scene.settings
+        if self.k >= self.steps:
+            return None
+        self.k += 1
+        x = self.start[0] + (s.clearance + self.cmd.distance) * self.k / self.steps
+        self.panda.hold(self.panda.ik((x, self.start[1], self.start[2])))
+        a.step()
+        if self.contact_t is None and self.front is not None:
+            # the block meets the push when the hand is on the front object and that has gone as
+            # far as the chain behind it lets it (true geometry at the push's start)
+            body = a.objects[self.front].body
+            moved = a.to_shelf(a.p.getBasePositionAndOrientation(body)[0])[1] - self.true_y0
+            if moved >= self.free_travel - 0.0003 and a.p.getContactPoints(self.panda.body, body):
+                self.contact_t = a.clock
+        return a.clock, self.panda.efforts()
+
+    def finish(self, blocked: bool) -> PushResult:
+        a, panda = self.scene, self.panda
+        self.stop_t = a.clock
+        panda.hold(panda.joints())  # stop where the hand is
+        travel = min(self.cmd.distance, max(0.0, panda.tcp()[0] - self.face_x))
+        # the push aims the face the command names ``distance`` back; the true front object
+        # would have to go that far from where it really is
+        needed = self.cmd.distance + (self.cmd.y - self.true_y0)
+        # a chain that stops within GRAZING of the push's end is neither: the hand only grazes the block
+        short = needed - self.free_travel
+        should_block = True if short > GRAZING else False if short < 0.0005 else None
+        self.records.append(PushRecord(should_block, blocked, self.contact_t if should_block else None, self.stop_t))
+        a.run(0.05)
+        panda.leave()
+        return PushResult(a.clock, self.cmd.x, self.cmd.y, self.cmd.distance, success=not blocked,
+                          travel=travel if blocked else None)
