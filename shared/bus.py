@@ -15,7 +15,6 @@ import sys
 import threading
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
 
 import zenoh
 
@@ -91,36 +90,6 @@ def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], time
             raise TimeoutError(f"no liveliness token from {', '.join(missing)} within {timeout:g} s")
     finally:
         sub.undeclare()
-
-
-@dataclass
-class Stats:
-    """Counters of accepted and rejected messages per key, served on ``<service>/stats``."""
-
-    service: str
-    accepted: dict[str, int] = field(default_factory=dict)
-    rejected: dict[str, int] = field(default_factory=dict)
-    last_error: str = ""
-    _lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def accept(self, key: str) -> None:
-        with self._lock:
-            self.accepted[key] = self.accepted.get(key, 0) + 1
-
-    def reject(self, key: str, error: str) -> None:
-        with self._lock:
-            self.rejected[key] = self.rejected.get(key, 0) + 1
-            self.last_error = error
-        log.error("%s: rejected a message on %s: %s", self.service, key, error)
-
-    def snapshot(self) -> ServiceStats:
-        with self._lock:
-            return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error)
-
-    def serve(self, session: zenoh.Session, keys: Keys) -> zenoh.Queryable[None]:
-        """Declares the stats queryable (replies do not block: they only read the counters)."""
-        key = keys.stats(self.service)
-        return session.declare_queryable(key, lambda q: q.reply(key, encode(self.snapshot())))
 
 
 def answer(query: zenoh.Query, reply: bytes | str) -> None:

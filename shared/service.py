@@ -1,5 +1,6 @@
 """What every service's ``main()`` does: common options, logging, the Zenoh session, the stop
-signal and the Rerun recording, around the service's own ``run``."""
+signal and the Rerun recording, and the service's :class:`~shared.node.Node` built from them,
+around the service's own ``run(node, config)``."""
 
 from __future__ import annotations
 
@@ -7,30 +8,16 @@ import argparse
 import logging
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TypeVar
-
-import rerun as rr
-import zenoh
 
 from shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
 from shared.keys import Keys
 from shared.messages import ShelfSpec
+from shared.node import Node
 from shared.ontology import KnowledgeBaseError, grid_shelf
 from shared.recording import add_args, open_recording
 
 C = TypeVar("C")
-
-
-@dataclass(frozen=True)
-class ServiceContext:
-    """A running service's dependencies."""
-
-    session: zenoh.Session
-    keys: Keys
-    stop: threading.Event
-    rec: rr.RecordingStream | None
-    shelf: ShelfSpec | None
 
 
 def service_parser(service: str, description: str | None, shelf: bool = True) -> argparse.ArgumentParser:
@@ -52,9 +39,10 @@ def service_parser(service: str, description: str | None, shelf: bool = True) ->
 
 def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
           configure: Callable[[argparse.Namespace, ShelfSpec | None], C],
-          body: Callable[[ServiceContext, C], int]) -> int:
+          run: Callable[[Node, C], object]) -> int:
     """Parses ``argv``, checks the configuration before connecting (a bad one is a usage
-    error), then runs ``body`` with a session, the stop event and the recording; closes both."""
+    error), then calls ``run(node, config)`` with a node on a session, the stop event and the
+    recording; closes both. The exit status is what ``run`` returns if it is an int, else 0."""
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if getattr(args, "verbose", False) else logging.INFO,
                         format=f"%(asctime)s {service} %(levelname)s %(message)s")
@@ -69,7 +57,8 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
     session = open_client(args.router, peer_listen=args.peer_listen)
     rec = open_recording(service, args)
     try:
-        return body(ServiceContext(session, keys, stop, rec, shelf), config)
+        status = run(Node(service, session, keys, stop, rec), config)
+        return status if isinstance(status, int) else 0
     finally:
         session.close()
         if rec is not None:

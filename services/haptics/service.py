@@ -10,74 +10,54 @@ from __future__ import annotations
 
 import argparse
 import logging
-import queue
-import threading
 
 import rerun as rr
-import zenoh
 
 from services.haptics.detector import BlockDetector, DetectorConfig
-from shared.bus import Stats, publisher
-from shared.keys import Keys
 from shared.messages import BlockedEvent, HapticVerdict, JointEfforts, ShelfSpec
-from shared.service import ServiceContext, serve, service_parser
-from shared.wire import WireError, decode, encode
+from shared.node import Node, Received, Stats
+from shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.haptics")
 
 
-def run(session: zenoh.Session, keys: Keys, config: DetectorConfig, stop: threading.Event,
-        rec: rr.RecordingStream | None = None) -> Stats:
-    """Serves until ``stop`` is set; returns the counters. ``rec``: where to plot the signal."""
-    stats = Stats("haptics")
-    inbox: queue.Queue[bytes] = queue.Queue()
-    sub = session.declare_subscriber(keys.efforts, lambda s: inbox.put(s.payload.to_bytes()))
-    pub = publisher(session, keys.blocked)
-    verdicts = publisher(session, keys.verdict)
-    stats_q = stats.serve(session, keys)
-    token = session.liveliness().declare_token(keys.alive("haptics"))  # last: alive means ready
+def run(node: Node, config: DetectorConfig) -> Stats:
+    """Serves until ``node.stop`` is set; returns the counters. ``node.rec``: where to plot the signal."""
+    keys, rec = node.keys, node.rec
+    efforts = node.subscribe(keys.efforts, JointEfforts)
+    blocked_events = node.publisher(keys.blocked)
+    verdicts = node.publisher(keys.verdict)
+    node.ready()
     detector = BlockDetector(config)
     action: int | None = None
     reported = False
     samples = 0
-    try:
-        while not stop.is_set():
-            try:
-                payload = inbox.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            try:
-                sample = decode(payload, JointEfforts, keys.efforts)
-                # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
-                if sample.action_id != action or sample.seq == 0:
-                    detector.reset()
-                    action, reported = sample.action_id, False
-                out = detector.update(sample.efforts)
-            except (WireError, ValueError) as e:
-                stats.reject(keys.efforts, str(e))
-                continue
-            stats.accept(keys.efforts)
-            if rec is not None:
-                samples += 1
-                rec.set_time("sample", sequence=samples)
-                rec.set_time("action", sequence=sample.action_id)
-                rec.log("haptics/effort", rr.Scalars(out.effort))
-                rec.log("haptics/filtered", rr.Scalars(out.filtered))
-                if out.threshold is not None:
-                    rec.log("haptics/threshold", rr.Scalars(out.threshold))
-            verdicts.put(encode(HapticVerdict(sample.action_id, sample.seq, out.effort, out.filtered, out.threshold,
-                                              out.blocked)))
-            if out.blocked and not reported:
-                assert out.threshold is not None
-                pub.put(encode(BlockedEvent(sample.action_id, sample.seq, sample.t, out.filtered, out.threshold)))
-                reported = True
-    finally:
-        token.undeclare()
-        stats_q.undeclare()
-        sub.undeclare()
-        pub.undeclare()
-        verdicts.undeclare()
-    return stats
+
+    def handle(received: Received[JointEfforts]) -> None:
+        nonlocal action, reported, samples
+        sample = received.message
+        # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
+        if sample.action_id != action or sample.seq == 0:
+            detector.reset()
+            action, reported = sample.action_id, False
+        out = detector.update(sample.efforts)  # ValueError for a bad sample: rejected, the filter unchanged
+        if rec is not None:
+            samples += 1
+            rec.set_time("sample", sequence=samples)
+            rec.set_time("action", sequence=sample.action_id)
+            rec.log("haptics/effort", rr.Scalars(out.effort))
+            rec.log("haptics/filtered", rr.Scalars(out.filtered))
+            if out.threshold is not None:
+                rec.log("haptics/threshold", rr.Scalars(out.threshold))
+        verdicts.put(HapticVerdict(sample.action_id, sample.seq, out.effort, out.filtered, out.threshold, out.blocked))
+        if out.blocked and not reported:
+            assert out.threshold is not None
+            blocked_events.put(BlockedEvent(sample.action_id, sample.seq, sample.t, out.filtered, out.threshold))
+            reported = True
+
+    with node:
+        node.run(efforts, handle)
+    return node.stats
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,11 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     def configure(args: argparse.Namespace, _: ShelfSpec | None) -> DetectorConfig:
         return DetectorConfig(args.sample_rate, args.cutoff_hz, args.threshold, args.window)
 
-    def body(ctx: ServiceContext, config: DetectorConfig) -> int:
-        run(ctx.session, ctx.keys, config, ctx.stop, ctx.rec)
-        return 0
-
-    return serve("haptics", ap, argv, configure, body)
+    return serve("haptics", ap, argv, configure, run)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -4,78 +4,65 @@ from __future__ import annotations
 
 import argparse
 import logging
-import queue
-import threading
+from dataclasses import dataclass
 
 import numpy as np
 import rerun as rr
-import zenoh
 
-from services.perception.aruco import MarkerPerception, NoShelfMarker
-from shared.bus import Stats, publisher
-from shared.keys import Keys
+from services.perception.aruco import MarkerPerception
 from shared.messages import CameraFrame, ObjectType, Observation, ShelfSpec
-from shared.service import ServiceContext, serve, service_parser
-from shared.wire import WireError, decode, encode
+from shared.node import Node, Received, Stats
+from shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.perception")
 
 
-def run(session: zenoh.Session, keys: Keys, object_type: ObjectType, stop: threading.Event,
-        rec: rr.RecordingStream | None = None) -> Stats:
-    """Serves until ``stop``; returns the counters. ``rec``: where to show images and markers."""
-    stats = Stats("perception")
-    perception = MarkerPerception(object_type)
-    inbox: queue.Queue[bytes] = queue.Queue()
-    sub = session.declare_subscriber(keys.camera, lambda s: inbox.put(s.payload.to_bytes()))
-    pub = publisher(session, keys.observation)
-    stats_q = stats.serve(session, keys)
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """What perception needs to know: the shelf's object type (the markers' size and where
+    they sit on an object's front face)."""
+
+    object_type: ObjectType
+
+
+def run(node: Node, config: PerceptionConfig) -> Stats:
+    """Serves until ``node.stop``; returns the counters. ``node.rec``: where to show images and markers."""
+    keys, rec = node.keys, node.rec
+    perception = MarkerPerception(config.object_type)
+    frames = node.subscribe(keys.camera, CameraFrame)
+    observations = node.publisher(keys.observation)
     perception.warm_up()  # before the first frame counts
-    token = session.liveliness().declare_token(keys.alive("perception"))
-    try:
-        while not stop.is_set():
-            try:
-                payload = inbox.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            try:
-                frame = decode(payload, CameraFrame, keys.camera)
-                image = np.frombuffer(frame.pixels, dtype=np.uint8).reshape(frame.height, frame.width)
-                k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
-                detection = perception.detect(image, k)
-            except (WireError, NoShelfMarker, ValueError) as e:
-                stats.reject(keys.camera, str(e))
-                continue
-            stats.accept(keys.camera)
-            pub.put(encode(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id)))
-            if rec is not None:
-                rec.set_time("action", sequence=frame.action_id)
-                rec.log("camera/image", rr.Image(image))
-                rec.log("camera/markers", rr.LineStrips2D([np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]])
-                                                           for c in detection.corners],
-                                                          colors=(255, 60, 60), labels=[str(i) for i in
-                                                                                        detection.marker_ids]))
-    finally:
-        token.undeclare()
-        stats_q.undeclare()
-        sub.undeclare()
-        pub.undeclare()
-    return stats
+    node.ready()
+
+    def handle(received: Received[CameraFrame]) -> None:
+        frame = received.message
+        image = np.frombuffer(frame.pixels, dtype=np.uint8).reshape(frame.height, frame.width)
+        k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
+        detection = perception.detect(image, k)  # NoShelfMarker (a ValueError): rejected
+        observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id))
+        if rec is not None:
+            rec.set_time("action", sequence=frame.action_id)
+            rec.log("camera/image", rr.Image(image))
+            rec.log("camera/markers", rr.LineStrips2D([np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]])
+                                                       for c in detection.corners],
+                                                      colors=(255, 60, 60),
+                                                      labels=[str(i) for i in detection.marker_ids]))
+
+    with node:
+        node.run(frames, handle)
+    return node.stats
 
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-perception``: the service as a process."""
     ap = service_parser("perception", __doc__)
 
-    def configure(_: argparse.Namespace, shelf: ShelfSpec | None) -> ObjectType:
+    def configure(_: argparse.Namespace, shelf: ShelfSpec | None) -> PerceptionConfig:
         assert shelf is not None  # the parser has the shelf options
-        return shelf.object_type
+        return PerceptionConfig(shelf.object_type)
 
-    def body(ctx: ServiceContext, object_type: ObjectType) -> int:
-        run(ctx.session, ctx.keys, object_type, ctx.stop, ctx.rec)
-        return 0
+    return serve("perception", ap, argv, configure, run)
 
-    return serve("perception", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

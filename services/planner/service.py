@@ -16,9 +16,8 @@ import json
 import logging
 import queue
 import sys
-import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 
 import rerun as rr
@@ -28,7 +27,7 @@ from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve_task
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from shared.bus import publisher, query_stats, reset_services, wait_alive
+from shared.bus import query_stats, reset_services, wait_alive
 from shared.keys import Keys
 from shared.messages import (
     ArmAction,
@@ -41,8 +40,9 @@ from shared.messages import (
     ShelfSpec,
     WorldModelState,
 )
-from shared.service import ServiceContext, serve, service_parser
-from shared.wire import WireError, decode, encode
+from shared.node import Inbox, Node
+from shared.service import serve, service_parser
+from shared.wire import WireError, decode
 
 log = logging.getLogger("syrepoe.planner")
 REQUIRED = ("arm", "reasoner", "perception", "haptics")
@@ -55,9 +55,18 @@ class EpisodeFailed(RuntimeError):
 
 @dataclass(frozen=True)
 class PlannerConfig:
+    """The shelf, the bounds of an episode, and the episodes to run.
+
+    ``resets``: one per episode on the running stack (the arm's new world, the reasoner's
+    empty model); none: one episode in the world the arm started with. ``stay``: after the
+    episodes, stay up until stopped (``syrepoe up``).
+    """
+
     shelf: ShelfSpec
     max_actions: int = 200
     step_timeout: float = 30.0  # s for one action's result and observation
+    resets: tuple[EpisodeReset, ...] = ()
+    stay: bool = False
 
 
 @dataclass
@@ -109,35 +118,32 @@ def _plan(problem_text: str) -> tuple[str, ...]:
     return tuple(solve_task(task).plan or ())
 
 
-def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
-        alive_timeout: float = 30.0, rec: rr.RecordingStream | None = None) -> EpisodeReport:
+def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) -> EpisodeReport:
     """Runs one episode; the report says how it went (``error`` when it failed)."""
+    session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
     report = EpisodeReport()
-    states: queue.Queue[bytes] = queue.Queue()
-    results: queue.Queue[bytes] = queue.Queue()
     lost: queue.Queue[str] = queue.Queue()
-    subs = [session.declare_subscriber(keys.reasoner_state, lambda s: states.put(s.payload.to_bytes())),
-            session.declare_subscriber(keys.result, lambda s: results.put(s.payload.to_bytes()))]
-    pub = publisher(session, keys.command)
+    episode = node.child()  # what this episode declares, undeclared when it ends
+    states = episode.subscribe(keys.reasoner_state, ReasonerState)
+    results = episode.subscribe(keys.result, ArmResult)
+    commands = episode.publisher(keys.command)
     # warm up on this shelf's size before the first decision counts
     cap = config.shelf.row_capacity
     _plan(problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
-    token = session.liveliness().declare_token(keys.alive("planner"))
-    watch = None
+    episode.ready()
     started: float | None = None
     try:
         wait_alive(session, keys, REQUIRED, alive_timeout)
 
-        def on_token(sample: zenoh.Sample) -> None:
-            if sample.kind == zenoh.SampleKind.DELETE:
-                lost.put(str(sample.key_expr).rsplit("/", 1)[-1])
-                states.put(b"")  # wake the wait below
+        def on_lost(service: str) -> None:
+            lost.put(service)
+            states.interrupt()  # wake the wait below
 
-        watch = session.liveliness().declare_subscriber(keys.alive_all, on_token)
+        episode.on_lost(on_lost)
         action_id = 0
         started = time.monotonic()
-        pub.put(encode(ArmCommand(0, "observe")))
-        state = _await_state(states, lost, action_id, config.step_timeout, keys)
+        commands.put(ArmCommand(0, "observe"))
+        state = _await_state(states, lost, action_id, config.step_timeout)
         while not state.state.done:
             if stop.is_set():
                 raise EpisodeFailed("stopped")
@@ -149,12 +155,12 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
             action_id = cmd.action_id
             log.info("action %d: %s row %d", action_id, cmd.action, cmd.row)
-            pub.put(encode(cmd))
+            commands.put(cmd)
             if rec is not None:
                 rec.set_time("action", sequence=action_id)
                 rec.log("log", rr.TextLog(f"action {action_id}: {cmd.action} row {cmd.row}; plan ({len(plan)}): "
                                           + " ".join(plan[:12]) + (" ..." if len(plan) > 12 else "")))
-            state = _await_state(states, lost, action_id, config.step_timeout, keys)
+            state = _await_state(states, lost, action_id, config.step_timeout)
         report.done_reported = True
         if rec is not None:
             rec.set_time("action", sequence=action_id)
@@ -167,7 +173,7 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
         if rec is not None:
             rec.log("log", rr.TextLog(f"episode failed: {report.error}", level="ERROR"))
     finally:
-        _collect_results(results, report, keys)
+        _collect_results(results, report)
         if rec is not None:
             for i, a in enumerate(report.actions, start=1):
                 rec.set_time("action", sequence=i)
@@ -180,21 +186,20 @@ def run(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threadi
             report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
         if started is not None:
             report.episode_seconds = round(time.monotonic() - started, 3)
-        token.undeclare()
-        if watch is not None:
-            watch.undeclare()
-        for s in subs:
-            s.undeclare()
-        pub.undeclare()
+        episode.close()
     return report
 
 
-def run_episodes(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop: threading.Event,
-                 resets: Sequence[EpisodeReset], rec: rr.RecordingStream | None = None) -> Iterator[EpisodeReport]:
-    """Runs one episode per reset on the running stack: the arm and the reasoner start
-    afresh (a new world, an empty world model), then :func:`run`. Yields each report."""
-    for reset in resets:
-        if stop.is_set():
+def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:
+    """The episodes of ``config``, one report each: without resets one episode in the world
+    the arm has; else, per reset, the arm and the reasoner start afresh (a new world, an empty
+    world model) and an episode runs (:func:`run_episode`)."""
+    if not config.resets:
+        yield run_episode(node, config)
+        return
+    session, keys, rec = node.session, node.keys, node.rec
+    for reset in config.resets:
+        if node.stop.is_set():
             return
         try:
             wait_alive(session, keys, ("arm", "reasoner"), 30.0)
@@ -205,27 +210,36 @@ def run_episodes(session: zenoh.Session, keys: Keys, config: PlannerConfig, stop
         if rec is not None:
             rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
                                       + ("" if reset.initial is None else f", {reset.initial}")))
-        yield run(session, keys, config, stop, rec=rec)
+        yield run_episode(node, config)
 
 
-def _await_state(states: queue.Queue[bytes], lost: queue.Queue[str], action_id: int, timeout: float,
-                 keys: Keys) -> ReasonerState:
+def run(node: Node, config: PlannerConfig) -> int:
+    """Runs the episodes and prints each report as a JSON line; with ``config.stay``, then stays
+    up until ``node.stop``. Exit status 0 if every episode succeeded, else 1."""
+    ok = True
+    for report in episodes(node, config):
+        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+        ok &= report.success
+    if config.stay:
+        node.ready()
+        node.stop.wait()
+    node.close()
+    return 0 if ok else 1
+
+
+def _await_state(states: Inbox[ReasonerState], lost: queue.Queue[str], action_id: int,
+                 timeout: float) -> ReasonerState:
     """The reasoner's state once it has applied action ``action_id`` and the observation after it."""
     while True:
         if not lost.empty():
             raise EpisodeFailed(f"the {lost.get()} service went away during the episode")
-        try:
-            payload = states.get(timeout=timeout)
-        except queue.Empty:
+        received = states.get(timeout=timeout)
+        if received is None:
+            if not lost.empty():
+                continue  # woken: a service went away
             raise TimeoutError(f"the reasoner did not report action {action_id} and the observation after it "
-                               f"within {timeout:g} s") from None
-        if not payload:
-            continue
-        try:
-            s = decode(payload, ReasonerState, keys.reasoner_state)
-        except WireError as e:
-            log.error("%s", e)
-            continue
+                               f"within {timeout:g} s")
+        s = received.message
         log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
         if s.applied_action >= action_id and s.observed_after >= action_id:
             return s
@@ -245,12 +259,9 @@ def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
     return " [" + "; ".join(parts) + "]"
 
 
-def _collect_results(results: queue.Queue[bytes], report: EpisodeReport, keys: Keys) -> None:
-    while not results.empty():
-        try:
-            r = decode(results.get_nowait(), ArmResult, keys.result)
-        except WireError:
-            continue
+def _collect_results(results: Inbox[ArmResult], report: EpisodeReport) -> None:
+    while (received := results.get(timeout=0)) is not None:
+        r = received.message
         if r.decision_ms is not None:
             report.decision_ms.append(round(r.decision_ms, 3))
         if r.action == "observe":
@@ -284,29 +295,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="the first episode's seed (with --episodes)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
 
-    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[PlannerConfig, bool, list[EpisodeReset]]:
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> PlannerConfig:
         assert shelf is not None  # the parser has the shelf options
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-        resets = [] if args.episodes == 1 else [EpisodeReset(i, args.seed + i, args.initial)
-                                                for i in range(args.episodes)]
-        return PlannerConfig(shelf, args.max_actions, args.step_timeout), args.stay, resets
+        resets = () if args.episodes == 1 else tuple(EpisodeReset(i, args.seed + i, args.initial)
+                                                     for i in range(args.episodes))
+        return PlannerConfig(shelf, args.max_actions, args.step_timeout, resets, args.stay)
 
-    def body(ctx: ServiceContext, config: tuple[PlannerConfig, bool, list[EpisodeReset]]) -> int:
-        planner_config, stay, resets = config
-        reports = (run_episodes(ctx.session, ctx.keys, planner_config, ctx.stop, resets, ctx.rec) if resets
-                   else iter([run(ctx.session, ctx.keys, planner_config, ctx.stop, rec=ctx.rec)]))
-        ok = True
-        for report in reports:
-            print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
-            ok &= report.success
-        if stay:
-            token = ctx.session.liveliness().declare_token(ctx.keys.alive("planner"))
-            ctx.stop.wait()
-            token.undeclare()
-        return 0 if ok else 1
+    return serve("planner", ap, argv, configure, run)
 
-    return serve("planner", ap, argv, configure, body)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -12,131 +12,110 @@ from __future__ import annotations
 
 import argparse
 import logging
-import queue
-import threading
-from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass
 
 import rerun as rr
-import zenoh
+from msgspec.structs import replace
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.bus import Stats, answer, publisher
-from shared.keys import Keys
 from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
+from shared.node import Node, Received, Stats
 from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL
-from shared.service import ServiceContext, serve, service_parser
-from shared.wire import WireError, decode, encode
+from shared.service import serve, service_parser
+from shared.wire import encode
 
 log = logging.getLogger("syrepoe.reasoner")
 
 
-def run(session: zenoh.Session, keys: Keys, shelf: ShelfSpec, pose_margin: float, stop: threading.Event,
-        vision_only: bool = False, rec: rr.RecordingStream | None = None) -> Stats:
-    """Serves until ``stop``; returns the counters.
+@dataclass(frozen=True)
+class ReasonerConfig:
+    """The shelf the world model is of, the pose error margin, and whether to run the
+    vision-only baseline (every push taken as successful: no haptic inference)."""
 
-    ``vision_only``: the baseline without haptic inference: every push is taken as
+    shelf: ShelfSpec
+    pose_margin: float = DEFAULT_POSE_MARGIN
+    vision_only: bool = False
+
+
+def run(node: Node, config: ReasonerConfig) -> Stats:
+    """Serves until ``node.stop``; returns the counters.
+
+    ``config.vision_only``: the baseline without haptic inference: every push is taken as
     successful (the arm still stops at a block), so nothing is found non-manipulable
     and no hidden object is inferred.
     """
-    stats = Stats("reasoner")
+    keys, rec, shelf, margin = node.keys, node.rec, config.shelf, config.pose_margin
     # warm up the rules on a throwaway model (the first analysis is several times slower),
     # then start the real one afresh: janus holds one world model per process
-    warm = WorldModel(shelf, pose_margin)
+    warm = WorldModel(shelf, margin)
     warm.observe(Observation(0.0, ((shelf.row_centre(0), shelf.object_type.depth / 2),)))
     warm.rows()
-    model = WorldModel(shelf, pose_margin)
-    # results, observations and resets in the order they came: (key, payload, the reset query or None)
-    inbox: queue.Queue[tuple[str, bytes, zenoh.Query | None]] = queue.Queue()
-    def forward(key: str) -> Callable[[zenoh.Sample], None]:
-        return lambda s: inbox.put((key, s.payload.to_bytes(), None))
-
-    subs = [session.declare_subscriber(k, forward(k)) for k in (keys.result, keys.observation)]
-    reset_key = keys.reset("reasoner")
-    reset_q = session.declare_queryable(reset_key, lambda q: inbox.put(
-        (reset_key, b"" if q.payload is None else q.payload.to_bytes(), q)))
-    pub = publisher(session, keys.reasoner_state)
+    model = WorldModel(shelf, margin)
+    # results, observations and resets in the order they came
+    inbox = node.subscribe(keys.result, ArmResult)
+    node.subscribe(keys.observation, Observation, inbox)
+    node.requests(keys.reset("reasoner"), EpisodeReset, inbox)
+    states = node.publisher(keys.reasoner_state)
     applied, observed, errors = -1, -1, 0
     current = [encode(ReasonerState(applied, observed, model.state()))]
-    queryable = session.declare_queryable(keys.reasoner_state, lambda q: q.reply(keys.reasoner_state, current[0]))
-    stats_q = stats.serve(session, keys)
-    token = session.liveliness().declare_token(keys.alive("reasoner"))
+    node.serve(keys.reasoner_state, lambda: current[0])
+    node.ready()
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
     unpublished = False
 
     def publish() -> None:
         state = model.state()
         current[0] = encode(ReasonerState(applied, observed, state, errors))
-        pub.put(current[0])
+        states.put(current[0])
         if rec is not None:
             show_world_model(rec, shelf, state, max(applied, observed))
 
-    try:
-        while not stop.is_set():
-            try:
-                key, payload, reset_query = inbox.get(timeout=0.1)
-            except queue.Empty:
-                if unpublished:  # an action's result whose observation has not come (yet): show it anyway
-                    publish()
-                    unpublished = False
-                continue
-            if reset_query is not None:
-                try:
-                    reset = decode(payload, EpisodeReset, key)
-                except WireError as e:
-                    stats.reject(key, str(e))
-                    answer(reset_query, str(e))
-                    continue
-                stats.accept(key)
-                log.info("episode %d: an empty world model", reset.episode)
-                model = WorldModel(shelf, pose_margin)
-                applied, observed, errors, unpublished = -1, -1, 0, False
-                waiting.clear()
-                current[0] = encode(ReasonerState(applied, observed, model.state()))
-                answer(reset_query, payload)
-                continue
-            try:
-                if key == keys.result:
-                    r = decode(payload, ArmResult, key)
-                    if r.result is not None:
-                        result = r.result
-                        if vision_only and isinstance(result, PushResult):
-                            result = replace(result, success=True)
-                        model.apply_action(result)
-                    applied = max(applied, r.action_id)
-                else:
-                    o = decode(payload, Observation, key)
-                    model.check_observation(o)  # now, not when its action's result has come
-                    waiting[o.action_id if o.action_id is not None else applied] = o
-                for aid in sorted(a for a in waiting if a <= applied):
-                    model.observe(waiting.pop(aid))
-                    observed = max(observed, aid)
-            except WireError as e:
-                stats.reject(key, str(e))
-                continue
-            except ReasonerError as e:
-                # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
-                errors += 1
-                stats.reject(key, str(e))
-                continue
-            stats.accept(key)
-            log.info("applied action %d, observation after %d", applied, observed)
-            # The planner waits for the state after an action's result *and* the observation
-            # after it; the state in between is published only if the observation is late, so
-            # it is never computed on the decision path.
-            unpublished = observed < applied
-            if not unpublished:
-                publish()
-    finally:
-        token.undeclare()
-        stats_q.undeclare()
-        reset_q.undeclare()
-        queryable.undeclare()
-        for s in subs:
-            s.undeclare()
-        pub.undeclare()
-    return stats
+    def handle(received: Received[ArmResult | Observation | EpisodeReset]) -> None:
+        nonlocal model, applied, observed, errors, unpublished
+        message = received.message
+        if isinstance(message, EpisodeReset):
+            log.info("episode %d: an empty world model", message.episode)
+            model = WorldModel(shelf, margin)
+            applied, observed, errors, unpublished = -1, -1, 0, False
+            waiting.clear()
+            current[0] = encode(ReasonerState(applied, observed, model.state()))
+            return
+        try:
+            if isinstance(message, ArmResult):
+                if message.result is not None:
+                    result = message.result
+                    if config.vision_only and isinstance(result, PushResult):
+                        result = replace(result, success=True)
+                    model.apply_action(result)
+                applied = max(applied, message.action_id)
+            else:
+                model.check_observation(message)  # now, not when its action's result has come
+                waiting[message.action_id if message.action_id is not None else applied] = message
+            for aid in sorted(a for a in waiting if a <= applied):
+                model.observe(waiting.pop(aid))
+                observed = max(observed, aid)
+        except ReasonerError:
+            # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
+            errors += 1
+            raise
+        log.info("applied action %d, observation after %d", applied, observed)
+        # The planner waits for the state after an action's result *and* the observation
+        # after it; the state in between is published only if the observation is late, so
+        # it is never computed on the decision path.
+        unpublished = observed < applied
+        if not unpublished:
+            publish()
+
+    def idle() -> None:
+        nonlocal unpublished
+        if unpublished:  # an action's result whose observation has not come (yet): show it anyway
+            publish()
+            unpublished = False
+
+    with node:
+        node.run(inbox, handle, idle, rejects=(ReasonerError,))
+    return node.stats
 
 
 def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldModelState, action_id: int) -> None:
@@ -163,16 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
     ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
 
-    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[ShelfSpec, float, bool]:
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
         assert shelf is not None  # the parser has the shelf options
-        return shelf, args.pose_margin, args.vision_only
+        return ReasonerConfig(shelf, args.pose_margin, args.vision_only)
 
-    def body(ctx: ServiceContext, config: tuple[ShelfSpec, float, bool]) -> int:
-        shelf, margin, vision_only = config
-        run(ctx.session, ctx.keys, shelf, margin, ctx.stop, vision_only=vision_only, rec=ctx.rec)
-        return 0
-
-    return serve("reasoner", ap, argv, configure, body)
+    return serve("reasoner", ap, argv, configure, run)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -1,0 +1,240 @@
+"""One service node: everything a service does with Zenoh, in one place.
+
+A :class:`Node` wraps a service's session. Its subscriptions and queryables put what
+arrives into an :class:`Inbox` (Zenoh's callbacks must not block: the service works in
+its own thread); the inbox decodes each message as the type its key carries and counts
+it, so a malformed one is logged, counted as rejected and never reaches the service.
+Its publishers block rather than drop. :meth:`Node.ready` declares the liveliness token
+(last: alive means ready), :meth:`Node.run` is a server's loop (take a message, handle
+it, count it accepted or rejected, answer a query), and :meth:`Node.close` undeclares
+everything. Every node serves its counters on ``<service>/stats``.
+
+A test double: :func:`local_session` opens a Zenoh session with no endpoints, which
+delivers its own puts, queries and liveliness tokens, so that a service's ``run`` can be
+unit-tested in one process without a router.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import TracebackType
+from typing import Any, Generic, TypeVar
+
+import rerun as rr
+import zenoh
+
+from shared.bus import answer, publisher
+from shared.keys import Keys
+from shared.messages import Message, ServiceStats
+from shared.wire import WireError, decode, encode
+
+log = logging.getLogger("syrepoe.node")
+M = TypeVar("M", bound=Message)
+
+
+@dataclass
+class Stats:
+    """Counters of accepted and rejected messages per key, served on ``<service>/stats``."""
+
+    service: str
+    accepted: dict[str, int] = field(default_factory=dict)
+    rejected: dict[str, int] = field(default_factory=dict)
+    last_error: str = ""
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def accept(self, key: str) -> None:
+        with self._lock:
+            self.accepted[key] = self.accepted.get(key, 0) + 1
+
+    def reject(self, key: str, error: str) -> None:
+        with self._lock:
+            self.rejected[key] = self.rejected.get(key, 0) + 1
+            self.last_error = error
+        log.error("%s: rejected a message on %s: %s", self.service, key, error)
+
+    def snapshot(self) -> ServiceStats:
+        with self._lock:
+            return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error)
+
+
+@dataclass(frozen=True)
+class Received(Generic[M]):
+    """A decoded message, the key it came on, when it arrived (``time.monotonic()`` in Zenoh's
+    callback), and the query to answer if it came as one."""
+
+    key: str
+    message: M
+    arrived: float
+    query: zenoh.Query | None = None
+
+
+class Inbox(Generic[M]):
+    """What arrived on one or more keys, in the order it came; decoded when taken."""
+
+    def __init__(self, stats: Stats) -> None:
+        self._stats = stats
+        self._queue: queue.Queue[tuple[str, type[Message], bytes, float, zenoh.Query | None] | None] = queue.Queue()
+
+    def _put(self, key: str, kind: type[Message], payload: bytes, query: zenoh.Query | None = None) -> None:
+        self._queue.put((key, kind, payload, time.monotonic(), query))
+
+    def interrupt(self) -> None:
+        """Makes the current (or next) :meth:`get` return None at once."""
+        self._queue.put(None)
+
+    def get(self, timeout: float | None = None) -> Received[M] | None:
+        """The next valid message; None after ``timeout`` seconds or an :meth:`interrupt`. A
+        malformed one is counted as rejected (a query's asker is told why) and skipped."""
+        while True:
+            try:
+                item = self._queue.get(timeout=timeout)
+            except queue.Empty:
+                return None
+            if item is None:
+                return None
+            key, kind, payload, arrived, query = item
+            try:
+                message: M = decode(payload, kind, key)  # type: ignore[assignment]  # kind is one of M's types
+            except WireError as e:
+                self._stats.reject(key, str(e))
+                if query is not None:
+                    answer(query, str(e))
+                continue
+            return Received(key, message, arrived, query)
+
+    def empty(self) -> bool:
+        return self._queue.empty()
+
+
+class Node:
+    """A service's connection to the bus (see the module docstring)."""
+
+    def __init__(self, service: str, session: zenoh.Session, keys: Keys, stop: threading.Event,
+                 rec: rr.RecordingStream | None = None, *, _stats: Stats | None = None) -> None:
+        self.service, self.session, self.keys, self.stop, self.rec = service, session, keys, stop, rec
+        self._declared: list[Any] = []  # undeclared in reverse order on close
+        self.stats = _stats or Stats(service)
+        if _stats is None:
+            self.serve(keys.stats(service), lambda: encode(self.stats.snapshot()))
+
+    def child(self) -> Node:
+        """A node on the same session, stop event, recording and counters whose declarations are
+        its own: closing it undeclares only them (say, what one episode of the planner declares)."""
+        return Node(self.service, self.session, self.keys, self.stop, self.rec, _stats=self.stats)
+
+    # --- what comes in --------------------------------------------------------------------------------
+
+    def inbox(self) -> Inbox[Any]:
+        """An empty inbox, for :meth:`subscribe` and :meth:`requests` (keys that share one keep their order)."""
+        return Inbox(self.stats)
+
+    def subscribe(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
+        """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
+        box = inbox or self.inbox()
+        self._declared.append(self.session.declare_subscriber(key, lambda s: box._put(key, kind, s.payload.to_bytes())))
+        return box
+
+    def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
+        """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
+        box = inbox or self.inbox()
+        self._declared.append(self.session.declare_queryable(key, lambda q: box._put(
+            key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
+        return box
+
+    def serve(self, key: str, reply: Callable[[], bytes]) -> None:
+        """Answers queries on ``key`` at once, in Zenoh's thread, with ``reply()`` (which must not
+        block: it reads encoded state the worker keeps up to date)."""
+        self._declared.append(self.session.declare_queryable(key, lambda q: q.reply(key, reply())))
+
+    def accept(self, key: str) -> None:
+        self.stats.accept(key)
+
+    def reject(self, key: str, error: str) -> None:
+        self.stats.reject(key, error)
+
+    # --- what goes out --------------------------------------------------------------------------------
+
+    def publisher(self, key: str) -> Publisher:
+        """A publisher on ``key`` that blocks rather than drops."""
+        pub = Publisher(publisher(self.session, key))
+        self._declared.append(pub.zenoh)
+        return pub
+
+    def on_lost(self, callback: Callable[[str], None]) -> None:
+        """Calls ``callback(service)`` (in Zenoh's thread: it must not block) when a service's
+        liveliness token goes away."""
+        def on_token(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                callback(str(sample.key_expr).rsplit("/", 1)[-1])
+
+        self._declared.append(self.session.liveliness().declare_subscriber(self.keys.alive_all, on_token))
+
+    def ready(self) -> None:
+        """Declares the liveliness token: the service is ready (declare it after everything else)."""
+        self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.service)))
+
+    # --- a server's loop ----------------------------------------------------------------------------------
+
+    def run(self, inbox: Inbox[M], handle: Callable[[Received[M]], Message | bytes | None],
+            idle: Callable[[], None] | None = None, rejects: tuple[type[Exception], ...] = (ValueError,),
+            poll: float = 0.1) -> None:
+        """Until ``stop``: takes each message, ``handle``\\ s it and counts it accepted, or rejected
+        when it raises one of ``rejects`` (the state it would have changed stays as it was). A
+        query is answered with what ``handle`` returned (a message, bytes, or an echo of the
+        request for None), or with the error. ``idle`` runs when nothing came for ``poll`` s."""
+        while not self.stop.is_set():
+            received = inbox.get(timeout=poll)
+            if received is None:
+                if idle is not None:
+                    idle()
+                continue
+            try:
+                reply = handle(received)
+            except rejects as e:
+                self.reject(received.key, str(e))
+                if received.query is not None:
+                    answer(received.query, str(e))
+                continue
+            self.accept(received.key)
+            if received.query is not None:
+                answer(received.query, encode(received.message) if reply is None
+                       else reply if isinstance(reply, bytes) else encode(reply))
+
+    def close(self) -> None:
+        """Undeclares the liveliness token first, then everything else (the session stays open)."""
+        while self._declared:
+            self._declared.pop().undeclare()
+
+    def __enter__(self) -> Node:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
+class Publisher:
+    """A typed publisher: ``put`` encodes the message."""
+
+    def __init__(self, pub: zenoh.Publisher) -> None:
+        self.zenoh = pub
+
+    def put(self, message: Message | bytes) -> None:
+        """Publishes ``message`` (bytes: already encoded)."""
+        self.zenoh.put(message if isinstance(message, bytes) else encode(message))
+
+
+def local_session() -> zenoh.Session:
+    """A Zenoh session with no endpoints and no scouting: it reaches nothing and nothing reaches
+    it, and it delivers its own puts, queries and liveliness tokens (a service's unit tests)."""
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("listen/endpoints", "[]")
+    c.insert_json5("connect/endpoints", "[]")
+    return zenoh.open(c)

@@ -1,0 +1,52 @@
+"""The perception service's ``run`` in this process (no router): a rendered camera frame in,
+the poses of the markers in line of sight out; a frame it cannot use is counted, not fatal."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+from services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from services.arm.worlds.geometry import from_spec
+from services.perception.service import PerceptionConfig, run
+from shared.messages import CameraFrame, Observation
+from shared.ontology import knowledge_base_shelf
+from tests.nodes import in_process
+
+REAL = knowledge_base_shelf("real_shelf")
+
+
+def _frame(spec: str, action_id: int, t: float, blank: bool = False) -> CameraFrame:
+    world = from_spec(REAL, spec)
+    renderer = CameraRenderer(PinholeCamera.facing(REAL))
+    image = renderer.render(world, random.Random(action_id))
+    if blank:
+        image = np.full_like(image, 128)
+    k = renderer.camera.matrix
+    return CameraFrame(action_id, t, image.shape[1], image.shape[0], float(k[0, 0]), float(k[1, 1]), float(k[0, 2]),
+                       float(k[1, 2]), image.tobytes())
+
+
+def test_a_frame_gives_the_poses_in_line_of_sight() -> None:
+    with in_process("perception", run, PerceptionConfig(REAL.object_type)) as h:
+        observations = h.collect(h.keys.observation, Observation)
+        h.put(h.keys.camera, _frame(".xx,x..", 3, 12.5))
+        o = observations.get(timeout=20)
+    assert (o.action_id, o.t) == (3, 12.5)
+    # row 0: the carton in the middle slot is seen (nothing in front of it); row 1: the front one
+    expected = [(REAL.row_centre(0), 0.105), (REAL.row_centre(1), 0.035)]
+    assert len(o.poses) == 2
+    for (x, y), (ex, ey) in zip(sorted(o.poses), expected, strict=True):
+        assert abs(x - ex) < 0.008 and abs(y - ey) < 0.008
+
+
+def test_a_frame_without_the_shelf_marker_is_rejected_and_the_next_one_is_used() -> None:
+    with in_process("perception", run, PerceptionConfig(REAL.object_type)) as h:
+        observations = h.collect(h.keys.observation, Observation)
+        h.put(h.keys.camera, _frame("x..,...", 1, 1.0, blank=True))
+        h.put(h.keys.camera, _frame("x..,...", 2, 2.0))
+        o = observations.get(timeout=20)  # in order: the blank frame was handled first
+        s = h.stats()
+    assert o.action_id == 2 and len(o.poses) == 1 and observations.empty()
+    assert s.rejected[h.keys.camera] == 1 and s.accepted[h.keys.camera] == 1 and "shelf marker" in s.last_error
