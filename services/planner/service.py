@@ -132,6 +132,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
     _plan(problem([Row(cap // 2, True, False, cap)] * config.shelf.rows))
     episode.ready()
     started: float | None = None
+    action_id = 0
     try:
         wait_alive(session, keys, REQUIRED, alive_timeout)
 
@@ -140,7 +141,6 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
             states.interrupt()  # wake the wait below
 
         episode.on_lost(on_lost)
-        action_id = 0
         started = time.monotonic()
         commands.put(ArmCommand(0, "observe"))
         state = _await_state(states, lost, action_id, config.step_timeout)
@@ -173,7 +173,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
         if rec is not None:
             rec.log("log", rr.TextLog(f"episode failed: {report.error}", level="ERROR"))
     finally:
-        _collect_results(results, report)
+        _collect_results(results, report, expected=action_id + 1 if started is not None else 0)
         if rec is not None:
             for i, a in enumerate(report.actions, start=1):
                 rec.set_time("action", sequence=i)
@@ -259,8 +259,14 @@ def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
     return " [" + "; ".join(parts) + "]"
 
 
-def _collect_results(results: Inbox[ArmResult], report: EpisodeReport) -> None:
-    while (received := results.get(timeout=0)) is not None:
+def _collect_results(results: Inbox[ArmResult], report: EpisodeReport, expected: int, wait: float = 1.0) -> None:
+    """The arm's results into the report: all that came, waiting up to ``wait`` s for the
+    ``expected`` ones (results and the reasoner's states come on different keys, and Zenoh
+    keeps the order of one key only)."""
+    deadline = time.monotonic() + wait
+    got = 0
+    while (received := results.get(timeout=max(0.0, deadline - time.monotonic()) if got < expected else 0)):
+        got += 1
         r = received.message
         if r.decision_ms is not None:
             report.decision_ms.append(round(r.decision_ms, 3))

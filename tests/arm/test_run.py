@@ -1,0 +1,114 @@
+"""The arm service's ``run`` in this process (no router), in the kinematic world: the effort
+model of a push, a push in lock-step with the test standing in for haptics, a place with its
+image and result, and commands it must refuse."""
+
+from __future__ import annotations
+
+import math
+import queue
+
+from services.arm.service import run
+from services.arm.worlds import ArmConfig
+from services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm
+from shared.messages import (
+    ArmCommand,
+    ArmResult,
+    CameraFrame,
+    GroundTruth,
+    HapticVerdict,
+    JointEfforts,
+    PlaceResult,
+    PushResult,
+)
+from shared.ontology import knowledge_base_shelf
+from shared.wire import decode
+from tests.nodes import Harness, in_process
+
+REAL = knowledge_base_shelf("real_shelf")
+D = REAL.object_type.depth
+
+
+def _norm(efforts: tuple[float, ...]) -> float:
+    return math.sqrt(sum(e * e for e in efforts))
+
+
+def test_the_effort_model_rises_against_a_block_up_to_the_force_limit() -> None:
+    arm = KinematicArm(ArmConfig(REAL, "x..,...", 0, effort_noise=0.0))
+    free = _norm(arm.efforts(-1.0, 1))
+    assert free == _norm(arm.efforts(0.0, 1)) and free > _norm(BASE_EFFORTS)  # moving an object costs a little
+    pressing = [_norm(arm.efforts(t, 1)) - free for t in (0.01, 0.02, 0.04)]
+    assert pressing[0] > 0 and math.isclose(pressing[1], 2 * pressing[0]) and math.isclose(pressing[2],
+                                                                                            4 * pressing[0])
+    assert math.isclose(_norm(arm.efforts(10.0, 1)) - free, arm.config.press_limit)
+
+
+def _answer_as_haptics(h: Harness, block_at: dict[int, int]) -> queue.Queue[JointEfforts]:
+    """Stands in for haptics: a verdict for every effort sample, blocked from sample
+    ``block_at[action]`` on."""
+    seen: queue.Queue[JointEfforts] = queue.Queue()
+
+    def on_sample(sample: JointEfforts) -> None:
+        seen.put(sample)
+        blocked = sample.action_id in block_at and sample.seq >= block_at[sample.action_id]
+        h.put(h.keys.verdict, HapticVerdict(sample.action_id, sample.seq, 1.0, 1.0, 2.0, blocked))
+
+    h.session.declare_subscriber(h.keys.efforts, lambda s: on_sample(decode(s.payload.to_bytes(), JointEfforts)))
+    return seen
+
+
+def _samples(q: queue.Queue[JointEfforts]) -> list[JointEfforts]:
+    out = []
+    while not q.empty():
+        out.append(q.get_nowait())
+    return out
+
+
+def test_a_push_runs_in_step_with_haptics_and_stops_at_the_first_blocked_verdict() -> None:
+    with in_process("arm", run, ArmConfig(REAL, "x..,x..", 1)) as h:
+        results = h.collect(h.keys.result, ArmResult)
+        frames = h.collect(h.keys.camera, CameraFrame)
+        samples = _answer_as_haptics(h, block_at={1: 40})
+        h.put(h.keys.command, ArmCommand(1, "push", 0, REAL.row_centre(0), D / 2, D))
+        blocked = results.get(timeout=20)
+        pushed = _samples(samples)
+        h.put(h.keys.command, ArmCommand(2, "push", 1, REAL.row_centre(1), D / 2, D / 2))
+        free = results.get(timeout=20)
+        frame = frames.get(timeout=5)
+        reply = h.ask(h.keys.ground_truth)
+    assert blocked.blocked and isinstance(blocked.result, PushResult) and not blocked.result.success
+    # every sample waited for its verdict: 41 samples (0..40), none after the blocked one
+    assert [s.seq for s in pushed] == list(range(41)) and {s.action_id for s in pushed} == {1}
+    step = 0.04 / 240.0
+    assert math.isclose(blocked.result.travel or 0.0, 41 * step)
+    assert not free.blocked and free.decision_ms is not None and free.decision_ms >= 0
+    assert frame.action_id == 1 and len(frame.pixels) == frame.width * frame.height
+    assert reply.ok is not None
+    truth = decode(reply.ok.payload.to_bytes(), GroundTruth)
+    ys = sorted(y for x, y in truth.objects if abs(x - REAL.row_centre(0)) < 0.01)
+    assert math.isclose(ys[0], D / 2 + 41 * step, abs_tol=1e-9)  # row 0 moved as far as the hand got
+
+
+def test_a_place_sends_its_image_first_then_its_result() -> None:
+    with in_process("arm", run, ArmConfig(REAL, "...,x..", 1)) as h:
+        order: queue.Queue[str] = queue.Queue()
+        h.session.declare_subscriber(h.keys.camera, lambda s: order.put("camera"))
+        h.session.declare_subscriber(h.keys.result, lambda s: order.put("result"))
+        results = h.collect(h.keys.result, ArmResult)
+        h.put(h.keys.command, ArmCommand(1, "place", 0, REAL.row_centre(0), D / 2))
+        r = results.get(timeout=20)
+    assert [order.get(timeout=5), order.get(timeout=5)] == ["camera", "result"]
+    assert isinstance(r.result, PlaceResult) and r.result.success and r.decision_ms is None  # the first action
+
+
+def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
+    with in_process("arm", run, ArmConfig(REAL, "x..,...", 1)) as h:
+        results = h.collect(h.keys.result, ArmResult)
+        h.put(h.keys.command, ArmCommand(1, "place", 5))  # no such row
+        h.put(h.keys.command, b"\x93\x01\x02\x03")       # not a map
+        h.put(h.keys.command, ArmCommand(2, "observe"))
+        r = results.get(timeout=20)  # in order: the two before it were handled first
+        s = h.stats()
+        refused = h.ask(h.keys.reset("arm"), ArmCommand(3, "observe"))
+    assert r.action_id == 2 and results.empty()
+    assert s.rejected[h.keys.command] == 2 and s.accepted[h.keys.command] == 1
+    assert refused.err is not None and s.last_error.startswith(h.keys.command)

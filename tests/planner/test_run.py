@@ -1,0 +1,114 @@
+"""The planner service in this process (no router): the next command from a world model, and
+an episode driven against stand-ins for the reasoner and the arm."""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import zenoh
+
+from services.planner.service import PlannerConfig, next_command, run_episode
+from shared.keys import Keys
+from shared.messages import (
+    ArmCommand,
+    ArmResult,
+    GroundTruth,
+    ObjectState,
+    PlaceResult,
+    ReasonerState,
+    RowState,
+    SidewaysPushSuggestion,
+    WorldModelState,
+)
+from shared.node import Node, local_session
+from shared.ontology import knowledge_base_shelf
+from shared.wire import decode, encode
+
+REAL = knowledge_base_shelf("real_shelf")
+X0, X1, D = REAL.row_centre(0), REAL.row_centre(1), REAL.object_type.depth
+
+
+def _state(rows: list[tuple[int, bool, bool]], objects: list[tuple[float, float]] = (),  # type: ignore[assignment]
+           suggestions: tuple[SidewaysPushSuggestion, ...] = ()) -> WorldModelState:
+    done = all(c == 3 or (o and b) for c, o, b in rows)
+    return WorldModelState(
+        tuple(ObjectState(f"object_{i}", x, y, None, "sight", 1.0) for i, (x, y) in enumerate(objects)),
+        tuple(RowState(i, REAL.row_centre(i), c, 3, o, b) for i, (c, o, b) in enumerate(rows)), done, suggestions)
+
+
+def test_the_next_command_is_the_plans_first_step_on_the_rows() -> None:
+    # row 0 empty: place there; its front slot is the row centre, one half depth in
+    cmd = next_command(_state([(0, False, False), (3, True, True)]), REAL, 4)
+    assert cmd == ArmCommand(4, "place", 0, X0, D / 2)
+    # row 1 has a free-standing front object: push it back by one depth before the next place
+    plan: list[str] = []
+    cmd = next_command(_state([(3, True, True), (1, True, False)], [(X0, D / 2), (X1, D / 2)]), REAL, 5, plan)
+    assert cmd == ArmCommand(5, "push", 1, X1, D / 2, D) and plan[0].startswith("(push row1")
+    # a sideways-push suggestion of the reasoner goes first
+    nudge = SidewaysPushSuggestion("object_0", X0 + 0.01, D / 2, -0.01)
+    cmd = next_command(_state([(1, True, False), (0, False, False)], [(X0 + 0.01, D / 2)], (nudge,)), REAL, 6)
+    assert cmd == ArmCommand(6, "push_sideways", x=X0 + 0.01, y=D / 2, dx=-0.01)
+    assert next_command(_state([(3, True, True), (3, True, False)]), REAL, 7) is None  # nothing left to do
+
+
+class StandIns:
+    """The services the planner needs, played by the test: their liveliness tokens, an arm that
+    answers each command with its result (in a thread of its own: no Zenoh calls in a callback),
+    and a reasoner whose model is done after ``full_after`` places."""
+
+    def __init__(self, session: zenoh.Session, keys: Keys, full_after: int) -> None:
+        self.session, self.keys, self.full_after = session, keys, full_after
+        self.commands: list[ArmCommand] = []
+        self.truth = GroundTruth(((X0, D / 2),), (1, 0), False)
+        self._inbox: queue.Queue[ArmCommand | None] = queue.Queue()
+        self._kept = [session.liveliness().declare_token(keys.alive(service))  # a dropped token is undeclared
+                      for service in ("arm", "reasoner", "perception", "haptics")]
+        self._worker = threading.Thread(target=self._serve, daemon=True)
+        self._worker.start()
+        session.declare_subscriber(keys.command, lambda s: self._inbox.put(decode(s.payload.to_bytes(), ArmCommand)))
+        session.declare_queryable(keys.ground_truth, lambda q: q.reply(keys.ground_truth, encode(self.truth)))
+
+    def _serve(self) -> None:
+        while (cmd := self._inbox.get()) is not None:
+            self.commands.append(cmd)
+            result = PlaceResult(float(cmd.action_id), cmd.x, cmd.y) if cmd.action == "place" else None
+            self.session.put(self.keys.result, encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, 1.5)))
+            done = sum(c.action == "place" for c in self.commands) >= self.full_after
+            rows = [(3, True, False), (3 if done else 0, done, False)]
+            self.truth = GroundTruth(((X0, D / 2),), (3, 3 if done else 0), done)
+            self.session.put(self.keys.reasoner_state,
+                             encode(ReasonerState(cmd.action_id, cmd.action_id, _state(rows))))
+
+    def close(self) -> None:
+        self._inbox.put(None)
+        self._worker.join(10)
+
+
+def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened() -> None:
+    session, keys = local_session(), Keys()
+    try:
+        services = StandIns(session, keys, full_after=1)
+        report = run_episode(Node("planner", session, keys, threading.Event()), PlannerConfig(REAL), alive_timeout=10)
+        services.close()
+    finally:
+        session.close()
+    assert [c.action for c in services.commands] == ["observe", "place"] and services.commands[1].row == 1
+    assert report.success and report.done_reported and not report.error
+    assert report.actions == [{"action": "place", "row": 1, "result": "success"}]
+    assert report.decision_ms == [1.5, 1.5] and report.ground_truth == {"rows": [{"count": 3}, {"count": 3}]}
+
+
+def test_an_episode_fails_with_the_name_of_a_service_that_went_away() -> None:
+    session, keys = local_session(), Keys()
+    try:
+        others = [session.liveliness().declare_token(keys.alive(s)) for s in ("reasoner", "perception", "haptics")]
+        arm = session.liveliness().declare_token(keys.alive("arm"))
+        # the arm goes away when the first command reaches it
+        session.declare_subscriber(keys.command, lambda s: arm.undeclare())
+        report = run_episode(Node("planner", session, keys, threading.Event()),
+                             PlannerConfig(REAL, step_timeout=20), alive_timeout=10)
+        assert others  # held until here
+    finally:
+        session.close()
+    assert not report.success and report.error.startswith("the arm service went away during the episode")
