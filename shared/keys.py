@@ -9,7 +9,7 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | arm/result                           | pub/sub   | ArmResult          | arm -> reasoner, planner |
 | arm/camera                           | pub/sub   | CameraFrame        | arm -> perception      |
 | arm/efforts                          | pub/sub   | JointEfforts       | arm -> haptics         |
-| arm/ground_truth                     | queryable | (JSON) the world   | arm -> episode runner  |
+| arm/ground_truth                     | queryable | GroundTruth        | arm -> planner (report) |
 | haptics/verdict                      | pub/sub   | HapticVerdict      | haptics -> arm (each sample) |
 | haptics/blocked                      | pub/sub   | BlockedEvent       | haptics -> anyone      |
 | perception/observation               | pub/sub   | Observation        | perception -> reasoner |
