@@ -11,7 +11,7 @@ exponential in the rows into one search per row.
 
 from __future__ import annotations
 
-from planning.grounding import GroundAction, Task, _bits, to_mask
+from planning.grounding import GroundAction, Task, bits, to_mask
 
 
 def _find(parent: list[int], x: int) -> int:
@@ -31,7 +31,7 @@ def decompose(task: Task) -> list[tuple[Task, list[int]]]:
             ra, rb = _find(parent, fs[0]), _find(parent, f)
             if ra != rb:
                 parent[rb] = ra
-    goal_roots = {_find(parent, f) for f in _bits(task.goal | task.goal_neg)}
+    goal_roots = {_find(parent, f) for f in bits(task.goal | task.goal_neg)}
     members: dict[int, list[int]] = {}
     for f in range(n):
         r = _find(parent, f)
@@ -50,7 +50,7 @@ def decompose(task: Task) -> list[tuple[Task, list[int]]]:
         remap = {old: new for new, old in enumerate(facts)}
 
         def m(mask: int, remap: dict[int, int] = remap) -> int:
-            return to_mask(tuple(remap[b] for b in _bits(mask) if b in remap))
+            return to_mask(tuple(remap[b] for b in bits(mask) if b in remap))
 
         actions = []
         for i in by_root[r]:
@@ -63,6 +63,6 @@ def decompose(task: Task) -> list[tuple[Task, list[int]]]:
         goal = m(task.goal)
         sub = Task(facts=[task.facts[f] for f in facts], actions=actions, init=m(task.init), goal=goal,
                    goal_neg=m(task.goal_neg), uses_action_costs=task.uses_action_costs,
-                   goal_reachable=task.goal_reachable, goal_facts=_bits(goal))
+                   goal_reachable=task.goal_reachable, goal_facts=bits(goal))
         out.append((sub, by_root[r]))
     return out

@@ -159,7 +159,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
     goal = mask(goal_atoms)
     return Task(facts=facts, actions=actions, init=mask(list(init_fluents)), goal=goal,
                 goal_neg=mask(goal_neg_atoms), uses_action_costs=domain.uses_action_costs, goal_reachable=goal_ok,
-                goal_facts=_bits(goal))
+                goal_facts=bits(goal))
 
 
 def to_mask(indices: tuple[int, ...]) -> int:
@@ -170,7 +170,7 @@ def to_mask(indices: tuple[int, ...]) -> int:
     return m
 
 
-def _bits(m: int) -> tuple[int, ...]:
+def bits(m: int) -> tuple[int, ...]:
     """The indices of the set bits of ``m``, lowest first."""
     out = []
     while m:

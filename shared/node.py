@@ -80,7 +80,8 @@ class Inbox(Generic[M]):
         self._stats = stats
         self._queue: queue.Queue[tuple[str, type[Message], bytes, float, zenoh.Query | None] | None] = queue.Queue()
 
-    def _put(self, key: str, kind: type[Message], payload: bytes, query: zenoh.Query | None = None) -> None:
+    def deliver(self, key: str, kind: type[Message], payload: bytes, query: zenoh.Query | None = None) -> None:
+        """Called from Zenoh's callbacks: queues the payload (it is decoded when taken)."""
         self._queue.put((key, kind, payload, time.monotonic(), query))
 
     def interrupt(self) -> None:
@@ -136,13 +137,14 @@ class Node:
     def subscribe(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
         box = inbox or self.inbox()
-        self._declared.append(self.session.declare_subscriber(key, lambda s: box._put(key, kind, s.payload.to_bytes())))
+        self._declared.append(self.session.declare_subscriber(
+            key, lambda s: box.deliver(key, kind, s.payload.to_bytes())))
         return box
 
     def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
         box = inbox or self.inbox()
-        self._declared.append(self.session.declare_queryable(key, lambda q: box._put(
+        self._declared.append(self.session.declare_queryable(key, lambda q: box.deliver(
             key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
         return box
 

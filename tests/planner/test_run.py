@@ -77,6 +77,8 @@ class StandIns:
             done = sum(c.action == "place" for c in self.commands) >= self.full_after
             rows = [(3, True, False), (3 if done else 0, done, False)]
             self.truth = GroundTruth(((X0, D / 2),), (3, 3 if done else 0), done)
+            if cmd.action_id == 0:  # a malformed state first: the planner counts it and waits on
+                self.session.put(self.keys.reasoner_state, b"\x81\xa4type\xa5state")
             self.session.put(self.keys.reasoner_state,
                              encode(ReasonerState(cmd.action_id, cmd.action_id, _state(rows))))
 
@@ -89,14 +91,17 @@ def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened()
     session, keys = local_session(), Keys()
     try:
         services = StandIns(session, keys, full_after=1)
-        report = run_episode(Node("planner", session, keys, threading.Event()), PlannerConfig(REAL), alive_timeout=10)
+        node = Node("planner", session, keys, threading.Event())
+        report = run_episode(node, PlannerConfig(REAL), alive_timeout=10)
         services.close()
+        stats = node.stats.snapshot()
     finally:
         session.close()
     assert [c.action for c in services.commands] == ["observe", "place"] and services.commands[1].row == 1
     assert report.success and report.done_reported and not report.error
     assert report.actions == [{"action": "place", "row": 1, "result": "success"}]
     assert report.decision_ms == [1.5, 1.5] and report.ground_truth == {"rows": [{"count": 3}, {"count": 3}]}
+    assert stats.rejected == {keys.reasoner_state: 1} and "no schema_version" in stats.last_error
 
 
 def test_an_episode_fails_with_the_name_of_a_service_that_went_away() -> None:
