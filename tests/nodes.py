@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -46,11 +47,18 @@ class Harness:
             return reply
         raise TimeoutError(f"no reply on {key} within {timeout:g} s")
 
-    def stats(self) -> ServiceStats:
-        """The counters, as the service serves them on ``<service>/stats``."""
-        reply = self.ask(self.keys.stats(self.node.service))
-        assert reply.ok is not None
-        return decode(reply.ok.payload.to_bytes(), ServiceStats)
+    def stats(self, key: str | None = None, counted: int = 0, timeout: float = 10.0) -> ServiceStats:
+        """The counters, as the service serves them on ``<service>/stats``; with ``key``, once
+        ``counted`` messages on it are counted (a service counts a message after handling it,
+        so its output can come first): asked again until then, for ``timeout`` s at most."""
+        deadline = time.monotonic() + timeout
+        while True:
+            reply = self.ask(self.keys.stats(self.node.service))
+            assert reply.ok is not None
+            s = decode(reply.ok.payload.to_bytes(), ServiceStats)
+            if key is None or s.accepted.get(key, 0) + s.rejected.get(key, 0) >= counted:
+                return s
+            assert time.monotonic() < deadline, f"{counted} messages on {key} not counted within {timeout:g} s: {s}"
 
 
 @contextmanager

@@ -107,7 +107,7 @@ def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
         h.put(h.keys.command, b"\x93\x01\x02\x03")       # not a map
         h.put(h.keys.command, ArmCommand(2, "observe"))
         r = results.get(timeout=20)  # in order: the two before it were handled first
-        s = h.stats()
+        s = h.stats(h.keys.command, 3)
         refused = h.ask(h.keys.reset("arm"), ArmCommand(3, "observe"))
     assert r.action_id == 2 and results.empty()
     assert s.rejected[h.keys.command] == 2 and s.accepted[h.keys.command] == 1

@@ -36,7 +36,7 @@ def test_every_sample_gets_the_filters_verdict_and_a_block_one_event() -> None:
         first = next(v.seq for v in blocked if v.blocked)
         event = events.get(timeout=10)
         assert (event.action_id, event.seq) == (2, first) and events.empty()
-        assert h.stats().accepted[h.keys.efforts] == len(free) + len(blocked)
+        assert h.stats(h.keys.efforts, len(free) + len(blocked)).accepted[h.keys.efforts] == len(free) + len(blocked)
 
 
 def test_malformed_samples_are_counted_and_change_nothing() -> None:
@@ -52,7 +52,7 @@ def test_malformed_samples_are_counted_and_change_nothing() -> None:
         h.put(h.keys.efforts, BlockedEvent(1, 0, 0.0, 1.0, 2.0))    # a valid message of another type
         # the inbox is in order: once the push's verdicts are back, the bad messages were handled
         noisy = _stream(h, 2, pushed)
-        s = h.stats()
+        s = h.stats(h.keys.efforts, 3 + len(pushed))
     assert [(v.seq, v.blocked, v.filtered) for v in noisy] == [(v.seq, v.blocked, v.filtered) for v in clean]
     assert s.rejected[h.keys.efforts] == 4 and s.accepted[h.keys.efforts] == len(pushed)
     assert "expected a JointEfforts, got a BlockedEvent" in s.last_error

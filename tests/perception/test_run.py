@@ -47,6 +47,6 @@ def test_a_frame_without_the_shelf_marker_is_rejected_and_the_next_one_is_used()
         h.put(h.keys.camera, _frame("x..,...", 1, 1.0, blank=True))
         h.put(h.keys.camera, _frame("x..,...", 2, 2.0))
         o = observations.get(timeout=20)  # in order: the blank frame was handled first
-        s = h.stats()
+        s = h.stats(h.keys.camera, 2)
     assert o.action_id == 2 and len(o.poses) == 1 and observations.empty()
     assert s.rejected[h.keys.camera] == 1 and s.accepted[h.keys.camera] == 1 and "shelf marker" in s.last_error

@@ -58,7 +58,7 @@ def test_an_event_wrong_for_the_model_is_refused_and_changes_nothing() -> None:
         h.put(h.keys.result, ArmResult(1, "observe", 0, None))
         _observe(h, 1, 4.0, (X0, D / 2))
         after = _after(states, 1)
-        stats = h.stats()
+        stats = h.stats(h.keys.observation, 3)
     assert after.errors == 2 and stats.rejected[h.keys.result] == 1 and stats.rejected[h.keys.observation] == 1
     assert [(o.x, o.y, o.manipulable) for o in after.state.objects] == [
         (o.x, o.y, o.manipulable) for o in before.state.objects]
