@@ -170,11 +170,19 @@ class Observation(Typed, frozen=True, tag="observation"):
     """Object poses seen at time t, without identities (markers do not identify objects).
 
     ``action_id``: in the running system, the action after which the image was taken.
+    ``markers``: the id of the marker each pose came from, in the same order (none, or one
+    per pose), for the recording only: the reasoner never uses it to identify an object.
     """
 
     t: Finite
     poses: tuple[XY, ...]
     action_id: ActionId | None = None
+    markers: tuple[Count, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.markers and len(self.markers) != len(self.poses):
+            raise ValueError(f"markers: {len(self.markers)} marker ids for {len(self.poses)} poses")
 
 
 class _ActionResult(Message, frozen=True, kw_only=True, tag_field="action"):
@@ -415,6 +423,7 @@ class ReasonerState(Typed, frozen=True, tag="reasoner_state"):
     observed_after: Annotated[int, Meta(ge=-1)]
     state: WorldModelState
     errors: Count = 0
+    t: Finite = 0.0  # the time of the latest event applied (the episode's clock)
 
 
 class PushTruth(Part, frozen=True):

@@ -2,8 +2,16 @@
 
 Every service records into its own ``<service>.rrd`` with the run's recording id (so
 the parts are one recording); the launcher merges them, with a blueprint that lays
-the views out, into the file it reports. Timelines: ``action`` (the action id) for
-everything, ``sample`` for the effort signal.
+the views out, into the file it reports. Timelines: ``episode_time`` (:data:`CLOCK`,
+the episode's clock: simulated seconds in the simulated worlds) and ``action`` (the
+action id) on everything, so that every view scrubs together; ``sample`` too for the
+effort signal. Each service stamps what it logs with :func:`at`.
+
+Entities: ``camera/*`` (perception: the image, the markers found, each labelled with its
+id), ``haptics/*`` (the effort signal, in Nm), ``world_model/*`` (the reasoner's model
+from above, with a legend and the rows' counts), ``log`` (the planner's decisions, the
+arm's results, warnings for blocked and failed actions), ``plan`` (the whole plan of
+each decision), ``scene/*`` (PyBullet: the scene in 3D, and the reasoner's model in it).
 """
 
 from __future__ import annotations
@@ -17,10 +25,30 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 APP_ID = "syrepoe"
+CLOCK = "episode_time"
+"""The episode's clock (a duration timeline, seconds): simulated time in the simulated worlds."""
 # thesis colours (paper Fig. 4): fill green seen, blue inferred, yellow moved by an action
 # and not seen since; border black manipulable or unknown, red not manipulable
 FILL = {"sight": (60, 170, 75), "inference": (60, 110, 220), "action": (240, 200, 40)}
 BORDER_FREE, BORDER_BLOCKED = (20, 20, 20), (220, 30, 30)
+DETECTION_WORDS = {"sight": "seen", "inference": "inferred", "action": "moved"}
+LEGEND = """**World model** (from above, the open front at the bottom), the thesis' colours:
+
+- fill **green**: seen by the camera; **blue**: inferred (hidden behind a blocked push);
+  **yellow**: moved by an action and not seen since
+- border **red**: not manipulable (a push met resistance, or it stands in front of one
+  that did); **black**: manipulable or not known
+- each object: its number (`object_4`: 4), how it was last detected, and the marker it
+  was last seen by (`m7`: the marker labelled m7 in the camera view)
+- above each row: objects known / the row's capacity; `front blocked` where its front
+  object cannot be pushed; the shelf's state (done or not) above the shelf
+"""
+
+
+def at(rec: rr.RecordingStream, action_id: int, t: float) -> None:
+    """Stamps what ``rec`` logs next: action ``action_id``, at ``t`` on the episode's clock."""
+    rec.set_time("action", sequence=action_id)
+    rec.set_time(CLOCK, duration=t)
 
 
 def add_args(ap: argparse.ArgumentParser) -> None:
@@ -40,17 +68,36 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
 
 
 def blueprint(scene: bool = False) -> rrb.Blueprint:
-    """Camera with the detected markers, the world model from above, the effort signal, the
-    log; ``scene``: and the simulated scene in 3D (PyBullet)."""
-    columns: list[rrb.Vertical | rrb.Spatial3DView] = [
-        rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera and detected markers"),
-                     rrb.TimeSeriesView(origin="haptics", name="effort, filtered, threshold")),
+    """Camera with the detected markers, the effort signal, the world model from above with its
+    legend, the log and the plans; ``scene``: and the simulated scene in 3D (PyBullet), framed on
+    the shelf and the Panda. It opens on the episode's clock at its end (following the newest
+    data, which for a finished recording is its last action), with every panel shown."""
+    plan = rrb.TextDocumentView(origin="plan", name="the plan of the last decision")
+    # the log without its entity column, so that a line's text has the room
+    columns_shown = rrb.TextLogColumns(text_log_columns=[
+        rrb.encodings.TextLogColumn("EntityPath", visible=False), rrb.encodings.TextLogColumn("LogLevel"),
+        rrb.encodings.TextLogColumn("Body")])
+    log = rrb.TextLogView(origin="log", name="decisions and results", columns=columns_shown)
+    columns: list[rrb.Vertical] = [
+        rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera: markers found (m = marker id)"),
+                     rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's time (s)",
+                                        plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True))),
         rrb.Vertical(rrb.Spatial2DView(origin="world_model", name="world model from above (front at the bottom)"),
-                     rrb.TextLogView(origin="log", name="actions, results, plans")),
+                     rrb.TextDocumentView(origin="world_model/legend", name="legend"),
+                     row_shares=[3, 1]),
+        rrb.Vertical(log, plan),
     ]
     if scene:
-        columns.append(rrb.Spatial3DView(origin="scene", name="simulated scene (Panda, shelf, objects, target)"))
-    return rrb.Blueprint(rrb.Horizontal(*columns), collapse_panels=True)
+        columns[2] = rrb.Vertical(
+            rrb.Spatial3DView(origin="scene", name="simulated scene: the Panda, the shelf, the model's objects",
+                              eye_controls=rrb.EyeControls3D(position=(-0.3, -0.5, 0.7),
+                                                             look_target=(0.35, 0.0, 0.35), eye_up=(0.0, 0.0, 1.0))),
+            log, plan, row_shares=[3, 2, 1])
+    # "following" the newest data puts a finished recording's cursor at its end, still (the
+    # blueprint has no field for the cursor itself)
+    time_panel = rrb.TimePanel(state="expanded", timeline=CLOCK, play_state="following")
+    return rrb.Blueprint(rrb.Horizontal(*columns), time_panel, rrb.BlueprintPanel(state="expanded"),
+                         rrb.SelectionPanel(state="expanded"))
 
 
 def merge(parts: list[Path], recording_id: str, out: Path, scene: bool = False) -> Path:

@@ -15,6 +15,8 @@ import logging
 import time
 from dataclasses import replace
 
+import rerun as rr
+
 from services.arm.worlds import ArmBackend, ArmConfig, check_world, make_backend
 from shared.messages import (
     ActionResult,
@@ -29,6 +31,7 @@ from shared.messages import (
     SidewaysPushResult,
 )
 from shared.node import Inbox, Node, Publisher, Received, Stats
+from shared.recording import at
 from shared.service import serve, service_parser
 from shared.wire import encode
 
@@ -67,7 +70,7 @@ def run(node: Node, config: ArmConfig) -> Stats:
         decision_ms = None if last_result is None else (received.arrived - last_result) * 1000.0
         result: ActionResult | None
         if rec is not None:
-            rec.set_time("action", sequence=cmd.action_id)
+            at(rec, cmd.action_id, arm.clock)
         if cmd.action == "push":
             try:
                 result = push_in_step_with_haptics(arm, cmd, efforts, verdicts, config.verdict_timeout, node)
@@ -86,12 +89,15 @@ def run(node: Node, config: ArmConfig) -> Stats:
         arm.pass_time(0.5)
         log.info("action %d: %s row %d at (%.4f, %.4f) -> %s", cmd.action_id, cmd.action, cmd.row, cmd.x, cmd.y,
                  "image only" if result is None else ("success" if result.success else "blocked/failed"))
+        if rec is not None and result is not None:
+            show_result(rec, cmd, result, arm.clock)
         truth[0] = encode(arm.ground_truth())  # one reference swap: the queryable reads it unlocked
         # The image is taken as part of the action (a real camera's capture is no decision
         # time): result and image go out together, and the decision time starts then.
         # The frame goes first: perception's detection is the longer branch of the decision path.
         frame = encode(arm.frame(cmd.action_id))
         if rec is not None:
+            at(rec, cmd.action_id, arm.clock)
             arm.show(rec)
         camera.put(frame)
         # the decision time starts here, before the result goes out: the next command can
@@ -109,6 +115,19 @@ def run(node: Node, config: ArmConfig) -> Stats:
     finally:
         arm.close()
     return node.stats
+
+
+def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, t: float) -> None:
+    """The result in the log when it happened: a warning when a push was blocked or an action failed."""
+    at(rec, cmd.action_id, t)
+    if isinstance(result, PushResult) and not result.success:
+        got = "" if result.travel is None else f" after {result.travel * 1000:.0f} mm"
+        text, level = f"result {cmd.action_id}: push row {cmd.row} BLOCKED{got} (haptics)", rr.TextLogLevel.WARN
+    elif not result.success:
+        text, level = f"result {cmd.action_id}: {cmd.action} row {cmd.row} FAILED", rr.TextLogLevel.WARN
+    else:
+        text, level = f"result {cmd.action_id}: {cmd.action} row {cmd.row} done", rr.TextLogLevel.INFO
+    rec.log("log", rr.TextLog(text, level=level))
 
 
 def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publisher,

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 
 import rerun as rr
 
 from services.haptics.detector import BlockDetector, DetectorConfig
 from shared.messages import BlockedEvent, HapticVerdict, JointEfforts, ShelfSpec
 from shared.node import Node, Received, Stats
+from shared.recording import at
 from shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.haptics")
@@ -27,6 +29,11 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     efforts = node.subscribe(keys.efforts, JointEfforts)
     blocked_events = node.publisher(keys.blocked)
     verdicts = node.publisher(keys.verdict)
+    if rec is not None:  # what the three series are, once: names with units, the thesis' colours
+        for entity, name, colour in (("effort", "effort norm (Nm)", (120, 120, 120)),
+                                     ("filtered", "filtered, 4 Hz low-pass (Nm)", (30, 110, 220)),
+                                     ("threshold", "threshold: window mean + 2.0 Nm (Nm)", (220, 30, 30))):
+            rec.log(f"haptics/{entity}", rr.SeriesLines(names=name, colors=colour), static=True)
     node.ready()
     detector = BlockDetector(config)
     action: int | None = None
@@ -42,9 +49,13 @@ def run(node: Node, config: DetectorConfig) -> Stats:
             action, reported = sample.action_id, False
         out = detector.update(sample.efforts)  # ValueError for a bad sample: rejected, the filter unchanged
         if rec is not None:
+            if sample.seq == 0 and samples:  # a gap before a new push: no line joins two pushes
+                at(rec, sample.action_id, max(0.0, sample.t - 1e-3))
+                for entity in ("effort", "filtered", "threshold"):
+                    rec.log(f"haptics/{entity}", rr.Scalars(math.nan))
             samples += 1
             rec.set_time("sample", sequence=samples)
-            rec.set_time("action", sequence=sample.action_id)
+            at(rec, sample.action_id, sample.t)  # each sample at its own time on the episode's clock
             rec.log("haptics/effort", rr.Scalars(out.effort))
             rec.log("haptics/filtered", rr.Scalars(out.filtered))
             if out.threshold is not None:

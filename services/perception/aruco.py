@@ -25,11 +25,13 @@ class NoShelfMarker(ValueError):
 
 @dataclass(frozen=True)
 class Detection:
-    """What one image gave: object poses (x, y) in the shelf frame and the markers found."""
+    """What one image gave: object poses (x, y) in the shelf frame (with the id of the marker
+    each came from), and every marker found with its corners in the image."""
 
     poses: tuple[tuple[float, float], ...]
     marker_ids: tuple[int, ...]
     corners: tuple[NDArray[np.float32], ...]
+    pose_markers: tuple[int, ...] = ()  # the marker of each pose, in the order of ``poses``
 
 
 def _square(size: float) -> NDArray[np.float64]:
@@ -86,7 +88,7 @@ class MarkerPerception:
         r_cs, t_cs = self._pose(quads[k], self.layout.shelf_marker_size, camera_matrix)
         # camera -> shelf: undo the shelf marker's pose in the camera, then place it on the shelf
         centre = np.array(self.layout.shelf_marker_centre)
-        poses = []
+        poses: list[tuple[tuple[float, float], int]] = []
         size = self.layout.object_marker_size(self.object_type)
         for j, marker_id in enumerate(found):
             if marker_id == SHELF_MARKER_ID:
@@ -94,6 +96,7 @@ class MarkerPerception:
             _, t_co = self._pose(quads[j], size, camera_matrix)
             in_marker = r_cs.T @ (t_co - t_cs)          # the object marker in the shelf marker's frame
             p = MARKER_TO_SHELF @ in_marker + centre     # ... in the shelf frame
-            poses.append((float(p[0]), float(p[1] + self.object_type.depth / 2)))
-        return Detection(poses=tuple(sorted(poses)), marker_ids=tuple(found),
-                         corners=tuple(quads))
+            poses.append(((float(p[0]), float(p[1] + self.object_type.depth / 2)), marker_id))
+        poses.sort()
+        return Detection(poses=tuple(p for p, _ in poses), marker_ids=tuple(found), corners=tuple(quads),
+                         pose_markers=tuple(m for _, m in poses))

@@ -10,8 +10,10 @@ import numpy as np
 import rerun as rr
 
 from services.perception.aruco import MarkerPerception
+from shared.markers import SHELF_MARKER_ID
 from shared.messages import CameraFrame, ObjectType, Observation, ShelfSpec
 from shared.node import Node, Received, Stats
+from shared.recording import at
 from shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.perception")
@@ -39,14 +41,23 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
         image = np.frombuffer(frame.pixels, dtype=np.uint8).reshape(frame.height, frame.width)
         k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
         detection = perception.detect(image, k)  # NoShelfMarker (a ValueError): rejected
-        observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id))
+        observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id,
+                                     markers=detection.pose_markers))
         if rec is not None:
-            rec.set_time("action", sequence=frame.action_id)
+            at(rec, frame.action_id, frame.t)
             rec.log("camera/image", rr.Image(image))
-            rec.log("camera/markers", rr.LineStrips2D([np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]])
-                                                       for c in detection.corners],
-                                                      colors=(255, 60, 60),
-                                                      labels=[str(i) for i in detection.marker_ids]))
+            rec.log("camera/markers", rr.LineStrips2D(
+                [np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]]) for c in detection.corners],
+                colors=[(0, 200, 255) if i == SHELF_MARKER_ID else (255, 230, 0) for i in detection.marker_ids],
+                radii=rr.Radius.ui_points(2.5),
+                labels=["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids],
+                show_labels=False))
+            # each marker's id at its centre, in dark text on the label's light box: readable on any image
+            rec.log("camera/marker_ids", rr.Points2D(
+                [c.reshape(4, 2).mean(axis=0) for c in detection.corners], radii=rr.Radius.ui_points(3.0),
+                colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],
+                labels=["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids],
+                show_labels=True))
 
     with node:
         node.run(frames, handle)

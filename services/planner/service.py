@@ -41,6 +41,7 @@ from shared.messages import (
     WorldModelState,
 )
 from shared.node import Inbox, Node
+from shared.recording import at
 from shared.service import serve, service_parser
 from shared.wire import WireError, decode
 
@@ -157,14 +158,12 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
             log.info("action %d: %s row %d", action_id, cmd.action, cmd.row)
             commands.put(cmd)
             if rec is not None:
-                rec.set_time("action", sequence=action_id)
-                rec.log("log", rr.TextLog(f"action {action_id}: {cmd.action} row {cmd.row}; plan ({len(plan)}): "
-                                          + " ".join(plan[:12]) + (" ..." if len(plan) > 12 else "")))
+                show_decision(rec, cmd, plan, state.t)
             state = _await_state(states, lost, action_id, config.step_timeout)
         report.done_reported = True
         if rec is not None:
-            rec.set_time("action", sequence=action_id)
-            rec.log("log", rr.TextLog("the reasoner reports the shelf done"))
+            at(rec, action_id, state.t)
+            rec.log("log", rr.TextLog("the reasoner reports the shelf done", level=rr.TextLogLevel.INFO))
         report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
         report.objects_known = len(state.state.objects)
     except (EpisodeFailed, TimeoutError) as e:
@@ -174,10 +173,6 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
             rec.log("log", rr.TextLog(f"episode failed: {report.error}", level="ERROR"))
     finally:
         _collect_results(results, report, expected=action_id + 1 if started is not None else 0)
-        if rec is not None:
-            for i, a in enumerate(report.actions, start=1):
-                rec.set_time("action", sequence=i)
-                rec.log("log", rr.TextLog(f"result of action {i}: {a['action']} row {a['row']} -> {a['result']}"))
         truth = _ground_truth(session, keys)
         if truth is not None:
             report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
@@ -188,6 +183,18 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
             report.episode_seconds = round(time.monotonic() - started, 3)
         episode.close()
     return report
+
+
+def show_decision(rec: rr.RecordingStream, cmd: ArmCommand, plan: list[str], t: float) -> None:
+    """A decision in the log, and its whole plan as a document (the log's line is one step)."""
+    at(rec, cmd.action_id, t)
+    why = "the reasoner suggests it (thesis Eq. 3.2)" if cmd.action == "push_sideways" else (
+        f"the first of {len(plan)} steps of an optimal plan")
+    where = f"row {cmd.row}" if cmd.action != "push_sideways" else f"at ({cmd.x:.3f}, {cmd.y:.3f}) by {cmd.dx:+.3f} m"
+    rec.log("log", rr.TextLog(f"decision {cmd.action_id}: {cmd.action} {where}: {why}", level=rr.TextLogLevel.INFO))
+    steps = "\n".join(f"{i}. `{step}`" for i, step in enumerate(plan, start=1)) or "(no plan: a suggested push)"
+    rec.log("plan", rr.TextDocument(f"**Decision {cmd.action_id}**: {cmd.action} {where}\n\n{steps}",
+                                    media_type=rr.MediaType.MARKDOWN))
 
 
 def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:

@@ -14,14 +14,13 @@ import argparse
 import logging
 from dataclasses import dataclass
 
-import rerun as rr
 from msgspec.structs import replace
 
 from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.view import markers_seen, show_legend, show_world_model
 from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec, WorldModelState
+from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec
 from shared.node import Node, Received, Stats
-from shared.recording import BORDER_BLOCKED, BORDER_FREE, FILL
 from shared.service import serve, service_parser
 from shared.wire import encode
 
@@ -57,28 +56,38 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     node.subscribe(keys.observation, Observation, inbox)
     node.requests(keys.reset("reasoner"), EpisodeReset, inbox)
     states = node.publisher(keys.reasoner_state)
-    applied, observed, errors = -1, -1, 0
+    applied, observed, errors, last_t = -1, -1, 0, 0.0
+    markers: dict[str, int] = {}  # object id -> the marker it was last seen by (for the recording)
+    last_seen: list[Observation | None] = [None]  # the observation applied since the last publish
     current = [encode(ReasonerState(applied, observed, model.state()))]
     node.serve(keys.reasoner_state, lambda: current[0])
     node.ready()
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
     unpublished = False
 
+    if rec is not None:
+        show_legend(rec)
+
     def publish() -> None:
         state = model.state()
-        current[0] = encode(ReasonerState(applied, observed, state, errors))
+        current[0] = encode(ReasonerState(applied, observed, state, errors, last_t))
         states.put(current[0])
         if rec is not None:
-            show_world_model(rec, shelf, state, max(applied, observed))
+            if last_seen[0] is not None and last_seen[0].markers:
+                markers.update(markers_seen(state, last_seen[0], margin * min(shelf.object_type.width,
+                                                                              shelf.object_type.depth)))
+            last_seen[0] = None
+            show_world_model(rec, shelf, state, max(applied, observed), last_t, markers)
 
     def handle(received: Received[ArmResult | Observation | EpisodeReset]) -> None:
-        nonlocal model, applied, observed, errors, unpublished
+        nonlocal model, applied, observed, errors, unpublished, last_t
         message = received.message
         if isinstance(message, EpisodeReset):
             log.info("episode %d: an empty world model", message.episode)
             model = WorldModel(shelf, margin)
-            applied, observed, errors, unpublished = -1, -1, 0, False
+            applied, observed, errors, unpublished, last_t = -1, -1, 0, False, 0.0
             waiting.clear()
+            markers.clear()
             current[0] = encode(ReasonerState(applied, observed, model.state()))
             return
         try:
@@ -88,13 +97,16 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                     if config.vision_only and isinstance(result, PushResult):
                         result = replace(result, success=True)
                     model.apply_action(result)
+                    last_t = max(last_t, result.t)
                 applied = max(applied, message.action_id)
             else:
                 model.check_observation(message)  # now, not when its action's result has come
                 waiting[message.action_id if message.action_id is not None else applied] = message
             for aid in sorted(a for a in waiting if a <= applied):
-                model.observe(waiting.pop(aid))
-                observed = max(observed, aid)
+                seen = waiting.pop(aid)
+                model.observe(seen)
+                observed, last_t = max(observed, aid), max(last_t, seen.t)
+                last_seen[0] = seen
         except ReasonerError:
             # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
             errors += 1
@@ -116,24 +128,6 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     with node:
         node.run(inbox, handle, idle, rejects=(ReasonerError,))
     return node.stats
-
-
-def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldModelState, action_id: int) -> None:
-    """The world model seen from above, front at the bottom, in the thesis' colours."""
-    rec.set_time("action", sequence=action_id)
-    rec.log("world_model/shelf", rr.Boxes2D(mins=[[0.0, 0.0]], sizes=[[shelf.width, shelf.depth]],
-                                            colors=[(150, 150, 150)], radii=0.001))
-    w, d = shelf.object_type.width, shelf.object_type.depth
-    centres = [[o.x, shelf.depth - o.y] for o in state.objects]
-    # Boxes2D has no fill: a box at half size with a stroke of a quarter size covers the whole
-    rec.log("world_model/objects/fill", rr.Boxes2D(centers=centres, half_sizes=[[w / 4, d / 4]] * len(centres),
-                                                   radii=min(w, d) / 4,
-                                                   colors=[FILL[o.detection] for o in state.objects]))
-    rec.log("world_model/objects/border", rr.Boxes2D(
-        centers=centres, half_sizes=[[w / 2, d / 2]] * len(centres), radii=0.0015,
-        colors=[BORDER_BLOCKED if o.manipulable is False else BORDER_FREE for o in state.objects],
-        labels=[o.id for o in state.objects]))
-    rec.log("world_model/done", rr.TextLog("done" if state.done else "not done"))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import pyarrow as pa
 from rerun.chunk import RrdReader
 
-from shared.recording import BORDER_BLOCKED, FILL
+from shared.recording import BORDER_BLOCKED, CLOCK, FILL
 from tests.stack.test_episode import episode
+
+
+def _clock(batch: Any) -> list[int]:
+    """The episode's clock of each row, in nanoseconds."""
+    return list(batch.column(CLOCK).cast(pa.int64()).to_pylist())
 
 
 def _rgba(c: tuple[int, int, int]) -> int:
@@ -23,15 +30,38 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     assert len(reader.blueprints()) == 1
     timelines: dict[str, set[str]] = {}
     last: dict[str, object] = {}
+    batches: dict[str, list[Any]] = {}
     for ch in reader.stream().to_chunks():
         path = str(ch.entity_path)
         timelines.setdefault(path, set()).update(ch.timeline_names)
-        last[path] = ch.to_record_batch()
-    for path in ("/camera/image", "/camera/markers", "/world_model/objects/fill", "/world_model/objects/border",
-                 "/world_model/shelf", "/haptics/effort", "/haptics/filtered", "/haptics/threshold", "/log"):
+        if ch.timeline_names:  # the static chunks (series names, the legend) are not the last state
+            last[path] = ch.to_record_batch()
+        batches.setdefault(path, []).append(ch.to_record_batch())
+    for path in ("/camera/image", "/camera/markers", "/camera/marker_ids", "/world_model/objects/fill",
+                 "/world_model/objects/border", "/world_model/objects/state", "/world_model/rows",
+                 "/world_model/done", "/world_model/shelf", "/haptics/effort", "/haptics/filtered",
+                 "/haptics/threshold", "/log", "/plan"):
         assert path in timelines, f"nothing logged on {path}"
-        assert "action" in timelines[path]
+        # one clock for the whole episode on every entity, beside the action index
+        assert {"action", CLOCK} <= timelines[path], (path, timelines[path])
     assert "sample" in timelines["/haptics/filtered"]
+    assert "/world_model/legend" in batches  # static
+    # effort samples at their own times: a push's samples are spread over its duration
+    times = [t for b in batches["/haptics/filtered"] if CLOCK in b.schema.names for t in _clock(b)]
+    assert len(set(times)) > 100
+    # the blocked push is a warning in the log, logged when it happened (not with the others at the end)
+    log = [(lvl[0], text[0], t) for b in batches["/log"] for lvl, text, t in zip(
+        b.column("TextLog:level").to_pylist(), b.column("TextLog:text").to_pylist(), _clock(b),
+        strict=True)]
+    blocked = [(lvl, t) for lvl, text, t in log if "BLOCKED" in text]
+    assert blocked and all(lvl == "WARN" for lvl, _ in blocked)
+    assert max(t for _, t in blocked) < max(t for _, _, t in log)
+    assert any(text.startswith("decision") for _, text, _ in log)
+    # the end: done, every row 3/3, each object's state in words, markers linked to objects
+    assert "DONE" in last["/world_model/done"].column("Points2D:labels").to_pylist()[-1][0]  # type: ignore[attr-defined]
+    assert all("3/3" in r for r in last["/world_model/rows"].column("Points2D:labels").to_pylist()[-1])  # type: ignore[attr-defined]
+    states = last["/world_model/objects/state"].column("Points2D:labels").to_pylist()[-1]  # type: ignore[attr-defined]
+    assert any("inferred" in label for label in states) and any(" m" in label for label in states)
     # the end: the shelf is full, every object blocked (red border); the hidden one was inferred (blue)
     border = last["/world_model/objects/border"]
     fill = last["/world_model/objects/fill"]
@@ -50,3 +80,5 @@ def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path)
     assert r["simulation"]["sim_time"] > 0
     paths = {str(ch.entity_path) for ch in RrdReader(out).stream().to_chunks()}
     assert {"/scene/panda", "/scene/objects", "/scene/shelf", "/scene/target", "/camera/image"} <= paths
+    # the reasoner's model in the scene, in the shelf's frame that the arm places
+    assert {"/scene/shelf_frame", "/scene/shelf_frame/world_model"} <= paths

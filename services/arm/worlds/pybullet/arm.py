@@ -143,9 +143,10 @@ class PyBulletArm:
         p, body = self.scene.p, self.panda.body
         links = [p.getBasePositionAndOrientation(body)[0]]
         links += [p.getLinkState(body, j)[4] for j in (*ARM_JOINTS, 8, TCP)]
-        rec.log("scene/panda", rr.LineStrips3D([links], colors=[(250, 130, 30)], radii=0.02))
+        rec.log("scene/panda", rr.LineStrips3D([links], colors=[(250, 130, 30)], radii=0.006))
         if self.target is not None:
-            rec.log("scene/target", rr.Points3D([self.target], colors=[(220, 30, 30)], radii=0.015))
+            rec.log("scene/target", rr.Points3D([self.target], colors=[(220, 30, 30)], radii=0.012,
+                                                labels=["target of the action"], show_labels=True))
 
     def close(self) -> None:
         self.scene.close()

@@ -249,7 +249,12 @@ class Scene:
     # --- the 3D view --------------------------------------------------------------------------
 
     def show(self, rec: rr.RecordingStream) -> None:
-        """The shelf panels and the objects in 3D."""
+        """The shelf panels and the true objects (wireframes) in 3D, and the shelf's frame, in which
+        the reasoner shows its model (``scene/shelf_frame``: x right, y into the shelf, z up)."""
+        s, sh = self.settings, self.shelf
+        rec.log("scene/shelf_frame", rr.Transform3D(translation=(s.shelf_front, sh.width / 2, s.shelf_floor),
+                                                    mat3x3=[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+                static=True)
         t = self.shelf.object_type
         rec.log("scene/shelf", rr.Boxes3D(centers=[c for _, c in self.panels], half_sizes=[h for h, _ in self.panels],
                                           colors=[(140, 115, 90)]))
@@ -257,7 +262,8 @@ class Scene:
         rec.log("scene/objects", rr.Boxes3D(centers=[p for p, _ in poses],
                                             half_sizes=[[t.depth / 2, t.width / 2, t.height / 2]] * len(poses),
                                             quaternions=[rr.Quaternion(xyzw=q) for _, q in poses],
-                                            colors=[(235, 235, 225)], fill_mode="solid"))
+                                            colors=[(200, 200, 200)], fill_mode="majorwireframe",
+                                            radii=0.001))
 
     def close(self) -> None:
         """Disconnects the client and removes the marker textures."""

@@ -1,0 +1,70 @@
+"""What the reasoner shows in the recording: its world model from above (the thesis' colours,
+a label per object, each row's count, the shelf's state), a legend, and the model in 3D in the
+shelf's frame (``scene/shelf_frame``: the PyBullet world places that frame in its scene)."""
+
+from __future__ import annotations
+
+import rerun as rr
+
+from shared.messages import Observation, ShelfSpec, WorldModelState
+from shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, at
+
+GAP = 0.003  # m between the drawn outlines of two objects that touch, so that each border shows
+
+
+def show_legend(rec: rr.RecordingStream) -> None:
+    """The legend of the world model view (static: it holds for the whole recording)."""
+    rec.log("world_model/legend", rr.TextDocument(LEGEND, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def markers_seen(state: WorldModelState, observation: Observation, margin: float) -> dict[str, int]:
+    """Which object each marker of ``observation`` was associated with: the object that took its
+    pose (within ``margin`` metres), by object id."""
+    out: dict[str, int] = {}
+    for (x, y), marker in zip(observation.poses, observation.markers, strict=False):
+        near = [o for o in state.objects if abs(o.x - x) <= margin and abs(o.y - y) <= margin]
+        if near:
+            out[min(near, key=lambda o: abs(o.x - x) + abs(o.y - y)).id] = marker
+    return out
+
+
+def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldModelState, action_id: int, t: float,
+                     markers: dict[str, int]) -> None:
+    """The world model seen from above, front at the bottom (the view's y grows towards the
+    front), and in 3D; ``markers``: the marker each object was last seen by."""
+    at(rec, action_id, t)
+    w, d, h = shelf.object_type.width, shelf.object_type.depth, shelf.object_type.height
+    rec.log("world_model/shelf", rr.Boxes2D(mins=[[0.0, 0.0]], sizes=[[shelf.width, shelf.depth]],
+                                            colors=[(150, 150, 150)], radii=0.001))
+    centres = [[o.x, shelf.depth - o.y] for o in state.objects]
+    # Boxes2D has no fill: a box with a stroke of radius r covers its half size + r; both the
+    # fill and the border stop GAP short of the object's edge, so that neighbours' borders show
+    r = min(w, d) / 4 - GAP / 2
+    rec.log("world_model/objects/fill", rr.Boxes2D(
+        centers=centres, half_sizes=[[w / 2 - GAP - r, d / 2 - GAP - r]] * len(centres), radii=r,
+        colors=[FILL[o.detection] for o in state.objects]))
+    rec.log("world_model/objects/border", rr.Boxes2D(
+        centers=centres, half_sizes=[[w / 2 - GAP, d / 2 - GAP]] * len(centres), radii=0.0015,
+        colors=[BORDER_BLOCKED if o.manipulable is False else BORDER_FREE for o in state.objects],
+        labels=[o.id for o in state.objects], show_labels=False))
+    # the state in words inside each object: a point's label hangs below it, so the point sits
+    # just inside the object's top edge (the view's y grows towards the front)
+    rec.log("world_model/objects/state", rr.Points2D(
+        [[x, y - d / 2 + 2 * GAP] for x, y in centres], radii=0.0, colors=[(20, 20, 20)] * len(centres),
+        labels=[f"{o.id.removeprefix('object_')} {DETECTION_WORDS[o.detection]}"
+                + (f" m{markers[o.id]}" if o.id in markers else "") for o in state.objects], show_labels=True))
+    # behind each row: objects known / capacity; behind the shelf: done or not
+    rows = [f"row {r.index}: {r.count}/{r.capacity}" + (", front blocked" if r.front_blocked else "")
+            for r in state.rows]
+    rec.log("world_model/rows", rr.Points2D([[r.x, -0.03] for r in state.rows], radii=0.0,
+                                            labels=rows, show_labels=True))
+    done = "DONE: the shelf is full" if state.done else "not done"
+    rec.log("world_model/done", rr.Points2D([[shelf.width / 2, -0.065]], radii=0.0, labels=[done],
+                                            colors=[(20, 150, 40) if state.done else (90, 90, 90)],
+                                            show_labels=True))
+    # the same model in 3D, in the shelf's frame (x right, y into the shelf, z up from the floor)
+    rec.log("scene/shelf_frame/world_model", rr.Boxes3D(
+        centers=[[o.x, o.y, h / 2] for o in state.objects],
+        half_sizes=[[w / 2 - GAP, d / 2 - GAP, h / 2 - GAP]] * len(state.objects),
+        colors=[FILL[o.detection] for o in state.objects], fill_mode="solid",
+        labels=[o.id for o in state.objects], show_labels=False))
