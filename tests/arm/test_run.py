@@ -88,16 +88,18 @@ def test_a_push_runs_in_step_with_haptics_and_stops_at_the_first_blocked_verdict
     assert math.isclose(ys[0], D / 2 + 41 * step, abs_tol=1e-9)  # row 0 moved as far as the hand got
 
 
-def test_a_place_sends_its_image_first_then_its_result() -> None:
+def test_a_place_sends_its_image_and_its_result() -> None:
+    # (the arm puts the image first, but Zenoh keeps the order of one key only: not checked here)
     with in_process("arm", run, ArmConfig(REAL, "...,x..", 1)) as h:
-        order: queue.Queue[str] = queue.Queue()
-        h.session.declare_subscriber(h.keys.camera, lambda s: order.put("camera"))
-        h.session.declare_subscriber(h.keys.result, lambda s: order.put("result"))
+        frames = h.collect(h.keys.camera, CameraFrame)
         results = h.collect(h.keys.result, ArmResult)
         h.put(h.keys.command, ArmCommand(1, "place", 0, REAL.row_centre(0), D / 2))
         r = results.get(timeout=20)
-    assert [order.get(timeout=5), order.get(timeout=5)] == ["camera", "result"]
+        frame = frames.get(timeout=20)
+        reply = h.ask(h.keys.ground_truth)
     assert isinstance(r.result, PlaceResult) and r.result.success and r.decision_ms is None  # the first action
+    assert frame.action_id == 1 and frame.t >= r.result.t  # the image shows the shelf after the place
+    assert reply.ok is not None and decode(reply.ok.payload.to_bytes(), GroundTruth).row_counts == (1, 1)
 
 
 def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
