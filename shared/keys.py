@@ -9,8 +9,10 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | arm/result                           | pub/sub   | ArmResult          | arm -> reasoner, planner |
 | arm/camera                           | pub/sub   | CameraFrame        | arm -> perception      |
 | arm/efforts                          | pub/sub   | JointEfforts       | arm -> haptics         |
+| arm/efforts_batch                    | pub/sub   | JointEffortsBatch  | arm -> haptics (a push it can foresee) |
 | arm/ground_truth                     | queryable | GroundTruth        | arm -> planner (report) |
 | haptics/verdict                      | pub/sub   | HapticVerdict      | haptics -> arm (each sample) |
+| haptics/verdicts                     | pub/sub   | HapticVerdicts     | haptics -> arm (per batch) |
 | haptics/blocked                      | pub/sub   | BlockedEvent       | haptics -> anyone      |
 | perception/observation               | pub/sub   | Observation        | perception -> reasoner |
 | reasoner/state                       | queryable | ReasonerState      | reasoner -> planner    |
@@ -48,6 +50,14 @@ class Keys:
     @property
     def efforts(self) -> str:
         return f"{self.prefix}/arm/efforts"
+
+    @property
+    def efforts_batch(self) -> str:
+        return f"{self.prefix}/arm/efforts_batch"
+
+    @property
+    def verdicts(self) -> str:
+        return f"{self.prefix}/haptics/verdicts"
 
     @property
     def blocked(self) -> str:

@@ -331,6 +331,44 @@ class JointEfforts(Typed, frozen=True, tag="joint_efforts"):
     efforts: Annotated[tuple[Finite, ...], Meta(min_length=1)]
 
 
+class JointEffortsBatch(Typed, frozen=True, tag="joint_efforts_batch"):
+    """The samples of a push that a world can foresee (the kinematic one), in one message:
+    sample ``first_seq + i`` at ``times[i]`` with ``efforts[i]``. Haptics judges them in order
+    and stops at the first blocked one; the arm then carries the push out up to that sample."""
+
+    action_id: ActionId
+    first_seq: Count
+    times: Annotated[tuple[Finite, ...], Meta(min_length=1)]
+    efforts: Annotated[tuple[Annotated[tuple[Finite, ...], Meta(min_length=1)], ...], Meta(min_length=1)]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.times) != len(self.efforts):
+            raise ValueError(f"efforts: {len(self.efforts)} samples for {len(self.times)} times")
+
+
+class Verdict(Part, frozen=True):
+    """Haptics' answer to one sample of a batch (see :class:`HapticVerdict`)."""
+
+    effort: Finite
+    filtered: Finite
+    threshold: Finite | None
+    blocked: bool
+
+
+class HapticVerdicts(Typed, frozen=True, tag="haptic_verdicts"):
+    """Haptics' answer to a :class:`JointEffortsBatch`: a verdict for each sample from
+    ``first_seq`` on, up to and including the first blocked one (the push stops there)."""
+
+    action_id: ActionId
+    first_seq: Count
+    verdicts: Annotated[tuple[Verdict, ...], Meta(min_length=1)]
+
+    @property
+    def blocked(self) -> bool:
+        return self.verdicts[-1].blocked
+
+
 class BlockedEvent(Typed, frozen=True, tag="blocked"):
     """Haptics: action ``action_id`` met a block at sample ``seq`` (thesis Sec. 4.3.2)."""
 

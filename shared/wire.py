@@ -25,7 +25,9 @@ from shared.messages import (
     EpisodeReset,
     GroundTruth,
     HapticVerdict,
+    HapticVerdicts,
     JointEfforts,
+    JointEffortsBatch,
     Message,
     Observation,
     ReasonerState,
@@ -44,9 +46,9 @@ M = TypeVar("M", bound=Message)
 
 # every message type by the ``type`` it carries ("action": the three action results)
 MESSAGE_TYPES: dict[str, tuple[type[Message], ...]] = {
-    type_name(kind): (kind,) for kind in (ShelfSpec, Observation, JointEfforts, BlockedEvent, ServiceStats,
-                                          ArmCommand, ArmResult, CameraFrame, HapticVerdict, ReasonerState,
-                                          GroundTruth, EpisodeReset)
+    type_name(kind): (kind,) for kind in (ShelfSpec, Observation, JointEfforts, JointEffortsBatch, BlockedEvent,
+                                          ServiceStats, ArmCommand, ArmResult, CameraFrame, HapticVerdict,
+                                          HapticVerdicts, ReasonerState, GroundTruth, EpisodeReset)
 } | {"action": ACTION_RESULTS}
 
 

@@ -14,17 +14,21 @@ import argparse
 import logging
 import time
 from dataclasses import replace
+from typing import TypeVar
 
 import rerun as rr
 
 from services.arm.worlds import ArmBackend, ArmConfig, check_world, make_backend
+from services.arm.worlds.base import ForeseeablePush
 from shared.messages import (
     ActionResult,
     ArmCommand,
     ArmResult,
     EpisodeReset,
     HapticVerdict,
+    HapticVerdicts,
     JointEfforts,
+    JointEffortsBatch,
     PlaceResult,
     PushResult,
     ShelfSpec,
@@ -46,9 +50,11 @@ def run(node: Node, config: ArmConfig) -> Stats:
     commands = node.subscribe(keys.command, ArmCommand)
     node.requests(keys.reset("arm"), EpisodeReset, commands)
     verdicts = node.subscribe(keys.verdict, HapticVerdict)
+    node.subscribe(keys.verdicts, HapticVerdicts, verdicts)
     truth = [encode(arm.ground_truth())]
     node.serve(keys.ground_truth, lambda: truth[0])
-    efforts, results, camera = (node.publisher(k) for k in (keys.efforts, keys.result, keys.camera))
+    efforts, batches, results, camera = (node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result,
+                                                                      keys.camera))
     node.ready()
     last_result: float | None = None
     d = config.shelf.object_type.depth
@@ -73,7 +79,8 @@ def run(node: Node, config: ArmConfig) -> Stats:
             at(rec, cmd.action_id, arm.clock)
         if cmd.action == "push":
             try:
-                result = push_in_step_with_haptics(arm, cmd, efforts, verdicts, config.verdict_timeout, node)
+                result = push_in_step_with_haptics(arm, cmd, efforts, batches, verdicts, config.verdict_timeout,
+                                                   node)
             except TimeoutError as e:
                 # the push was stopped; without haptics its result is unknown, so none is
                 # reported (the planner sees haptics gone, or times out on this action)
@@ -130,19 +137,35 @@ def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, 
     rec.log("log", rr.TextLog(text, level=level))
 
 
-def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publisher,
-                              verdicts: Inbox[HapticVerdict], timeout: float, node: Node) -> PushResult:
+def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publisher, batches: Publisher,
+                              verdicts: Inbox[HapticVerdict | HapticVerdicts], timeout: float,
+                              node: Node) -> PushResult:
     """A push in lock-step with haptics: every effort sample waits for its verdict; the
-    push stops at the first blocked one."""
+    push stops at the first blocked one. A push the world can foresee goes to haptics as one
+    batch, and is carried out up to the first blocked sample (the same push, in one round trip)."""
     motion = arm.start_push(cmd)
     seq, blocked = 0, False
     while verdicts.get(timeout=0) is not None:  # left over from an earlier action (or malformed): not for this push
         pass
+    if isinstance(motion, ForeseeablePush):
+        samples = motion.preview()
+        if samples:
+            batches.put(JointEffortsBatch(cmd.action_id, 0, tuple(t for t, _ in samples),
+                                          tuple(e for _, e in samples)))
+            try:
+                judged = _await_verdict(verdicts, cmd.action_id, 0, timeout, HapticVerdicts)
+            except TimeoutError:
+                motion.finish(True)
+                raise
+            node.accept(node.keys.verdicts)
+            motion.advance(len(judged.verdicts))
+            blocked = judged.blocked
+        return motion.finish(blocked)
     while (sample := motion.step()) is not None:
         t, joint_efforts = sample
         efforts.put(JointEfforts(cmd.action_id, seq, t, joint_efforts))
         try:
-            verdict = _await_verdict(verdicts, cmd.action_id, seq, timeout)
+            verdict = _await_verdict(verdicts, cmd.action_id, seq, timeout, HapticVerdict)
         except TimeoutError:
             motion.finish(True)  # stop the hand where it is, and take it out of the shelf
             raise
@@ -154,15 +177,25 @@ def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publish
     return motion.finish(blocked)
 
 
-def _await_verdict(verdicts: Inbox[HapticVerdict], action_id: int, seq: int, timeout: float) -> HapticVerdict:
+V = TypeVar("V", HapticVerdict, HapticVerdicts)
+
+
+def _await_verdict(verdicts: Inbox[HapticVerdict | HapticVerdicts], action_id: int, seq: int, timeout: float,
+                   kind: type[V]) -> V:
+    """The verdict (or the batch of verdicts) for sample ``seq`` of action ``action_id``; others are
+    left over from an earlier push and dropped."""
     deadline = time.monotonic() + timeout
     while True:
         left = deadline - time.monotonic()
         if left <= 0:
             raise TimeoutError(f"haptics gave no verdict for sample {seq} of action {action_id} within {timeout:g} s")
         received = verdicts.get(timeout=left)
-        if received is not None and received.message.action_id == action_id and received.message.seq == seq:
-            return received.message
+        if received is None:
+            continue
+        m = received.message
+        if isinstance(m, kind) and m.action_id == action_id and (
+                m.seq if isinstance(m, HapticVerdict) else m.first_seq) == seq:
+            return m
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,10 @@
 Every sample gets a verdict on ``haptics/verdict`` (the filtered signal, its threshold,
 blocked or not), so the arm can run in step with the filter and stop a push at the
 first blocked sample; the first blocked sample of an action is also announced on
-``haptics/blocked``. One detector per action: a new ``action_id`` starts it afresh.
+``haptics/blocked``. One detector per push: a new ``action_id`` (or sample 0) starts it
+afresh. A push that the arm's world can foresee (the kinematic one) comes as one batch
+(``arm/efforts_batch``): the same verdicts, sample by sample, up to and including the first
+blocked one, go back in one message (``haptics/verdicts``).
 """
 
 from __future__ import annotations
@@ -14,8 +17,16 @@ import math
 
 import rerun as rr
 
-from services.haptics.detector import BlockDetector, DetectorConfig
-from shared.messages import BlockedEvent, HapticVerdict, JointEfforts, ShelfSpec
+from services.haptics.detector import BlockDetector, DetectorConfig, DetectorSample
+from shared.messages import (
+    BlockedEvent,
+    HapticVerdict,
+    HapticVerdicts,
+    JointEfforts,
+    JointEffortsBatch,
+    ShelfSpec,
+    Verdict,
+)
 from shared.node import Node, Received, Stats
 from shared.recording import at
 from shared.service import serve, service_parser
@@ -27,8 +38,10 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     """Serves until ``node.stop`` is set; returns the counters. ``node.rec``: where to plot the signal."""
     keys, rec = node.keys, node.rec
     efforts = node.subscribe(keys.efforts, JointEfforts)
+    node.subscribe(keys.efforts_batch, JointEffortsBatch, efforts)  # one inbox: samples and batches in order
     blocked_events = node.publisher(keys.blocked)
     verdicts = node.publisher(keys.verdict)
+    batch_verdicts = node.publisher(keys.verdicts)
     if rec is not None:  # what the three series are, once: names with units, the thesis' colours
         for entity, name, colour in (("effort", "effort norm (Nm)", (120, 120, 120)),
                                      ("filtered", "filtered, 4 Hz low-pass (Nm)", (30, 110, 220)),
@@ -40,31 +53,47 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     reported = False
     samples = 0
 
-    def handle(received: Received[JointEfforts]) -> None:
+    def judge(action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...]) -> DetectorSample:
+        """One sample through the filter (a new push starts it afresh), recorded; the first
+        blocked one of a push is announced."""
         nonlocal action, reported, samples
-        sample = received.message
         # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
-        if sample.action_id != action or sample.seq == 0:
+        if action_id != action or seq == 0:
             detector.reset()
-            action, reported = sample.action_id, False
-        out = detector.update(sample.efforts)  # ValueError for a bad sample: rejected, the filter unchanged
+            action, reported = action_id, False
+        out = detector.update(joint_efforts)  # ValueError for a bad sample: rejected, the filter unchanged
         if rec is not None:
-            if sample.seq == 0 and samples:  # a gap before a new push: no line joins two pushes
-                at(rec, sample.action_id, max(0.0, sample.t - 1e-3))
+            if seq == 0 and samples:  # a gap before a new push: no line joins two pushes
+                at(rec, action_id, max(0.0, t - 1e-3))
                 for entity in ("effort", "filtered", "threshold"):
                     rec.log(f"haptics/{entity}", rr.Scalars(math.nan))
             samples += 1
             rec.set_time("sample", sequence=samples)
-            at(rec, sample.action_id, sample.t)  # each sample at its own time on the episode's clock
+            at(rec, action_id, t)  # each sample at its own time on the episode's clock
             rec.log("haptics/effort", rr.Scalars(out.effort))
             rec.log("haptics/filtered", rr.Scalars(out.filtered))
             if out.threshold is not None:
                 rec.log("haptics/threshold", rr.Scalars(out.threshold))
-        verdicts.put(HapticVerdict(sample.action_id, sample.seq, out.effort, out.filtered, out.threshold, out.blocked))
         if out.blocked and not reported:
             assert out.threshold is not None
-            blocked_events.put(BlockedEvent(sample.action_id, sample.seq, sample.t, out.filtered, out.threshold))
+            blocked_events.put(BlockedEvent(action_id, seq, t, out.filtered, out.threshold))
             reported = True
+        return out
+
+    def handle(received: Received[JointEfforts | JointEffortsBatch]) -> None:
+        m = received.message
+        if isinstance(m, JointEfforts):
+            out = judge(m.action_id, m.seq, m.t, m.efforts)
+            verdicts.put(HapticVerdict(m.action_id, m.seq, out.effort, out.filtered, out.threshold, out.blocked))
+            return
+        # a batch: the same verdicts, sample by sample, up to and including the first blocked one
+        judged = []
+        for i, (t, joint_efforts) in enumerate(zip(m.times, m.efforts, strict=True)):
+            out = judge(m.action_id, m.first_seq + i, t, joint_efforts)
+            judged.append(Verdict(out.effort, out.filtered, out.threshold, out.blocked))
+            if out.blocked:
+                break
+        batch_verdicts.put(HapticVerdicts(m.action_id, m.first_seq, tuple(judged)))
 
     with node:
         node.run(efforts, handle)

@@ -7,18 +7,24 @@ from __future__ import annotations
 import math
 import queue
 
+import pytest
+
+import services.arm.service as arm_service
 from services.arm.service import run
-from services.arm.worlds import ArmConfig
-from services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm
+from services.arm.worlds import ArmConfig, PushMotion
+from services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm, KinematicPush
 from shared.messages import (
     ArmCommand,
     ArmResult,
     CameraFrame,
     GroundTruth,
     HapticVerdict,
+    HapticVerdicts,
     JointEfforts,
+    JointEffortsBatch,
     PlaceResult,
     PushResult,
+    Verdict,
 )
 from shared.ontology import knowledge_base_shelf
 from shared.wire import decode
@@ -44,15 +50,30 @@ def test_the_effort_model_rises_against_a_block_up_to_the_force_limit() -> None:
 
 def _answer_as_haptics(h: Harness, block_at: dict[int, int]) -> queue.Queue[JointEfforts]:
     """Stands in for haptics: a verdict for every effort sample, blocked from sample
-    ``block_at[action]`` on."""
+    ``block_at[action]`` on; a batch gets the verdicts up to and including the first blocked
+    one. What it was sent, sample by sample."""
     seen: queue.Queue[JointEfforts] = queue.Queue()
+
+    def is_blocked(action_id: int, seq: int) -> bool:
+        return action_id in block_at and seq >= block_at[action_id]
 
     def on_sample(sample: JointEfforts) -> None:
         seen.put(sample)
-        blocked = sample.action_id in block_at and sample.seq >= block_at[sample.action_id]
-        h.put(h.keys.verdict, HapticVerdict(sample.action_id, sample.seq, 1.0, 1.0, 2.0, blocked))
+        h.put(h.keys.verdict, HapticVerdict(sample.action_id, sample.seq, 1.0, 1.0, 2.0,
+                                            is_blocked(sample.action_id, sample.seq)))
+
+    def on_batch(batch: JointEffortsBatch) -> None:
+        verdicts = []
+        for i, (t, e) in enumerate(zip(batch.times, batch.efforts, strict=True)):
+            seen.put(JointEfforts(batch.action_id, batch.first_seq + i, t, e))
+            verdicts.append(Verdict(1.0, 1.0, 2.0, is_blocked(batch.action_id, batch.first_seq + i)))
+            if verdicts[-1].blocked:
+                break
+        h.put(h.keys.verdicts, HapticVerdicts(batch.action_id, batch.first_seq, tuple(verdicts)))
 
     h.session.declare_subscriber(h.keys.efforts, lambda s: on_sample(decode(s.payload.to_bytes(), JointEfforts)))
+    h.session.declare_subscriber(h.keys.efforts_batch,
+                                 lambda s: on_batch(decode(s.payload.to_bytes(), JointEffortsBatch)))
     return seen
 
 
@@ -63,7 +84,29 @@ def _samples(q: queue.Queue[JointEfforts]) -> list[JointEfforts]:
     return out
 
 
-def test_a_push_runs_in_step_with_haptics_and_stops_at_the_first_blocked_verdict() -> None:
+class _StepByStep:
+    """A push that only steps (as a PyBullet push): the arm runs it in lock-step with haptics."""
+
+    def __init__(self, motion: PushMotion) -> None:
+        self.motion = motion
+
+    def step(self) -> tuple[float, tuple[float, ...]] | None:
+        return self.motion.step()
+
+    def finish(self, blocked: bool) -> PushResult:
+        return self.motion.finish(blocked)
+
+
+@pytest.mark.parametrize("foreseeable", [True, False], ids=["batch", "lock-step"])
+def test_a_push_stops_at_the_first_blocked_verdict(foreseeable: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    if not foreseeable:  # the kinematic world, its pushes hidden behind a step-only motion
+        def make(config: ArmConfig) -> KinematicArm:
+            arm = KinematicArm(config)
+            start = arm.start_push
+            monkeypatch.setattr(arm, "start_push", lambda cmd: _StepByStep(start(cmd)))
+            return arm
+
+        monkeypatch.setattr(arm_service, "make_backend", make)
     with in_process("arm", run, ArmConfig(REAL, "x..,x..", 1)) as h:
         results = h.collect(h.keys.result, ArmResult)
         frames = h.collect(h.keys.camera, CameraFrame)
@@ -76,7 +119,7 @@ def test_a_push_runs_in_step_with_haptics_and_stops_at_the_first_blocked_verdict
         frame = frames.get(timeout=5)
         reply = h.ask(h.keys.ground_truth)
     assert blocked.blocked and isinstance(blocked.result, PushResult) and not blocked.result.success
-    # every sample waited for its verdict: 41 samples (0..40), none after the blocked one
+    # haptics judged samples 0..40 and no more; in lock-step the arm sent none after the blocked one
     assert [s.seq for s in pushed] == list(range(41)) and {s.action_id for s in pushed} == {1}
     step = 0.04 / 240.0
     assert math.isclose(blocked.result.travel or 0.0, 41 * step)
@@ -86,6 +129,20 @@ def test_a_push_runs_in_step_with_haptics_and_stops_at_the_first_blocked_verdict
     truth = decode(reply.ok.payload.to_bytes(), GroundTruth)
     ys = sorted(y for x, y in truth.objects if abs(x - REAL.row_centre(0)) < 0.01)
     assert math.isclose(ys[0], D / 2 + 41 * step, abs_tol=1e-9)  # row 0 moved as far as the hand got
+
+
+def test_a_batch_is_the_same_push_as_lock_step() -> None:
+    # the same samples, whether the push is foreseen or stepped (the generator is put back)
+    a, b = KinematicArm(ArmConfig(REAL, "x..,...", 3)), KinematicArm(ArmConfig(REAL, "x..,...", 3))
+    cmd = ArmCommand(1, "push", 0, REAL.row_centre(0), D / 2, D)
+    stepped = a.start_push(cmd)
+    by_step = [stepped.step() for _ in range(50)]
+    foreseen = b.start_push(cmd)
+    assert isinstance(foreseen, KinematicPush)
+    preview = foreseen.preview()
+    foreseen.advance(50)
+    assert preview[:50] == by_step and a.rng.getstate() == b.rng.getstate()
+    assert stepped.finish(True) == foreseen.finish(True)
 
 
 def test_a_place_sends_its_image_and_its_result() -> None:

@@ -9,7 +9,7 @@ import msgpack
 
 from services.haptics.detector import BlockDetector, DetectorConfig
 from services.haptics.service import run
-from shared.messages import BlockedEvent, HapticVerdict, JointEfforts
+from shared.messages import BlockedEvent, HapticVerdict, HapticVerdicts, JointEfforts, JointEffortsBatch
 from tests.haptics.test_detector import _push
 from tests.nodes import Harness, in_process
 
@@ -56,3 +56,20 @@ def test_malformed_samples_are_counted_and_change_nothing() -> None:
     assert [(v.seq, v.blocked, v.filtered) for v in noisy] == [(v.seq, v.blocked, v.filtered) for v in clean]
     assert s.rejected[h.keys.efforts] == 4 and s.accepted[h.keys.efforts] == len(pushed)
     assert "expected a JointEfforts, got a BlockedEvent" in s.last_error
+
+
+def test_a_batch_gets_the_same_verdicts_up_to_the_first_blocked_one() -> None:
+    pushed = _push(slope=250.0, contact_at=0.8, saturation=15.0)
+    with in_process("haptics", run, DetectorConfig()) as h:
+        one_by_one = _stream(h, 2, pushed)
+    with in_process("haptics", run, DetectorConfig()) as h:
+        answers = h.collect(h.keys.verdicts, HapticVerdicts)
+        events = h.collect(h.keys.blocked, BlockedEvent)
+        h.put(h.keys.efforts_batch, JointEffortsBatch(2, 0, tuple(i / 240.0 for i in range(len(pushed))),
+                                                      tuple(tuple(e) for e in pushed)))
+        batch = answers.get(timeout=10)
+        event = events.get(timeout=10)
+    first = next(v.seq for v in one_by_one if v.blocked)
+    assert batch.blocked and len(batch.verdicts) == first + 1 and (event.action_id, event.seq) == (2, first)
+    assert [(v.effort, v.filtered, v.threshold, v.blocked) for v in batch.verdicts] == [
+        (v.effort, v.filtered, v.threshold, v.blocked) for v in one_by_one[:first + 1]]

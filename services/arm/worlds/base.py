@@ -10,7 +10,7 @@ the first blocked verdict of the haptics service.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal, Protocol, runtime_checkable
 
 import rerun as rr
 
@@ -44,6 +44,18 @@ class PushMotion(Protocol):
 
     def finish(self, blocked: bool) -> PushResult:
         """Ends the push (``blocked``: haptics stopped it) and says what happened."""
+
+
+@runtime_checkable
+class ForeseeablePush(PushMotion, Protocol):
+    """A push whose samples the world knows before it runs (the kinematic world's: its efforts
+    do not depend on being stopped), so that haptics can judge them in one batch."""
+
+    def preview(self) -> list[tuple[float, tuple[float, ...]]]:
+        """Every sample the push would give if it ran to its end; nothing moves."""
+
+    def advance(self, samples: int) -> None:
+        """Carries the push out for its first ``samples`` samples (as that many ``step`` calls)."""
 
 
 class ArmBackend(Protocol):

@@ -87,6 +87,21 @@ class KinematicPush:
         pressing = (self.travel - self.limit) / c.push_speed if self.travel > self.limit else -1.0
         return self.arm.clock + self.k / c.sample_rate_hz, self.arm.efforts(pressing, 1)
 
+    def preview(self) -> list[tuple[float, tuple[float, ...]]]:
+        """Every sample to the push's end, then the generator and the push as they were: the
+        samples the push then carries out are these, drawn again (the same run as stepping)."""
+        state, k, travel = self.arm.rng.getstate(), self.k, self.travel
+        samples = []
+        while (sample := self.step()) is not None:
+            samples.append(sample)
+        self.arm.rng.setstate(state)
+        self.k, self.travel = k, travel
+        return samples
+
+    def advance(self, samples: int) -> None:
+        for _ in range(samples):
+            self.step()
+
     def finish(self, blocked: bool) -> PushResult:
         arm = self.arm
         arm.clock += self.k / arm.config.sample_rate_hz
