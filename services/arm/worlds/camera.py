@@ -84,6 +84,7 @@ class CameraRenderer:
     def __post_init__(self) -> None:
         self._dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
         self._markers: dict[int, NDArray[np.uint8]] = {}
+        self._noise: NDArray[np.int16] = np.zeros(0, dtype=np.int16)
 
     def _marker(self, marker_id: int) -> NDArray[np.uint8]:
         if marker_id not in self._markers:
@@ -94,12 +95,19 @@ class CameraRenderer:
     def _paste(self, img: NDArray[np.uint8], marker_id: int, corners_px: NDArray[np.float64]) -> None:
         m = self._marker(marker_id)
         n = m.shape[0] - 1
+        # warp only into the marker's bounding box (the whole image cost ~20x as much)
+        x0, y0 = (max(0, int(np.floor(v)) - 1) for v in corners_px.min(axis=0))
+        x1, y1 = (int(np.ceil(v)) + 2 for v in corners_px.max(axis=0))
+        x1, y1 = min(x1, img.shape[1]), min(y1, img.shape[0])
+        if x1 <= x0 or y1 <= y0:
+            return  # out of the image
         src = np.array([[0, 0], [n, 0], [n, n], [0, n]], dtype=np.float32)
-        h = cv2.getPerspectiveTransform(src, corners_px.astype(np.float32))
-        warped = cv2.warpPerspective(m, h, (img.shape[1], img.shape[0]), flags=cv2.INTER_LINEAR,
-                                     borderValue=255)
-        mask = cv2.warpPerspective(np.full_like(m, 255), h, (img.shape[1], img.shape[0]), flags=cv2.INTER_NEAREST)
-        img[mask > 0] = warped[mask > 0]
+        h = cv2.getPerspectiveTransform(src, (corners_px - (x0, y0)).astype(np.float32))
+        size = (x1 - x0, y1 - y0)
+        warped = cv2.warpPerspective(m, h, size, flags=cv2.INTER_LINEAR, borderValue=255)
+        mask = cv2.warpPerspective(np.full_like(m, 255), h, size, flags=cv2.INTER_NEAREST)
+        roi = img[y0:y1, x0:x1]
+        roi[mask > 0] = warped[mask > 0]
 
     def render(self, world: KinematicWorld, rng: random.Random) -> NDArray[np.uint8]:
         """A grey image of the shelf front (H x W, uint8)."""
@@ -131,7 +139,12 @@ class CameraRenderer:
         out = np.asarray(cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA) if k > 1 else img,
                          dtype=np.uint8)
         if self.noise_sigma > 0:
-            seed = rng.getrandbits(32)
-            noise = np.random.default_rng(seed).normal(0.0, self.noise_sigma, out.shape)
-            out = np.clip(out.astype(np.float64) + noise, 0, 255).astype(np.uint8)
+            # pixel noise: a window of a bank of Gaussian noise drawn once, at an offset from the
+            # generator (drawing 300k normals per image cost 4 ms, most of the image's time)
+            n = out.size
+            if self._noise.size < 2 * n:
+                self._noise = np.rint(np.random.default_rng(0).normal(0.0, self.noise_sigma, 2 * n)).astype(np.int16)
+            offset = rng.getrandbits(32) % n
+            noisy = out.astype(np.int16) + self._noise[offset:offset + n].reshape(out.shape)
+            out = np.clip(noisy, 0, 255).astype(np.uint8)
         return out
