@@ -106,11 +106,13 @@ def answer(query: zenoh.Query, reply: bytes | str) -> None:
 
 def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, services: Iterable[str],
                    timeout: float = 10.0) -> None:
-    """Starts a new episode on the running ``services`` (each answers once it has reset);
-    raises RuntimeError with the service's own message if one refuses, TimeoutError if one is silent."""
+    """Starts a new episode on the running ``services`` (each answers once it has reset; they
+    reset at the same time); raises RuntimeError with the service's own message if one refuses,
+    TimeoutError if one is silent."""
     payload = encode(reset)
-    for service in services:
-        for reply in session.get(keys.reset(service), payload=payload, timeout=timeout):
+    asked = [(service, session.get(keys.reset(service), payload=payload, timeout=timeout)) for service in services]
+    for service, replies in asked:
+        for reply in replies:
             if reply.ok is None:
                 why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
                 raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")

@@ -119,8 +119,9 @@ def _plan(problem_text: str) -> tuple[str, ...]:
     return tuple(solve_task(task).plan or ())
 
 
-def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) -> EpisodeReport:
-    """Runs one episode; the report says how it went (``error`` when it failed)."""
+def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0) -> EpisodeReport:
+    """Runs one episode; the report says how it went (``error`` when it failed). It first waits
+    up to ``alive_timeout`` s for the services it needs (None: they were seen up already)."""
     session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
     report = EpisodeReport()
     lost: queue.Queue[str] = queue.Queue()
@@ -135,7 +136,8 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float = 30.0) 
     started: float | None = None
     action_id = 0
     try:
-        wait_alive(session, keys, REQUIRED, alive_timeout)
+        if alive_timeout is not None:
+            wait_alive(session, keys, REQUIRED, alive_timeout)
 
         def on_lost(service: str) -> None:
             lost.put(service)
@@ -205,11 +207,12 @@ def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:
         yield run_episode(node, config)
         return
     session, keys, rec = node.session, node.keys, node.rec
-    for reset in config.resets:
+    for n, reset in enumerate(config.resets):
         if node.stop.is_set():
             return
         try:
-            wait_alive(session, keys, ("arm", "reasoner"), 30.0)
+            if n == 0:  # later, a service that went away fails the episode or its reset
+                wait_alive(session, keys, REQUIRED, 30.0)
             reset_services(session, keys, reset, ("arm", "reasoner"))
         except (RuntimeError, TimeoutError) as e:
             yield EpisodeReport(error=str(e))
@@ -217,7 +220,7 @@ def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:
         if rec is not None:
             rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
                                       + ("" if reset.initial is None else f", {reset.initial}")))
-        yield run_episode(node, config)
+        yield run_episode(node, config, alive_timeout=None)
 
 
 def run(node: Node, config: PlannerConfig) -> int:

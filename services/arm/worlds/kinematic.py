@@ -6,7 +6,9 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
 import rerun as rr
+from numpy.typing import NDArray
 
 from services.arm.worlds.base import ArmConfig, PushMotion
 from services.arm.worlds.camera import CameraRenderer, PinholeCamera
@@ -27,12 +29,20 @@ class KinematicArm:
         self.camera = CameraRenderer(PinholeCamera.facing(config.shelf))
         self.clock = 0.0
 
-    def efforts(self, pressing_for: float, moving: int) -> tuple[float, ...]:
-        """Joint efforts: the posture's load, a little more per object moved, the press against a block."""
+    def load(self, pressing_for: NDArray[np.float64], moving: int) -> NDArray[np.float64]:
+        """The effort model, without noise, for each time pressing against a block (< 0: not
+        pressing): the posture's load, a little more per object moved, and the press, which rises
+        at ``press_rate`` up to the force limit. One row of joint efforts (Nm) per time."""
         c = self.config
-        extra = 0.05 * moving + min(c.press_limit, c.press_rate * max(0.0, pressing_for))
-        norm = math.sqrt(sum(b * b for b in BASE_EFFORTS))
-        return tuple(b + extra * b / norm + self.rng.gauss(0.0, c.effort_noise) for b in BASE_EFFORTS)
+        extra = 0.05 * moving + np.minimum(c.press_limit, c.press_rate * np.maximum(0.0, pressing_for))
+        base = np.asarray(BASE_EFFORTS)
+        rows: NDArray[np.float64] = base + extra[:, None] * (base / np.linalg.norm(base))
+        return rows
+
+    def efforts(self, pressing_for: float, moving: int) -> tuple[float, ...]:
+        """Joint efforts at one moment, with noise from the world's generator."""
+        load = self.load(np.array([pressing_for]), moving)[0]
+        return tuple(float(v) + self.rng.gauss(0.0, self.config.effort_noise) for v in load)
 
     def start_push(self, cmd: ArmCommand) -> PushMotion:
         return KinematicPush(self, cmd)
@@ -66,7 +76,12 @@ class KinematicArm:
 
 
 class KinematicPush:
-    """Steps of ``push_speed / sample_rate``; against a block the load rises at ``press_rate``."""
+    """Steps of ``push_speed / sample_rate``; against a block the load rises at ``press_rate``.
+
+    The whole push is known when it starts (its samples do not depend on being stopped), so
+    its samples are computed at once, with noise from a generator of its own seeded from the
+    world's: stepping it and foreseeing it (:meth:`preview`, :meth:`advance`) are the same push.
+    """
 
     def __init__(self, arm: KinematicArm, cmd: ArmCommand) -> None:
         c = arm.config
@@ -77,30 +92,27 @@ class KinematicPush:
         self.steps = max(1, math.ceil(cmd.distance / self.step_length))
         self.k = 0
         self.travel = 0.0
+        k = np.arange(1, self.steps + 1)
+        travel = np.minimum(k * self.step_length, cmd.distance)
+        pressing = np.where(travel > self.limit, (travel - self.limit) / c.push_speed, -1.0)
+        noise = np.random.default_rng(arm.rng.getrandbits(32)).normal(0.0, c.effort_noise, (self.steps, 7))
+        self._times = (arm.clock + k / c.sample_rate_hz).tolist()
+        self._efforts = [tuple(row) for row in (arm.load(pressing, 1) + noise).tolist()]
 
     def step(self) -> tuple[float, tuple[float, ...]] | None:
-        c = self.arm.config
         if self.k >= self.steps:
             return None
         self.k += 1
         self.travel = min(self.k * self.step_length, self.cmd.distance)
-        pressing = (self.travel - self.limit) / c.push_speed if self.travel > self.limit else -1.0
-        return self.arm.clock + self.k / c.sample_rate_hz, self.arm.efforts(pressing, 1)
+        return self._times[self.k - 1], self._efforts[self.k - 1]
 
     def preview(self) -> list[tuple[float, tuple[float, ...]]]:
-        """Every sample to the push's end, then the generator and the push as they were: the
-        samples the push then carries out are these, drawn again (the same run as stepping)."""
-        state, k, travel = self.arm.rng.getstate(), self.k, self.travel
-        samples = []
-        while (sample := self.step()) is not None:
-            samples.append(sample)
-        self.arm.rng.setstate(state)
-        self.k, self.travel = k, travel
-        return samples
+        """Every sample from here to the push's end; nothing moves."""
+        return list(zip(self._times[self.k:], self._efforts[self.k:], strict=True))
 
     def advance(self, samples: int) -> None:
-        for _ in range(samples):
-            self.step()
+        self.k = min(self.steps, self.k + samples)
+        self.travel = min(self.k * self.step_length, self.cmd.distance)
 
     def finish(self, blocked: bool) -> PushResult:
         arm = self.arm
