@@ -8,6 +8,7 @@ marker detection on a real image. Pixel noise is drawn from the given generator.
 
 from __future__ import annotations
 
+import functools
 import random
 from dataclasses import dataclass, field
 
@@ -72,6 +73,13 @@ class PinholeCamera:
         return np.asarray(pixels, dtype=np.float64)
 
 
+@functools.cache
+def _noise_bank(pixels: int, sigma: float) -> NDArray[np.int16]:
+    """Gaussian pixel noise for images of ``pixels`` pixels: twice that many values, drawn once
+    per process (a world, and so a renderer, is made anew for every episode)."""
+    return np.rint(np.random.default_rng(0).normal(0.0, sigma, 2 * pixels)).astype(np.int16)
+
+
 @dataclass
 class CameraRenderer:
     """Draws images of a kinematic world."""
@@ -84,7 +92,6 @@ class CameraRenderer:
     def __post_init__(self) -> None:
         self._dictionary = cv2.aruco.getPredefinedDictionary(self.layout.dictionary)
         self._markers: dict[int, NDArray[np.uint8]] = {}
-        self._noise: NDArray[np.int16] = np.zeros(0, dtype=np.int16)
 
     def _marker(self, marker_id: int) -> NDArray[np.uint8]:
         if marker_id not in self._markers:
@@ -142,9 +149,7 @@ class CameraRenderer:
             # pixel noise: a window of a bank of Gaussian noise drawn once, at an offset from the
             # generator (drawing 300k normals per image cost 4 ms, most of the image's time)
             n = out.size
-            if self._noise.size < 2 * n:
-                self._noise = np.rint(np.random.default_rng(0).normal(0.0, self.noise_sigma, 2 * n)).astype(np.int16)
             offset = rng.getrandbits(32) % n
-            noisy = out.astype(np.int16) + self._noise[offset:offset + n].reshape(out.shape)
+            noisy = out.astype(np.int16) + _noise_bank(n, self.noise_sigma)[offset:offset + n].reshape(out.shape)
             out = np.clip(noisy, 0, 255).astype(np.uint8)
         return out
