@@ -314,11 +314,6 @@ class WorldModelState(Part, frozen=True):
     done: bool
     suggestions: tuple[SidewaysPushSuggestion, ...]
 
-    @staticmethod
-    def from_dict(d: object, where: str = "world_model") -> WorldModelState:
-        """Validates ``d`` as a world model state."""
-        return convert(d, WorldModelState, where)
-
 
 # --- the running system ----------------------------------------------------------------------------
 

@@ -108,9 +108,6 @@ class Inbox(Generic[M]):
                 continue
             return Received(key, message, arrived, query)
 
-    def empty(self) -> bool:
-        return self._queue.empty()
-
 
 class Node:
     """A service's connection to the bus (see the module docstring)."""
