@@ -1,7 +1,7 @@
-"""``syrepoe plan DOMAIN PROBLEM``: the planner on the command line, in planners' conventions.
+"""syrepoe plan DOMAIN PROBLEM: the planner on the command line, in planners' conventions.
 
-Prints the plan as Fast Downward writes ``sas_plan`` (one ground action per line,
-lower case, in parentheses, then ``; cost = N (unit cost|general cost)``).
+Prints the plan as Fast Downward writes sas_plan (one ground action per line,
+lower case, in parentheses, then ; cost = N (unit cost|general cost)).
 
 Exit status, Fast Downward's (driver/returncodes.py):
   0  a plan was found                11  proven unsolvable

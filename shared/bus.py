@@ -18,7 +18,8 @@ from collections.abc import Iterable
 
 import zenoh
 
-from shared.keys import Keys
+from shared.helptext import HelpFormatter
+from shared.keys import SERVICES, Keys
 from shared.messages import EpisodeReset, ServiceStats
 from shared.wire import decode, encode
 
@@ -147,13 +148,19 @@ def run_router(listen: str, keys: Keys, stop: threading.Event) -> None:
         session.close()
 
 
+def router_parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-router``."""
+    ap = argparse.ArgumentParser(prog="syrepoe-router", description="The Zenoh router of a syrepoe deployment.",
+                                 formatter_class=HelpFormatter)
+    ap.add_argument("--listen", default=DEFAULT_ROUTER, help="endpoint to listen on")
+    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
+    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    return ap
+
+
 def router_main(argv: list[str] | None = None) -> int:
     """``syrepoe-router``: the Zenoh router process."""
-    ap = argparse.ArgumentParser(prog="syrepoe-router", description="The Zenoh router of a syrepoe deployment.")
-    ap.add_argument("--listen", default=DEFAULT_ROUTER, help=f"endpoint to listen on (default {DEFAULT_ROUTER})")
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1")
-    args = ap.parse_args(argv)
+    args = router_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
     stop = threading.Event()
     stop_on_signals(stop)
@@ -161,15 +168,22 @@ def router_main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def alive_parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-alive``."""
+    ap = argparse.ArgumentParser(prog="syrepoe-alive", formatter_class=HelpFormatter,
+                                 description="Is a syrepoe service alive? Exit status 0 if its liveliness token is "
+                                             "up (compose's health checks), 1 if not.")
+    ap.add_argument("service", choices=SERVICES, help="the service: " + ", ".join(SERVICES))
+    ap.add_argument("--router", default=DEFAULT_ROUTER, help="the Zenoh router")
+    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
+    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    ap.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for the router and the token")
+    return ap
+
+
 def alive_main(argv: list[str] | None = None) -> int:
     """``syrepoe-alive SERVICE``: exit 0 if the service's liveliness token is up (compose healthchecks)."""
-    ap = argparse.ArgumentParser(prog="syrepoe-alive", description="Is a syrepoe service alive?")
-    ap.add_argument("service")
-    ap.add_argument("--router", default=DEFAULT_ROUTER)
-    ap.add_argument("--robot", default="robot1")
-    ap.add_argument("--shelf", default="shelf1")
-    ap.add_argument("--timeout", type=float, default=2.0)
-    args = ap.parse_args(argv)
+    args = alive_parser().parse_args(argv)
     keys = Keys(args.robot, args.shelf)
     try:
         session = open_client(args.router, timeout=args.timeout)

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
+from shared.helptext import HelpFormatter, plain
 from shared.keys import Keys
 from shared.messages import ShelfSpec
 from shared.node import Node
@@ -22,8 +23,8 @@ C = TypeVar("C")
 
 def service_parser(service: str, description: str | None, shelf: bool = True) -> argparse.ArgumentParser:
     """The options every service takes (router, robot and shelf names, shelf size, recording)."""
-    ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=description,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=plain(description),
+                                 formatter_class=HelpFormatter)
     ap.add_argument("--router", default=DEFAULT_ROUTER, help=f"the Zenoh router (default {DEFAULT_ROUTER})")
     ap.add_argument("--peer-listen", metavar="ENDPOINT",
                     help="run as a Zenoh peer listening here (e.g. tcp/127.0.0.1:0) and talk to the other "

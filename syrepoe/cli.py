@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from shared.helptext import HelpFormatter
 from shared.prolog import PrologUnavailable
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -20,7 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     from services.reasoner import cli as reasoner_cli
     from syrepoe import compose, launch
 
-    parser = argparse.ArgumentParser(prog="syrepoe", description="SyRePOE: symbolic reasoning about unseen objects "
+    parser = argparse.ArgumentParser(prog="syrepoe", formatter_class=HelpFormatter,
+                                     description="SyRePOE: symbolic reasoning about unseen objects "
                                      "on a shelf, from what a robot sees and feels.")
     sub = parser.add_subparsers(dest="command", required=True)
     reasoner_cli.add_parser(sub)
@@ -28,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_parser(sub)
     compose.add_parser(sub)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
-                          "world model")
+                          "world model", formatter_class=HelpFormatter)
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")
     demo.set_defaults(func=run_demo)
     return parser

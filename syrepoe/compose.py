@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from shared.helptext import HelpFormatter
 from syrepoe.launch import ORDER, commands
 
 COMPOSE_ROUTER = "tcp/router:7447"
@@ -41,5 +42,6 @@ def compose_main(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``compose``."""
-    c = sub.add_parser("compose", help="print compose.yaml (generated from the launcher's commands)")
+    c = sub.add_parser("compose", help="print compose.yaml (generated from the launcher's commands)",
+                       formatter_class=HelpFormatter)
     c.set_defaults(func=compose_main)

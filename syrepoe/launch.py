@@ -18,6 +18,8 @@ import uuid
 from collections.abc import Iterable
 from pathlib import Path
 
+from shared.helptext import HelpFormatter
+
 BIN = Path(sys.executable).parent
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
@@ -234,19 +236,21 @@ def run_up(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``episode`` and ``up``."""
-    u = sub.add_parser("up", help="start the router and every service locally, supervise them until Ctrl-C")
-    u.add_argument("--rows", type=int, default=2)
-    u.add_argument("--depth", type=int, default=3)
+    u = sub.add_parser("up", help="start the router and every service locally, supervise them until Ctrl-C",
+                       formatter_class=HelpFormatter)
+    u.add_argument("--rows", type=int, default=2, help="rows of the shelf")
+    u.add_argument("--depth", type=int, default=3, help="objects per row")
     ug = u.add_mutually_exclusive_group()
     ug.add_argument("--initial", default=".xx,x..", help="SPEC of the kinematic world (default: the paper's "
                     "partly full shelf)")
     ug.add_argument("--random", action="store_true", help="the thesis generator")
-    u.add_argument("--seed", type=int, default=0)
+    u.add_argument("--seed", type=int, default=0, help="the seed of the arm's world")
     u.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
-    u.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1 (default 7447)")
-    u.add_argument("--log-dir", default="out/up")
+    u.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1")
+    u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
     u.set_defaults(func=run_up)
-    p = sub.add_parser("episode", help="run one complete episode through the real services, then exit")
+    p = sub.add_parser("episode", help="run one complete episode through the real services, then exit",
+                       formatter_class=HelpFormatter)
     p.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic",
                    help="the arm's world: the kinematic one (fast) or PyBullet with a Franka Panda")
     p.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
@@ -255,8 +259,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or .")
     g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="the seed of the (first) episode's world")
+    p.add_argument("--json", action="store_true", help="print each episode's report as a JSON line")
     p.add_argument("--episodes", type=int, default=1,
                    help="run N episodes on one stack (seeds --seed, --seed + 1, ...; the arm and the reasoner "
                         "are reset between them); prints one report (JSON line) per episode")

@@ -198,13 +198,19 @@ def _await_verdict(verdicts: Inbox[HapticVerdict | HapticVerdicts], action_id: i
             return m
 
 
+def parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-arm``."""
+    ap = service_parser("arm", __doc__)
+    ap.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the world backend")
+    ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="the seed of the world (the generator, the camera's and the efforts' noise)")
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-arm``: the arm with its world, as a process."""
-    ap = service_parser("arm", __doc__)
-    ap.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic",
-                    help="the world backend (default kinematic)")
-    ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap = parser()
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
         assert shelf is not None  # the parser has the shelf options

@@ -100,13 +100,20 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     return node.stats
 
 
+def parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-haptics``."""
+    ap = service_parser("haptics", __doc__, shelf=False)
+    ap.add_argument("--sample-rate", type=float, default=240.0, help="effort samples per second")
+    ap.add_argument("--cutoff-hz", type=float, default=4.0, help="the low-pass filter's cutoff (Hz; thesis: 4)")
+    ap.add_argument("--threshold", type=float, default=2.0,
+                    help="Nm above the mean of the window that make a sample blocked (thesis: 2.0)")
+    ap.add_argument("--window", type=int, default=10, help="samples in the window (thesis: 10)")
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-haptics``: the service as a process."""
-    ap = service_parser("haptics", __doc__, shelf=False)
-    ap.add_argument("--sample-rate", type=float, default=240.0, help="effort samples per second (default 240)")
-    ap.add_argument("--cutoff-hz", type=float, default=4.0)
-    ap.add_argument("--threshold", type=float, default=2.0, help="Nm above the window mean (default 2.0)")
-    ap.add_argument("--window", type=int, default=10, help="samples (default 10)")
+    ap = parser()
 
     def configure(args: argparse.Namespace, _: ShelfSpec | None) -> DetectorConfig:
         return DetectorConfig(args.sample_rate, args.cutoff_hz, args.threshold, args.window)

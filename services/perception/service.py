@@ -64,9 +64,14 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
     return node.stats
 
 
+def parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-perception``."""
+    return service_parser("perception", __doc__)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-perception``: the service as a process."""
-    ap = service_parser("perception", __doc__)
+    ap = parser()
 
     def configure(_: argparse.Namespace, shelf: ShelfSpec | None) -> PerceptionConfig:
         assert shelf is not None  # the parser has the shelf options

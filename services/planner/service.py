@@ -297,11 +297,12 @@ def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
     return None
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``syrepoe-planner``: runs one episode and prints its report as JSON; exit 1 if it failed."""
+def parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-planner``."""
     ap = service_parser("planner", __doc__)
-    ap.add_argument("--max-actions", type=int, default=200)
-    ap.add_argument("--step-timeout", type=float, default=30.0)
+    ap.add_argument("--max-actions", type=int, default=200, help="an episode fails after this many actions")
+    ap.add_argument("--step-timeout", type=float, default=30.0,
+                    help="seconds for the result of an action and the observation after it")
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
     ap.add_argument("--episodes", type=int, default=1,
@@ -310,6 +311,12 @@ def main(argv: list[str] | None = None) -> int:
                          "arm started with, no reset); one JSON line per episode")
     ap.add_argument("--seed", type=int, default=0, help="the first episode's seed (with --episodes)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``syrepoe-planner``: runs one episode and prints its report as JSON; exit 1 if it failed."""
+    ap = parser()
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> PlannerConfig:
         assert shelf is not None  # the parser has the shelf options

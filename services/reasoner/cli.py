@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from services.reasoner import DEFAULT_POSE_MARGIN
+from shared.helptext import HelpFormatter
 
 
 def pose_margin_arg(text: str) -> float:
@@ -23,9 +24,10 @@ def pose_margin_arg(text: str) -> float:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``reasoner`` and its sub-commands."""
-    p = sub.add_parser("reasoner", help="the world model and the Prolog rules")
+    p = sub.add_parser("reasoner", help="the world model and the Prolog rules", formatter_class=HelpFormatter)
     rs = p.add_subparsers(dest="reasoner_command", required=True)
-    r = rs.add_parser("replay", help="feed an event log (JSON lines) through the reasoner and print the world model")
+    r = rs.add_parser("replay", help="feed an event log (JSON lines) through the reasoner and print the world model",
+                      formatter_class=HelpFormatter)
     r.add_argument("events", type=Path, help="event log, one JSON object per line ('-' for standard input)")
     r.add_argument("--json", action="store_true", help="print the world model as JSON")
     r.add_argument("--pose-margin", type=pose_margin_arg, default=DEFAULT_POSE_MARGIN,

@@ -130,11 +130,18 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     return node.stats
 
 
+def parser() -> argparse.ArgumentParser:
+    """The options of ``syrepoe-reasoner``."""
+    ap = service_parser("reasoner", __doc__)
+    ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN,
+                    help="the pose error margin, a fraction of the object's width and depth (thesis: 0.2)")
+    ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-reasoner``: the service as a process."""
-    ap = service_parser("reasoner", __doc__)
-    ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN)
-    ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
+    ap = parser()
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
         assert shelf is not None  # the parser has the shelf options

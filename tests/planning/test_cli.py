@@ -55,3 +55,12 @@ def test_exit_statuses(tmp_path: Path) -> None:
     timeout = plan(str(PDDL / "logistics-domain.pddl"), str(PDDL / "logistics-2.pddl"), "--search", "bfs",
                    "--time-limit", "0.000001")
     assert timeout.returncode == returncodes.SEARCH_OUT_OF_TIME == 23 and "time limit" in timeout.stderr
+
+
+def test_the_bundled_example_problem_plans() -> None:
+    # the README's example: the paper's real shelf with rows of 2 and 1 objects, fronts occupied
+    p = plan(str(DOMAIN_FILES["strips"]), str(ROOT / "examples/rows-2x3.pddl"))
+    assert p.returncode == returncodes.SUCCESS, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[-1] == "; cost = 6 (general cost)"  # per row 2 x missing - 1, plus 1 for the occupied front
+    check_plan(DOMAIN_FILES["strips"].read_text(), (ROOT / "examples/rows-2x3.pddl").read_text(), lines[:-1], 6)

@@ -1,0 +1,56 @@
+"""Every option of every command has help text, with its default where it has one, and no
+docstring markup shows."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterator
+
+import pytest
+
+import services.arm.service as arm
+import services.haptics.service as haptics
+import services.perception.service as perception
+import services.planner.service as planner
+import services.reasoner.service as reasoner
+from shared.bus import alive_parser, router_parser
+from syrepoe.cli import build_parser
+
+
+def _commands(name: str, parser: argparse.ArgumentParser) -> Iterator[tuple[str, argparse.ArgumentParser]]:
+    """A parser and every sub-command's parser under it."""
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub, subparser in action.choices.items():
+                yield from _commands(f"{name} {sub}", subparser)
+
+
+PARSERS = dict(_commands("syrepoe", build_parser()))
+PARSERS |= {"syrepoe-router": router_parser(), "syrepoe-alive": alive_parser()}
+PARSERS |= {f"syrepoe-{m.__name__.split('.')[1]}": m.parser() for m in (arm, haptics, perception, planner, reasoner)}
+
+
+def test_every_command_is_walked() -> None:
+    assert {"syrepoe episode", "syrepoe up", "syrepoe plan", "syrepoe reasoner replay", "syrepoe-arm",
+            "syrepoe-alive"} <= set(PARSERS)
+
+
+@pytest.mark.parametrize("command", sorted(PARSERS))
+def test_every_option_has_help_with_its_default(command: str) -> None:
+    parser = PARSERS[command]
+    text = parser.format_help()
+    missing, no_default = [], []
+    for action in parser._actions:
+        if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+            continue
+        name = "/".join(action.option_strings) or action.dest
+        if not action.help or action.help == argparse.SUPPRESS:
+            missing.append(name)
+            continue
+        formatted = parser._get_formatter()._expand_help(action)
+        if action.default not in (None, False, argparse.SUPPRESS) and "default" not in formatted:
+            no_default.append(name)
+    assert not missing, f"{command}: options without help: {missing}"
+    assert not no_default, f"{command}: options whose help does not give the default: {no_default}"
+    assert "``" not in text and ":func:" not in text and ":mod:" not in text, f"{command}: markup in the help"
