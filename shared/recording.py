@@ -20,9 +20,11 @@ import argparse
 import subprocess
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import rerun as rr
-import rerun.blueprint as rrb
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
+    import rerun.blueprint as rrb
 
 APP_ID = "syrepoe"
 CLOCK = "episode_time"
@@ -61,6 +63,7 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
     """The service's recording stream, or None when the run is not recorded."""
     if not args.recording_id or not args.record_dir:
         return None
+    import rerun as rr
     args.record_dir.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APP_ID, recording_id=args.recording_id)
     rec.save(str(args.record_dir / f"{service}.rrd"))
@@ -72,6 +75,7 @@ def blueprint(scene: bool = False) -> rrb.Blueprint:
     legend, the log and the plans; ``scene``: and the simulated scene in 3D (PyBullet), framed on
     the shelf and the Panda. It opens on the episode's clock at its end (following the newest
     data, which for a finished recording is its last action), with every panel shown."""
+    import rerun.blueprint as rrb
     plan = rrb.TextDocumentView(origin="plan", name="the plan of the last decision")
     # the log without its entity column, so that a line's text has the room
     columns_shown = rrb.TextLogColumns(text_log_columns=[
@@ -102,6 +106,8 @@ def blueprint(scene: bool = False) -> rrb.Blueprint:
 
 def merge(parts: list[Path], recording_id: str, out: Path, scene: bool = False) -> Path:
     """Merges the services' parts and a blueprint into ``out`` (with the rerun CLI)."""
+    import rerun as rr
+
     out.parent.mkdir(parents=True, exist_ok=True)
     bp_path = out.with_suffix(".blueprint.rrd")
     bp = rr.RecordingStream(APP_ID, recording_id=recording_id)

@@ -104,3 +104,15 @@ def test_the_rule_would_catch_an_arrow_the_wrong_way() -> None:
     assert not _allowed("services.arm.service", "services.reasoner.world_model")
     assert not _allowed("services.arm.service", "syrepoe.cli")
     assert _allowed("services.planner.service", "planning.solver") and _allowed("syrepoe.cli", "services.arm")
+
+
+def test_a_service_loads_rerun_only_to_record() -> None:
+    # rerun costs ~0.4 s of every process's start: a run without a recording must not pay it
+    import subprocess
+    import sys
+
+    code = ("import sys, services.haptics.service, services.perception.service, services.reasoner.service, "
+            "services.planner.service, services.arm.service, syrepoe.launch; "
+            "print('rerun' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

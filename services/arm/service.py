@@ -14,9 +14,10 @@ import argparse
 import logging
 import time
 from dataclasses import replace
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
-import rerun as rr
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 from services.arm.worlds import ArmBackend, ArmConfig, check_world, make_backend
 from services.arm.worlds.base import ForeseeablePush
@@ -126,6 +127,8 @@ def run(node: Node, config: ArmConfig) -> Stats:
 
 def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, t: float) -> None:
     """The result in the log when it happened: a warning when a push was blocked or an action failed."""
+    import rerun as rr
+
     at(rec, cmd.action_id, t)
     if isinstance(result, PushResult) and not result.success:
         got = "" if result.travel is None else f" after {result.travel * 1000:.0f} mm"

@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+from typing import TYPE_CHECKING
 
-import rerun as rr
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    pass
 
 from services.haptics.detector import BlockDetector, DetectorConfig, DetectorSample
 from shared.messages import (
@@ -43,6 +45,7 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     verdicts = node.publisher(keys.verdict)
     batch_verdicts = node.publisher(keys.verdicts)
     if rec is not None:  # what the three series are, once: names with units, the thesis' colours
+        import rerun as rr
         for entity, name, colour in (("effort", "effort norm (Nm)", (120, 120, 120)),
                                      ("filtered", "filtered, 4 Hz low-pass (Nm)", (30, 110, 220)),
                                      ("threshold", "threshold: window mean + 2.0 Nm (Nm)", (220, 30, 30))):

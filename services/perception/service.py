@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 import logging
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import rerun as rr
+
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    pass
 
 from services.perception.aruco import MarkerPerception
 from shared.markers import SHELF_MARKER_ID
@@ -33,6 +36,8 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
     perception = MarkerPerception(config.object_type)
     frames = node.subscribe(keys.camera, CameraFrame)
     observations = node.publisher(keys.observation)
+    if rec is not None:
+        import rerun as rr
     perception.warm_up()  # before the first frame counts
     node.ready()
 

@@ -19,9 +19,12 @@ import sys
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
-import rerun as rr
 import zenoh
+
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
@@ -123,6 +126,8 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     """Runs one episode; the report says how it went (``error`` when it failed). It first waits
     up to ``alive_timeout`` s for the services it needs (None: they were seen up already)."""
     session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
+    if rec is not None:
+        import rerun as rr
     report = EpisodeReport()
     lost: queue.Queue[str] = queue.Queue()
     episode = node.child()  # what this episode declares, undeclared when it ends
@@ -189,6 +194,8 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
 
 def show_decision(rec: rr.RecordingStream, cmd: ArmCommand, plan: list[str], t: float) -> None:
     """A decision in the log, and its whole plan as a document (the log's line is one step)."""
+    import rerun as rr
+
     at(rec, cmd.action_id, t)
     why = "the reasoner suggests it (thesis Eq. 3.2)" if cmd.action == "push_sideways" else (
         f"the first of {len(plan)} steps of an optimal plan")
@@ -218,6 +225,8 @@ def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:
             yield EpisodeReport(error=str(e))
             return
         if rec is not None:
+            import rerun as rr
+
             rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
                                       + ("" if reset.initial is None else f", {reset.initial}")))
         yield run_episode(node, config, alive_timeout=None)

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from msgspec.structs import replace
 
 from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.view import markers_seen, show_legend, show_world_model
 from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec
 from shared.node import Node, Received, Stats
@@ -65,7 +64,9 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
     unpublished = False
 
-    if rec is not None:
+    if rec is not None:  # the view imports rerun (~0.4 s): only a recorded run loads it
+        from services.reasoner.view import markers_seen, show_legend, show_world_model
+
         show_legend(rec)
 
     def publish() -> None:

@@ -10,9 +10,10 @@ the first blocked verdict of the haptics service.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
-import rerun as rr
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
 

@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import math
 import random
+from typing import TYPE_CHECKING
 
 import numpy as np
-import rerun as rr
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 from services.arm.worlds.base import ArmConfig, PushMotion
 from services.arm.worlds.camera import CameraRenderer, PinholeCamera
