@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
+
+from tqdm import tqdm
 
 from bench.stats import percentile
 from shared.messages import (
@@ -57,7 +60,7 @@ def main() -> None:
     print(f"# decode + validate per message, microseconds; {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}")
     print(f"{'message':<28} {'bytes':>7} {'median':>8} {'p99':>8}")
-    for name, message in MESSAGES:
+    for name, message in tqdm(MESSAGES, desc="messages", unit="type", file=sys.stderr, disable=None):
         payload = encode(message)  # type: ignore[arg-type]
         kind = type(message)
         assert decode(payload, kind) == message

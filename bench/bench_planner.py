@@ -27,6 +27,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from tqdm import tqdm
+
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve
 from planning.validate import validate
@@ -145,7 +147,7 @@ def main() -> None:
     rng = random.Random(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for k, m in SIZES:
+        for k, m in tqdm(SIZES, desc="problems", unit="problem", file=sys.stderr, disable=None):
             rows = random_rows(k, m, rng)
             best = optimal_cost(rows)
             files = {}

@@ -16,8 +16,11 @@ from __future__ import annotations
 import argparse
 import platform
 import random
+import sys
 import time
 from collections.abc import Callable
+
+from tqdm import tqdm
 
 from bench.stats import percentile
 from services.reasoner.world_model import WorldModel
@@ -82,7 +85,7 @@ def main() -> None:
     print("| objects | action p50 | action p99 | observation p50 | observation p99 | rows+done p50 "
           "| update p50 (ms) | update p99 (ms) |")
     print("|---|---|---|---|---|---|---|---|")
-    for label, make in SHELVES:
+    for label, make in tqdm(SHELVES, desc="shelves", unit="shelf", file=sys.stderr, disable=None):
         ts = bench_shelf(make(), args.updates, rng)
         print(f"| {label} | {percentile(ts['action'], .5):.3f} | {percentile(ts['action'], .99):.3f} "
               f"| {percentile(ts['observation'], .5):.3f} | {percentile(ts['observation'], .99):.3f} "

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
+import tempfile
+import threading
 from pathlib import Path
+
+from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,7 +27,23 @@ def run_episodes(rows: int, depth: int, seeds: range, logs: Path, *extra: str,
     cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth), "--random",
            "--seed", str(seeds.start), "--episodes", str(len(seeds)), "--json", "--no-record", "--log-dir",
            str(logs), "--max-actions", str(8 * rows * depth + 10), *extra]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_per_episode * len(seeds), check=False)
     logs.mkdir(parents=True, exist_ok=True)
-    (logs / "reports.jsonl").write_text(p.stdout, encoding="utf-8")  # every episode's report, to look into
-    return [json.loads(line) for line in p.stdout.splitlines() if line.strip()], p.stderr
+    lines: list[str] = []
+    with tempfile.TemporaryFile("w+", encoding="utf-8") as err, \
+            tqdm(total=len(seeds), unit="episode", desc=f"{rows}x{depth}", file=sys.stderr, disable=None) as bar:
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, text=True)
+        timer = threading.Timer(timeout_per_episode * len(seeds), p.kill)  # the run's bound
+        timer.start()
+        try:
+            assert p.stdout is not None
+            for line in p.stdout:  # one report per episode, as it ends
+                lines.append(line)
+                bar.update(1)
+            p.wait()
+        finally:
+            timer.cancel()
+        err.seek(0)
+        stderr = err.read()
+    out = "".join(lines)
+    (logs / "reports.jsonl").write_text(out, encoding="utf-8")  # every episode's report, to look into
+    return [json.loads(line) for line in out.splitlines() if line.strip()], stderr

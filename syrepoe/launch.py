@@ -91,6 +91,39 @@ def _exit_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, stop)
 
 
+def _reports_with_progress(planner: subprocess.Popen[str], episodes: int, timeout: float) -> str | None:
+    """What the planner prints (a JSON line per episode), with a progress bar on a terminal's
+    standard error for more than one episode; None if it did not end within ``timeout`` s."""
+    import threading
+
+    from tqdm import tqdm
+
+    expired = threading.Event()
+
+    def expire() -> None:
+        expired.set()
+        planner.kill()
+
+    timer = threading.Timer(timeout, expire)
+    timer.start()
+    lines: list[str] = []
+    ok = 0
+    assert planner.stdout is not None
+    try:
+        with tqdm(total=episodes, unit="episode", file=sys.stderr, disable=None if episodes > 1 else True,
+                  dynamic_ncols=True) as bar:
+            for line in planner.stdout:
+                lines.append(line)
+                if line.startswith("{"):
+                    ok += '"success": true' in line
+                    bar.update(1)
+                    bar.set_postfix_str(f"{ok} succeeded")
+        planner.wait()
+    finally:
+        timer.cancel()
+    return None if expired.is_set() else "".join(lines)
+
+
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
     from services.arm.worlds import check_world
@@ -126,10 +159,8 @@ def run_episode(args: argparse.Namespace) -> int:
         for name in ORDER:
             procs[name] = _spawn(cmds[name], log_dir, name)
         planner = procs["planner"]
-        try:
-            out, _ = planner.communicate(timeout=args.timeout * args.episodes)
-        except subprocess.TimeoutExpired:
-            planner.kill()
+        out = _reports_with_progress(planner, args.episodes, args.timeout * args.episodes)
+        if out is None:
             print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
                   file=sys.stderr)
             return 1
