@@ -205,7 +205,9 @@ def run_episode(args: argparse.Namespace) -> int:
                   f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
                   + (f"; error: {report['error']}" if report["error"] else ""))
     if recording and not args.json:
-        print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording})")
+        print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording}; on a machine without a "
+              f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
+              f"--port 9876 --web-viewer-port 9090 {recording})")
     return 0 if all(r["success"] for r in reports) else 1
 
 
