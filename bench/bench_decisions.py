@@ -1,0 +1,130 @@
+"""Benchmark: the decision latency across the processes beside the same work in one process.
+
+A decision is what happens between the arm's result (with the camera image taken after the
+action) and the next command: perception finds the markers, the reasoner applies the result
+and the observation, the planner plans on the rows. The same seeded episodes of the kinematic
+world run twice:
+
+- in one process: the arm's world, ``MarkerPerception.detect``, ``WorldModel`` and
+  ``next_command`` called in turn (the push judged by the thesis filter in the same process),
+  each decision timed from the image to the command;
+- through the real processes on one stack (``syrepoe episode --episodes N``): the arm's
+  ``decision_ms``, from its result to the next command reaching it.
+
+Also the first decision of a fresh stack (separate ``syrepoe episode`` runs) against a warm
+one. Prints p50 / p99 in milliseconds and the issue's targets.
+
+    .venv/bin/python -m bench.bench_decisions [--episodes 100] [--fresh 10] [--sizes 2x5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from bench.stats import ROOT, percentile, run_episodes
+from services.arm.worlds import ArmConfig
+from services.arm.worlds.kinematic import KinematicArm
+from services.haptics.detector import BlockDetector, DetectorConfig
+from services.perception.aruco import MarkerPerception
+from services.planner.service import next_command
+from services.reasoner.world_model import WorldModel
+from shared.messages import ActionResult, Observation, PlaceResult, SidewaysPushResult
+from shared.ontology import grid_shelf
+
+
+def in_process(rows: int, depth: int, seeds: range) -> list[float]:
+    """Every decision's time (ms) with perception, reasoner and planner in this process."""
+    shelf = grid_shelf(rows, depth)
+    perception = MarkerPerception(shelf.object_type)
+    perception.warm_up()
+    times: list[float] = []
+    for seed in tqdm(seeds, desc=f"in one process {rows}x{depth}", unit="episode", file=sys.stderr, disable=None):
+        arm = KinematicArm(ArmConfig(shelf, None, seed))
+        model = WorldModel(shelf)
+        result: ActionResult | None = None
+        for action_id in range(8 * rows * depth + 10):
+            frame = arm.frame(action_id)
+            start = time.perf_counter()
+            image = np.frombuffer(frame.pixels, dtype=np.uint8).reshape(frame.height, frame.width)
+            k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
+            seen = perception.detect(image, k)
+            if result is not None:
+                model.apply_action(result)
+            model.observe(Observation(frame.t, seen.poses, action_id))
+            state = model.state()
+            cmd = None if state.done else next_command(state, shelf, action_id + 1)
+            if action_id > 0:  # the first is the observation before any action, as in the stack
+                times.append((time.perf_counter() - start) * 1000.0)
+            if cmd is None:
+                break
+            if cmd.action == "push":  # the thesis filter on the push's samples, to the first blocked one
+                motion = arm.start_push(cmd)
+                detector, n, blocked = BlockDetector(DetectorConfig()), 0, False
+                for _, efforts in motion.preview():
+                    n += 1
+                    if detector.update(efforts).blocked:
+                        blocked = True
+                        break
+                motion.advance(n)
+                result = motion.finish(blocked)
+            elif cmd.action == "place":
+                result = PlaceResult(arm.clock, shelf.row_centre(cmd.row), shelf.object_type.depth / 2,
+                                     arm.place(cmd.row))
+            else:
+                result = SidewaysPushResult(arm.clock, cmd.x, cmd.y, cmd.dx, arm.push_sideways(cmd.x, cmd.y, cmd.dx))
+            arm.pass_time(0.5)
+    return times
+
+
+def fresh_first(rows: int, depth: int, seeds: range, logs: Path) -> list[float]:
+    """The first decision (ms) of each of separate ``syrepoe episode`` runs (a fresh stack each)."""
+    out = []
+    for seed in tqdm(seeds, desc=f"fresh stacks {rows}x{depth}", unit="stack", file=sys.stderr, disable=None):
+        p = subprocess.run([str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth),
+                            "--random", "--seed", str(seed), "--json", "--no-record", "--log-dir", str(logs)],
+                           capture_output=True, text=True, timeout=300, check=False)
+        report = json.loads(p.stdout.strip().splitlines()[-1])
+        if report["decision_ms"]:
+            out.append(float(report["decision_ms"][0]))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf, both ways (default 100)")
+    ap.add_argument("--fresh", type=int, default=10, help="fresh stacks for the first decision (default 10)")
+    ap.add_argument("--sizes", default="2x5", help="shelves, rows x depth, comma-separated (default 2x5)")
+    ap.add_argument("--first-seed", type=int, default=1, help="the first seed (default 1)")
+    args = ap.parse_args()
+    print(f"# decisions, {args.episodes} episodes per shelf (seeds from {args.first_seed}), {args.fresh} fresh "
+          f"stacks; {platform.machine()}, Python {platform.python_version()}")
+    print("| shelf | decisions | in one process p50 / p99 (ms) | across the processes p50 / p99 (ms) "
+          "| p50 ratio | target p50 <= 1.5 x in-process + 1 ms | fresh first decision p50 (ms) | fresh / warm p50 |")
+    print("|---|---|---|---|---|---|---|---|")
+    for size in args.sizes.split(","):
+        rows, depth = (int(v) for v in size.split("x"))
+        seeds = range(args.first_seed, args.first_seed + args.episodes)
+        local = in_process(rows, depth, seeds)
+        logs = ROOT / "out/bench-decisions" / size
+        reports, _ = run_episodes(rows, depth, seeds, logs, timeout_per_episode=60)
+        across = [float(d) for r in reports for d in r["decision_ms"]]  # type: ignore[attr-defined]
+        fresh = fresh_first(rows, depth, range(args.first_seed, args.first_seed + args.fresh), logs / "fresh")
+        lp50, ap50 = percentile(local, 0.5), percentile(across, 0.5)
+        target = 1.5 * lp50 + 1.0
+        verdict = "met" if ap50 <= target else "not met"
+        print(f"| {size} | {len(across)} | {lp50:.2f} / {percentile(local, 0.99):.2f} | {ap50:.2f} / "
+              f"{percentile(across, 0.99):.2f} | {ap50 / lp50:.2f} | {target:.2f}: {verdict} "
+              f"| {percentile(fresh, 0.5):.2f} | {percentile(fresh, 0.5) / ap50:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
