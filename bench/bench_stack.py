@@ -25,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+from bench import plots
 from bench.stats import ROOT, percentile, run_episodes
 from services.arm.worlds.geometry import KinematicWorld, generate
 from shared.messages import ShelfSpec
@@ -100,6 +101,8 @@ def main() -> None:
           "| decision p50 (ms) | decision p99 (ms) | episodes/s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     print(f"# the services' logs: {LOGS}", file=sys.stderr)
+    latencies: dict[str, list[float]] = {}
+    against_oracle: dict[str, list[tuple[int, int]]] = {}
     for rows, depth in sizes:
         shelf = grid_shelf(rows, depth)
         oracle = {s: oracle_actions(generate(shelf, random.Random(s)))
@@ -127,6 +130,10 @@ def main() -> None:
             for s, r in zip(oracle, reports, strict=True):
                 if not r["success"]:
                     print(f"  seed {s}: {r.get('error', '')}", file=sys.stderr)
+            label = f"{rows}x{depth} {'vision only' if vision_only else 'SyRePOE'}"
+            latencies[label], against_oracle[label] = lat, done
+    plots.decision_latency(latencies)
+    plots.actions_against_oracle(against_oracle)
 
 
 if __name__ == "__main__":

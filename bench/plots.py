@@ -1,0 +1,82 @@
+"""Figures of the benchmarks (matplotlib PNGs in docs/benchmarks/, linked from BENCHMARKS.md).
+
+Each benchmark hands its measurements here as it prints its table; a figure is written only
+when matplotlib is installed (the ``bench`` extra), and says so on standard error."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from bench.stats import ROOT
+
+FIGURES = ROOT / "docs/benchmarks"
+
+
+def _pyplot():  # type: ignore[no-untyped-def]
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")  # no screen here
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("(no figure: matplotlib is not installed: .venv/bin/pip install -c constraints.txt -e '.[bench]')",
+              file=sys.stderr)
+        return None
+    return plt
+
+
+def decision_latency(latencies: Mapping[str, Sequence[float]], name: str = "decision_latency.png") -> Path | None:
+    """Distribution of the decision latency (ms) per shelf and mode, on a log axis."""
+    plt = _pyplot()
+    if plt is None:
+        return None
+    import numpy as np
+    from matplotlib.ticker import ScalarFormatter
+
+    every = [v for values in latencies.values() for v in values if v > 0]
+    if not every:
+        return None
+    bins = np.geomspace(min(every), max(every), 60)  # the same bins for every series, even on a log axis
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, values in latencies.items():
+        if values:
+            ax.hist(values, bins=bins, histtype="step", linewidth=1.5, label=f"{label} ({len(values)} decisions)")
+    ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(ScalarFormatter())
+    ax.tick_params(axis="x", which="minor", labelsize=7)
+    ax.set_xlabel("decision latency across the processes: result to next command (ms)")
+    ax.set_ylabel("decisions")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, name)
+
+
+def actions_against_oracle(pairs: Mapping[str, Sequence[tuple[int, int]]], name: str = "actions_vs_oracle.png"
+                           ) -> Path | None:
+    """Actions of each successful episode against the actions of the oracle that sees everything."""
+    plt = _pyplot()
+    if plt is None:
+        return None
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    top = 1
+    for label, done in pairs.items():
+        if done:
+            ax.scatter([o for _, o in done], [a for a, _ in done], s=10, alpha=0.4, label=label)
+            top = max(top, *(max(a, o) for a, o in done))
+    ax.plot([0, top], [0, top], color="grey", linewidth=1, label="as many as the oracle")
+    ax.set_xlabel("the oracle's actions (it sees every object)")
+    ax.set_ylabel("actions of the episode")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, name)
+
+
+def _save(fig: object, name: str) -> Path:
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    path = FIGURES / name
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # type: ignore[attr-defined]
+    print(f"# figure: {path.relative_to(ROOT)}", file=sys.stderr)
+    return path
