@@ -18,6 +18,7 @@ import uuid
 from collections.abc import Iterable
 from pathlib import Path
 
+from shared import jsonout
 from shared.helptext import HelpFormatter
 
 BIN = Path(sys.executable).parent
@@ -197,7 +198,7 @@ def run_episode(args: argparse.Namespace) -> int:
         if dead:
             report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
         if args.json:
-            print(json.dumps(report))
+            print(jsonout.dumps(report))
         else:
             print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
                   f"{report['objects_known']}/{report['objects_present']} objects known, rows "

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import logging
 import queue
 import sys
@@ -30,6 +29,7 @@ from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve_task
 from services.planner.rows import DOMAIN_FILES, Row, problem
+from shared import jsonout
 from shared.bus import query_stats, reset_services, wait_alive
 from shared.keys import Keys
 from shared.messages import (
@@ -237,7 +237,7 @@ def run(node: Node, config: PlannerConfig) -> int:
     up until ``node.stop``. Exit status 0 if every episode succeeded, else 1."""
     ok = True
     for report in episodes(node, config):
-        print(json.dumps(asdict(report)), file=sys.stdout, flush=True)
+        print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
         ok &= report.success
     if config.stay:
         node.ready()

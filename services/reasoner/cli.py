@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from services.reasoner import DEFAULT_POSE_MARGIN
+from shared import jsonout
 from shared.helptext import HelpFormatter
 
 
@@ -55,7 +55,7 @@ def run_replay(args: argparse.Namespace) -> int:
         return 2
     state = result.model.state()
     if args.json:
-        print(json.dumps(state.to_dict()))
+        print(jsonout.dumps(state.to_dict()))
     else:
         print(format_table(result.model.shelf, state))
     if args.snapshot:
