@@ -57,17 +57,36 @@ def add_args(ap: argparse.ArgumentParser) -> None:
     """The options every service takes to record."""
     ap.add_argument("--recording-id", help="Rerun recording id shared by the run's services")
     ap.add_argument("--record-dir", type=Path, help="where this service writes its part (<service>.rrd)")
+    ap.add_argument("--connect", metavar="URL",
+                    help="also stream live to a Rerun viewer's gRPC server, e.g. rerun+http://127.0.0.1:9876/proxy")
 
 
 def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream | None:
-    """The service's recording stream, or None when the run is not recorded."""
-    if not args.recording_id or not args.record_dir:
+    """The service's recording stream (to its part, and live to ``--connect``'s viewer), or None
+    when the run is neither recorded nor watched."""
+    if not args.recording_id or not (args.record_dir or args.connect):
         return None
     import rerun as rr
-    args.record_dir.mkdir(parents=True, exist_ok=True)
+
+    sinks: list[rr.FileSink | rr.GrpcSink] = []
+    if args.record_dir:
+        args.record_dir.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(args.record_dir / f"{service}.rrd")))
+    if args.connect:
+        sinks.append(rr.GrpcSink(args.connect))
     rec = rr.RecordingStream(APP_ID, recording_id=args.recording_id)
-    rec.save(str(args.record_dir / f"{service}.rrd"))
+    rec.set_sinks(*sinks)
     return rec
+
+
+def send_blueprint(url: str, recording_id: str, scene: bool) -> None:
+    """The blueprint to a live viewer's gRPC server at ``url``, for the recording ``recording_id``."""
+    import rerun as rr
+
+    stream = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    stream.connect_grpc(url, default_blueprint=blueprint(scene))
+    stream.flush()
+    stream.disconnect()
 
 
 def blueprint(scene: bool = False) -> rrb.Blueprint:

@@ -8,8 +8,11 @@ and stop them here, and compose.yaml is generated from them (:mod:`syrepoe.compo
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import re
+import signal
 import socket
 import subprocess
 import sys
@@ -20,6 +23,7 @@ from pathlib import Path
 
 from shared import jsonout
 from shared.helptext import HelpFormatter
+from shared.messages import ShelfSpec
 
 BIN = Path(sys.executable).parent
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
@@ -30,9 +34,10 @@ RECORDED = ("haptics", "perception", "reasoner", "planner", "arm")
 
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
              listen: str | None = None, vision_only: bool = False,
-             recording: tuple[str, Path] | None = None, peer_listen: str | None = None,
-             world: str = "kinematic") -> dict[str, list[str]]:
-    """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts);
+             recording: tuple[str, Path | None] | None = None, peer_listen: str | None = None,
+             world: str = "kinematic", connect: str | None = None) -> dict[str, list[str]]:
+    """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts,
+    or None for no parts); ``connect``: a live viewer's gRPC URL the services also stream to;
     ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``)."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
     if peer_listen is not None:
@@ -51,7 +56,11 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
     }
     if recording is not None:
         for name in RECORDED:
-            cmds[name] += ["--recording-id", recording[0], "--record-dir", str(recording[1])]
+            cmds[name] += ["--recording-id", recording[0]]
+            if recording[1] is not None:
+                cmds[name] += ["--record-dir", str(recording[1])]
+            if connect is not None:
+                cmds[name] += ["--connect", connect]
     return cmds
 
 
@@ -138,16 +147,43 @@ def run_episode(args: argparse.Namespace) -> int:
     except (KnowledgeBaseError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    router = f"tcp/127.0.0.1:{args.port or free_port()}"
     log_dir = Path(args.log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
+    viewer = None
+    connect = args.connect
+    if args.spawn:
+        try:
+            viewer, page, connect = spawn_viewer()
+        except RuntimeError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        print(f"live viewer: {page}  (open it in a browser on this machine)", file=sys.stderr, flush=True)
+    try:
+        return _run_episodes(args, shelf, log_dir, connect)
+    finally:
+        if viewer is not None:
+            if sys.stdin.isatty():  # someone is watching: leave the viewer up until they are done
+                print("the live viewer keeps running: Ctrl-C to stop it", file=sys.stderr, flush=True)
+                with contextlib.suppress(KeyboardInterrupt, SystemExit):
+                    signal.pause()
+            stop_viewer(viewer)
+
+
+def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, connect: str | None) -> int:
+    """The episodes of ``syrepoe episode`` on one stack (see :func:`run_episode`)."""
+    router = f"tcp/127.0.0.1:{args.port or free_port()}"
     record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
     parts = log_dir / "rrd-parts"
     recording_id = f"syrepoe-{uuid.uuid4()}"
+    if connect is not None:
+        from shared.recording import send_blueprint
+
+        send_blueprint(connect, recording_id, scene=args.world == "pybullet")
+    watched = record is not None or connect is not None
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, vision_only=args.vision_only,
-                    recording=None if record is None else (recording_id, parts),
-                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world)
+                    recording=(recording_id, None if record is None else parts) if watched else None,
+                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world, connect=connect)
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
     if args.episodes != 1:
         cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
@@ -210,6 +246,35 @@ def run_episode(args: argparse.Namespace) -> int:
               f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
               f"--port 9876 --web-viewer-port 9090 {recording})")
     return 0 if all(r["success"] for r in reports) else 1
+
+
+def spawn_viewer() -> tuple[subprocess.Popen[str], str, str]:
+    """Rerun's web viewer on 127.0.0.1 (a machine without a screen shows it in a browser): the
+    process, the page to open, and the gRPC URL the services stream to."""
+    grpc, web = free_port(), free_port()
+    env = {**os.environ, "BROWSER": "true", "RERUN_TELEMETRY_ENABLED": "false"}
+    proc = subprocess.Popen([str(BIN / "rerun"), "--web-viewer", "--bind", "127.0.0.1", "--port", str(grpc),
+                             "--web-viewer-port", str(web)], env=env, text=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    assert proc.stdout is not None
+    for line in proc.stdout:  # it prints the page once it serves
+        m = re.search(r"connect at (http://127\.0\.0\.1:\d+\S*)", re.sub(r"\x1b\[[0-9;]*m", "", line))
+        if m:
+            # the page asks for the gRPC server as localhost: give it the address it listens on
+            return proc, m.group(1).replace("localhost", "127.0.0.1"), f"rerun+http://127.0.0.1:{grpc}/proxy"
+    stop_viewer(proc)
+    raise RuntimeError(f"the Rerun web viewer ended before it served (exit {proc.returncode})")
+
+
+def stop_viewer(proc: subprocess.Popen[str]) -> None:
+    """Stops the viewer (the rerun command wraps a binary: its whole process group)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 def run_up(args: argparse.Namespace) -> int:
@@ -304,6 +369,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--max-actions", type=int, default=200, help="the episode fails after this many (default 200)")
     p.add_argument("--record", help="the merged Rerun recording (default <log-dir>/episode.rrd)")
     p.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmark uses it)")
+    live = p.add_mutually_exclusive_group()
+    live.add_argument("--connect", metavar="URL",
+                      help="also stream the recording live to a Rerun viewer's gRPC server at URL "
+                           "(e.g. rerun+http://127.0.0.1:9876/proxy)")
+    live.add_argument("--spawn", action="store_true",
+                      help="start Rerun's web viewer on 127.0.0.1 and stream to it live (open the printed page in "
+                           "a browser); on a terminal it stays up after the run until Ctrl-C")
     p.add_argument("--vision-only", action="store_true",
                    help="baseline: the reasoner ignores the haptic result of pushes (no inference of hidden objects)")
     p.add_argument("--via-router", action="store_true",
