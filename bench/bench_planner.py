@@ -29,6 +29,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from bench import plots
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve
 from planning.validate import validate
@@ -145,6 +146,7 @@ def main() -> None:
     print("| K | M | optimum | " + " | ".join(name for name, _, _ in planners) + " |")
     print("|---|---|---|" + "---|" * len(planners))
     rng = random.Random(args.seed)
+    medians: dict[str, list[float | None]] = {name: [] for name, _, _ in planners}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for k, m in tqdm(SIZES, desc="problems", unit="problem", file=sys.stderr, disable=None):
@@ -156,7 +158,7 @@ def main() -> None:
                 f.write_text(problem(rows, enc))
                 files[enc] = f
             cells = []
-            for _, enc, run in planners:
+            for planner_name, enc, run in planners:
                 times: list[float] = []
                 cost: int | None = None
                 status = ""
@@ -169,11 +171,14 @@ def main() -> None:
                     cost = c
                 if status:
                     cells.append(f"> {args.time_limit:g} s" if status == TIMEOUT else "failed")
+                    medians[planner_name].append(None)
                     continue
                 med = statistics.median(times)
+                medians[planner_name].append(med)
                 shown = f"{med * 1000:.1f} ms" if med < 1 else f"{med:.2f} s"
                 cells.append(f"{shown}, cost {cost}{' (opt)' if cost == best else ' (NOT optimal)'}")
             print(f"| {k} | {m} | {best} | " + " | ".join(cells) + " |", flush=True)
+    plots.planner_times([f"{k}x{m}" for k, m in SIZES], medians)
 
 
 if __name__ == "__main__":

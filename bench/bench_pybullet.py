@@ -25,6 +25,7 @@ import sys
 
 import numpy as np
 
+from bench import plots
 from bench.stats import ROOT, percentile, run_episodes
 from services.arm.worlds import ArmConfig
 from services.arm.worlds.pybullet import GRAZING, PyBulletArm
@@ -81,6 +82,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     logs = ROOT / "out" / "bench-pybullet"
     print(f"# the services' logs: {logs}", file=sys.stderr)
+    stops: dict[str, list[float]] = {}
     for rows, depth in sizes:
         reports, stderr = run_episodes(rows, depth, range(args.first_seed, args.first_seed + args.episodes),
                                        logs / f"{rows}x{depth}", "--world", "pybullet", timeout_per_episode=900)
@@ -113,6 +115,8 @@ def main() -> None:
         for r in reports:
             if not r["success"]:
                 print(f"  seed {r.get('seed')}: {str(r.get('error', ''))[:200]}", file=sys.stderr)
+        stops[f"{rows}x{depth}"] = c2s
+    plots.contact_to_stop(stops)
 
 
 if __name__ == "__main__":

@@ -80,3 +80,40 @@ def _save(fig: object, name: str) -> Path:
     fig.savefig(path, dpi=110, bbox_inches="tight")  # type: ignore[attr-defined]
     print(f"# figure: {path.relative_to(ROOT)}", file=sys.stderr)
     return path
+
+
+def contact_to_stop(values: Mapping[str, Sequence[float]], name: str = "contact_to_stop.png") -> Path | None:
+    """Simulated time from a block's contact to the push's stop (ms), per shelf."""
+    plt = _pyplot()
+    if plt is None:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for label, v in values.items():
+        if v:
+            ax.hist(v, bins=[i * 1000 / 240 for i in range(0, 25)], histtype="step", linewidth=1.5,
+                    label=f"{label} ({len(v)} blocked pushes)")
+    ax.axvline(50, color="grey", linestyle="--", linewidth=1, label="the target: 50 ms")
+    ax.set_xlabel("contact to stop, simulated (ms; one bin a simulation step)")
+    ax.set_ylabel("pushes")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, name)
+
+
+def planner_times(sizes: Sequence[str], times: Mapping[str, Sequence[float | None]],
+                  name: str = "planner_times.png") -> Path | None:
+    """Each planner's median time (s) per problem size; None: out of time or failed."""
+    plt = _pyplot()
+    if plt is None:
+        return None
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for label, ts in times.items():
+        xs = [i for i, t in enumerate(ts) if t is not None]
+        ax.plot(xs, [ts[i] for i in xs], marker="o", linewidth=1.2, label=label)
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(sizes)), sizes, rotation=60, fontsize=8)
+    ax.set_xlabel("rows x slots of the row-abstraction problem (K x M)")
+    ax.set_ylabel("median time (s); missing: out of time")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, name)
