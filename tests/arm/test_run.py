@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import queue
 
+import numpy as np
 import pytest
 
 import services.arm.service as arm_service
@@ -38,14 +39,19 @@ def _norm(efforts: tuple[float, ...]) -> float:
     return math.sqrt(sum(e * e for e in efforts))
 
 
+def _load(arm: KinematicArm, pressing_for: float, moving: int) -> tuple[float, ...]:
+    """The effort model at one moment (it has no noise of its own)."""
+    return tuple(float(v) for v in arm.load(np.array([pressing_for]), moving)[0])
+
+
 def test_the_effort_model_rises_against_a_block_up_to_the_force_limit() -> None:
     arm = KinematicArm(ArmConfig(REAL, "x..,...", 0, effort_noise=0.0))
-    free = _norm(arm.efforts(-1.0, 1))
-    assert free == _norm(arm.efforts(0.0, 1)) and free > _norm(BASE_EFFORTS)  # moving an object costs a little
-    pressing = [_norm(arm.efforts(t, 1)) - free for t in (0.01, 0.02, 0.04)]
+    free = _norm(_load(arm, -1.0, 1))
+    assert free == _norm(_load(arm, 0.0, 1)) and free > _norm(BASE_EFFORTS)  # moving an object costs a little
+    pressing = [_norm(_load(arm, t, 1)) - free for t in (0.01, 0.02, 0.04)]
     assert pressing[0] > 0 and math.isclose(pressing[1], 2 * pressing[0]) and math.isclose(pressing[2],
                                                                                             4 * pressing[0])
-    assert math.isclose(_norm(arm.efforts(10.0, 1)) - free, arm.config.press_limit)
+    assert math.isclose(_norm(_load(arm, 10.0, 1)) - free, arm.config.press_limit)
 
 
 def _answer_as_haptics(h: Harness, block_at: dict[int, int]) -> queue.Queue[JointEfforts]:

@@ -42,11 +42,6 @@ class KinematicArm:
         rows: NDArray[np.float64] = base + extra[:, None] * (base / np.linalg.norm(base))
         return rows
 
-    def efforts(self, pressing_for: float, moving: int) -> tuple[float, ...]:
-        """Joint efforts at one moment, with noise from the world's generator."""
-        load = self.load(np.array([pressing_for]), moving)[0]
-        return tuple(float(v) + self.rng.gauss(0.0, self.config.effort_noise) for v in load)
-
     def start_push(self, cmd: ArmCommand) -> PushMotion:
         return KinematicPush(self, cmd)
 
