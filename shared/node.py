@@ -86,6 +86,11 @@ class Inbox(Generic[M]):
         """Called from Zenoh's callbacks: queues the payload (it is decoded when taken)."""
         self._queue.put((key, kind, payload, time.monotonic(), query))
 
+    def drain(self) -> None:
+        """Takes everything waiting (the malformed counted as rejected) and keeps none of it."""
+        while self.get(timeout=0) is not None:
+            pass
+
     def interrupt(self) -> None:
         """Makes the current (or next) :meth:`get` return None at once."""
         self._queue.put(None)

@@ -113,13 +113,9 @@ def run(node: Node, config: ArmConfig) -> Stats:
         last_result = time.monotonic()
         results.put(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms))
 
-    def drain_verdicts() -> None:  # verdicts while no push runs: count the malformed ones
-        while verdicts.get(timeout=0) is not None:
-            pass
-
     try:
         with node:
-            node.run(commands, handle, drain_verdicts)
+            node.run(commands, handle, verdicts.drain)  # verdicts while no push runs: count the malformed ones
     finally:
         arm.close()
     return node.stats
@@ -148,8 +144,7 @@ def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publish
     batch, and is carried out up to the first blocked sample (the same push, in one round trip)."""
     motion = arm.start_push(cmd)
     seq, blocked = 0, False
-    while verdicts.get(timeout=0) is not None:  # left over from an earlier action (or malformed): not for this push
-        pass
+    verdicts.drain()  # left over from an earlier action (or malformed): not for this push
     if isinstance(motion, ForeseeablePush):
         samples = motion.preview()
         if samples:
