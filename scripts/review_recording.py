@@ -15,56 +15,19 @@ refused. Loading takes a minute on these machines (software WebGL).
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import signal
-import socket
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+from syrepoe.launch import spawn_viewer, stop_viewer
+
 ROOT = Path(__file__).resolve().parents[1]
+
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                   "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
                   '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1']
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def start_viewer(rrd: Path) -> tuple[subprocess.Popen[str], str]:
-    """Rerun's web viewer serving ``rrd`` on 127.0.0.1; the process and the viewer's URL."""
-    grpc, web = free_port(), free_port()
-    env = {**os.environ, "BROWSER": "true", "RERUN_TELEMETRY_ENABLED": "false"}
-    proc = subprocess.Popen([str(ROOT / ".venv/bin/rerun"), "--web-viewer", "--bind", "127.0.0.1", "--port",
-                             str(grpc), "--web-viewer-port", str(web), str(rrd)], env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
-    assert proc.stdout is not None
-    deadline = time.monotonic() + 60
-    for line in proc.stdout:  # the viewer prints its URL once it serves
-        m = re.search(r"connect at (http://127\.0\.0\.1:\d+\S*)", re.sub(r"\x1b\[[0-9;]*m", "", line))
-        if m:  # the gRPC address inside it as 127.0.0.1 too: nothing else is let through
-            return proc, m.group(1).replace("localhost", "127.0.0.1") + "&renderer=webgl"
-        if time.monotonic() > deadline:
-            break
-    stop_viewer(proc)
-    raise SystemExit("error: the Rerun web viewer printed no URL within 60 s")
-
-
-def stop_viewer(proc: subprocess.Popen[str]) -> None:
-    # the rerun CLI wraps a binary: stop the whole process group, or it keeps pipes open
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
 
 
 def main() -> int:
@@ -88,7 +51,12 @@ def main() -> int:
         return 2
     width, height = (int(v) for v in args.size.split("x"))
     args.out.mkdir(parents=True, exist_ok=True)
-    viewer, url = start_viewer(args.rrd)
+    try:
+        viewer, page, _ = spawn_viewer(args.rrd)
+    except RuntimeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    url = page + "&renderer=webgl"  # the default WebGPU renderer crashes under software rendering
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_FLAGS)

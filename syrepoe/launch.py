@@ -248,14 +248,14 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     return 0 if all(r["success"] for r in reports) else 1
 
 
-def spawn_viewer() -> tuple[subprocess.Popen[str], str, str]:
-    """Rerun's web viewer on 127.0.0.1 (a machine without a screen shows it in a browser): the
-    process, the page to open, and the gRPC URL the services stream to."""
+def spawn_viewer(rrd: Path | None = None) -> tuple[subprocess.Popen[str], str, str]:
+    """Rerun's web viewer on 127.0.0.1 (a machine without a screen shows it in a browser), serving
+    the recording ``rrd`` if given: the process, the page to open, and the gRPC URL to stream to."""
     grpc, web = free_port(), free_port()
     env = {**os.environ, "BROWSER": "true", "RERUN_TELEMETRY_ENABLED": "false"}
     proc = subprocess.Popen([str(BIN / "rerun"), "--web-viewer", "--bind", "127.0.0.1", "--port", str(grpc),
-                             "--web-viewer-port", str(web)], env=env, text=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, start_new_session=True)
+                             "--web-viewer-port", str(web), *([str(rrd)] if rrd is not None else [])], env=env,
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     assert proc.stdout is not None
     for line in proc.stdout:  # it prints the page once it serves
         m = re.search(r"connect at (http://127\.0\.0\.1:\d+\S*)", re.sub(r"\x1b\[[0-9;]*m", "", line))
