@@ -38,7 +38,7 @@ from services.perception.aruco import MarkerPerception
 from services.planner.service import next_command
 from services.reasoner.world_model import WorldModel
 from shared.messages import ActionResult, Observation, PlaceResult, SidewaysPushResult
-from shared.ontology import grid_shelf
+from shared.shelves import grid_shelf
 
 
 def in_process(rows: int, depth: int, seeds: range) -> list[float]:

@@ -30,7 +30,7 @@ from bench.stats import ROOT, percentile, run_episodes
 from services.arm.worlds import ArmConfig
 from services.arm.worlds.pybullet import GRAZING, PyBulletArm
 from services.perception.aruco import MarkerPerception, NoShelfMarker
-from shared.ontology import grid_shelf
+from shared.shelves import grid_shelf
 
 
 def _spread(xs: list[float]) -> str:

@@ -25,7 +25,7 @@ from tqdm import tqdm
 from bench.stats import percentile
 from services.reasoner.world_model import WorldModel
 from shared.messages import ObjectType, Observation, PushResult, ShelfSpec
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 
 
 def _grid_shelf(rows: int, depth: int) -> ShelfSpec:

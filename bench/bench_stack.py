@@ -29,7 +29,7 @@ from bench import plots
 from bench.stats import ROOT, percentile, run_episodes
 from services.arm.worlds.geometry import KinematicWorld, generate
 from shared.messages import ShelfSpec
-from shared.ontology import grid_shelf
+from shared.shelves import grid_shelf
 
 LOGS = ROOT / "out" / "bench-stack"
 

@@ -31,6 +31,9 @@ def _base_config(mode: str) -> zenoh.Config:
     c = zenoh.Config()
     c.insert_json5("mode", f'"{mode}"')
     c.insert_json5("scouting/multicast/enabled", "false")
+    # with no multicast there is nothing to scout for: a router's open would wait the default
+    # 500 ms for it all the same, before every service could connect
+    c.insert_json5("scouting/delay", "0")
     return c
 
 
@@ -54,6 +57,8 @@ def client_config(router: str, peer_listen: str | None = None) -> zenoh.Config:
     c.insert_json5("connect/endpoints", f'["{router}"]')
     if peer_listen is not None:
         # fail at once while the router is not up, as a client does, and let open_client retry
+        # (a peer's default is to wait inside open for ever, retrying once a second at first)
+        c.insert_json5("connect/timeout_ms", "0")
         c.insert_json5("connect/exit_on_failure", "true")
     return c
 

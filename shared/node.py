@@ -183,6 +183,7 @@ class Node:
     def ready(self) -> None:
         """Declares the liveliness token: the service is ready (declare it after everything else)."""
         self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.service)))
+        log.info("%s: ready", self.service)
 
     # --- a server's loop ----------------------------------------------------------------------------------
 
@@ -193,6 +194,11 @@ class Node:
         when it raises one of ``rejects`` (the state it would have changed stays as it was). A
         query is answered with what ``handle`` returned (a message, bytes, or an echo of the
         request for None), or with the error. ``idle`` runs when nothing came for ``poll`` s."""
+        def wake_on_stop() -> None:  # a stop (SIGTERM) ends the wait below at once, not after ``poll``
+            self.stop.wait()
+            inbox.interrupt()
+
+        threading.Thread(target=wake_on_stop, name=f"{self.service}-stop", daemon=True).start()
         while not self.stop.is_set():
             received = inbox.get(timeout=poll)
             if received is None:

@@ -15,8 +15,8 @@ from shared.helptext import HelpFormatter, plain
 from shared.keys import Keys
 from shared.messages import ShelfSpec
 from shared.node import Node
-from shared.ontology import KnowledgeBaseError, grid_shelf
 from shared.recording import add_args, open_recording
+from shared.shelves import KnowledgeBaseError, grid_shelf
 
 C = TypeVar("C")
 

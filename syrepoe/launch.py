@@ -16,6 +16,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Iterable
@@ -104,8 +105,6 @@ def _exit_on_sigterm() -> None:
 def _reports_with_progress(planner: subprocess.Popen[str], episodes: int, timeout: float) -> str | None:
     """What the planner prints (a JSON line per episode), with a progress bar on a terminal's
     standard error for more than one episode; None if it did not end within ``timeout`` s."""
-    import threading
-
     from tqdm import tqdm
 
     expired = threading.Event()
@@ -136,14 +135,15 @@ def _reports_with_progress(planner: subprocess.Popen[str], episodes: int, timeou
 
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
-    from services.arm.worlds import check_world
-    from shared.ontology import KnowledgeBaseError, grid_shelf
+    from services.arm.worlds.geometry import from_spec
+    from shared.shelves import KnowledgeBaseError, grid_shelf
 
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         shelf = grid_shelf(args.rows, args.depth)
-        check_world(shelf, None if args.random else args.initial, args.world)
+        if not args.random:
+            from_spec(shelf, args.initial)  # the arm checks the rest (its robot's reach) when it starts
     except (KnowledgeBaseError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -192,17 +192,35 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     _exit_on_sigterm()  # so that the services are stopped below, not left running
+    ended = threading.Event()
+    early: dict[str, int] = {}
+
+    def watch(name: str, p: subprocess.Popen[str]) -> None:
+        code = p.wait()
+        if not ended.is_set():  # the run cannot go on without it: end it now, with the reason
+            early.setdefault(name, code)
+            procs["planner"].kill()
+
     try:
         for name in ORDER:
             procs[name] = _spawn(cmds[name], log_dir, name)
         planner = procs["planner"]
+        for name in ORDER[:-1]:
+            threading.Thread(target=watch, args=(name, procs[name]), daemon=True).start()
         out = _reports_with_progress(planner, args.episodes, args.timeout * args.episodes)
+        ended.set()
+        if early:
+            name, code = next(iter(early.items()))
+            print(f"error: {name} exited with {code} before the episodes ended: {_last_line(log_dir, name)}",
+                  file=sys.stderr)
+            return 2 if code == 2 else 1
         if out is None:
             print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
                   file=sys.stderr)
             return 1
         dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
     finally:
+        ended.set()
         stop_processes(procs.values())
     reports = []
     for line in out.strip().splitlines():
@@ -211,7 +229,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         except json.JSONDecodeError:
             continue
     if not reports:
-        print(f"error: the planner gave no report (exit {planner.returncode}); logs in {log_dir}", file=sys.stderr)
+        print(f"error: the planner gave no report (exit {planner.returncode}): {_last_line(log_dir, 'planner')}",
+              file=sys.stderr)
         return 1
     recording = None
     if record is not None:
@@ -248,6 +267,17 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     return 0 if all(r["success"] for r in reports) else 1
 
 
+def _last_line(log_dir: Path, name: str) -> str:
+    """What a process said last (its error, when it failed), and where the rest is."""
+    try:
+        lines = [ln.strip() for ln in (log_dir / f"{name}.log").read_text(encoding="utf-8", errors="replace")
+                 .splitlines() if ln.strip()]
+    except OSError:
+        lines = []
+    last = re.sub(r"^syrepoe-\w+: error: ", "", lines[-1]) if lines else "(nothing logged)"
+    return f"{last} (log: {log_dir / f'{name}.log'})"
+
+
 def spawn_viewer(rrd: Path | None = None) -> tuple[subprocess.Popen[str], str, str]:
     """Rerun's web viewer on 127.0.0.1 (a machine without a screen shows it in a browser), serving
     the recording ``rrd`` if given: the process, the page to open, and the gRPC URL to stream to."""
@@ -280,11 +310,10 @@ def stop_viewer(proc: subprocess.Popen[str]) -> None:
 def run_up(args: argparse.Namespace) -> int:
     """``syrepoe up``: the stack as local processes, supervised until Ctrl-C or until one of them dies."""
     import signal
-    import threading
 
     from shared.bus import open_client, wait_alive
     from shared.keys import Keys
-    from shared.ontology import KnowledgeBaseError, grid_shelf
+    from shared.shelves import KnowledgeBaseError, grid_shelf
 
     try:
         shelf = grid_shelf(args.rows, args.depth)

@@ -6,7 +6,7 @@ import pytest
 
 from services.reasoner.world_model import WorldModel
 from shared.messages import ObjectState, Observation, ShelfSpec
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 
 
 @pytest.fixture

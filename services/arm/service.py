@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, TypeVar
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
 
-from services.arm.worlds import ArmBackend, ArmConfig, check_world, make_backend
+from services.arm.worlds import ArmBackend, ArmConfig, make_backend
 from services.arm.worlds.base import ForeseeablePush
 from shared.messages import (
     ActionResult,
@@ -43,10 +43,11 @@ from shared.wire import encode
 log = logging.getLogger("syrepoe.arm")
 
 
-def run(node: Node, config: ArmConfig) -> Stats:
-    """Serves commands until ``node.stop``; returns the counters. ``node.rec``: where the simulated scene goes."""
+def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats:
+    """Serves commands until ``node.stop``; returns the counters. ``node.rec``: where the simulated
+    scene goes; ``world``: the backend, if already built from ``config`` (else it is built here)."""
     keys, rec = node.keys, node.rec
-    arm = make_backend(config)
+    arm = world or make_backend(config)
     # commands and resets, in the order they came
     commands = node.subscribe(keys.command, ArmCommand)
     node.requests(keys.reset("arm"), EpisodeReset, commands)
@@ -140,23 +141,24 @@ def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publish
                               verdicts: Inbox[HapticVerdict | HapticVerdicts], timeout: float,
                               node: Node) -> PushResult:
     """A push in lock-step with haptics: every effort sample waits for its verdict; the
-    push stops at the first blocked one. A push the world can foresee goes to haptics as one
-    batch, and is carried out up to the first blocked sample (the same push, in one round trip)."""
+    push stops at the first blocked one. A push the world can foresee goes to haptics in batches
+    (the kinematic world's as one, PyBullet's a stretch at a time), each carried out up to its
+    first blocked sample: the same push, in a round trip per batch instead of per sample."""
     motion = arm.start_push(cmd)
     seq, blocked = 0, False
     verdicts.drain()  # left over from an earlier action (or malformed): not for this push
     if isinstance(motion, ForeseeablePush):
-        samples = motion.preview()
-        if samples:
-            batches.put(JointEffortsBatch(cmd.action_id, 0, tuple(t for t, _ in samples),
+        while not blocked and (samples := motion.preview()):
+            batches.put(JointEffortsBatch(cmd.action_id, seq, tuple(t for t, _ in samples),
                                           tuple(e for _, e in samples)))
             try:
-                judged = _await_verdict(verdicts, cmd.action_id, 0, timeout, HapticVerdicts)
+                judged = _await_verdict(verdicts, cmd.action_id, seq, timeout, HapticVerdicts)
             except TimeoutError:
                 motion.finish(True)
                 raise
             node.accept(node.keys.verdicts)
             motion.advance(len(judged.verdicts))
+            seq += len(judged.verdicts)
             blocked = judged.blocked
         return motion.finish(blocked)
     while (sample := motion.step()) is not None:
@@ -210,12 +212,17 @@ def main(argv: list[str] | None = None) -> int:
     """``syrepoe-arm``: the arm with its world, as a process."""
     ap = parser()
 
+    built: list[ArmBackend] = []
+
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
         assert shelf is not None  # the parser has the shelf options
-        check_world(shelf, args.initial, args.world)  # a usage error, before connecting
-        return ArmConfig(shelf, args.initial, args.seed, world=args.world)
+        config = ArmConfig(shelf, args.initial, args.seed, world=args.world)
+        # the world is built once, before connecting: a SPEC that does not fit or a shelf out of
+        # the robot's reach is a usage error (ValueError)
+        built.append(make_backend(config))
+        return config
 
-    return serve("arm", ap, argv, configure, run)
+    return serve("arm", ap, argv, configure, lambda node, config: run(node, config, built[0]))
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.messages import MessageError, ShelfSpec, WorldModelState, event_from_dict
-from shared.ontology import KnowledgeBaseError, knowledge_base_shelf
+from shared.shelves import KnowledgeBaseError, knowledge_base_shelf
 
 
 @dataclass

@@ -17,7 +17,8 @@ from rdflib.namespace import OWL, RDF, XSD
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import StoredObject, WorldModel
 from shared.messages import DETECTION_METHODS, Detection, ObjectState, ShelfSpec
-from shared.ontology import KB, SYR, WM, KnowledgeBaseError, load_graph, local_name, shelf_from_graph
+from shared.ontology import KB, SYR, WM
+from shared.shelves import KnowledgeBaseError, load_graph, local_name, shelf_from_graph
 
 SNAPSHOT_IRI = URIRef("https://w3id.org/syrepoe/world")
 

@@ -158,15 +158,15 @@ class WorldModel:
 
     def objects(self) -> list[ObjectState]:
         """The objects, ordered by row (x) and then from front to back."""
-        objs = [s.state for s in self.stored_objects()]
+        return self._in_rows([s.state for s in self.stored_objects()])
+
+    def _in_rows(self, objs: list[ObjectState]) -> list[ObjectState]:
         pitch = self.shelf.row_pitch
         return sorted(objs, key=lambda o: (min(self.shelf.rows - 1, max(0, math.floor(o.x / pitch))), o.y, o.id))
 
     def rows(self) -> list[RowState]:
         """The row abstraction for the planner, left to right."""
-        return [RowState(index=i, x=float(x), count=n, capacity=c, front_occupied=occ == "true",
-                         front_blocked=blk == "true")
-                for i, x, n, c, occ, blk in self._call("reasoner:rows(R)")["R"]]
+        return _rows(self._call("reasoner:rows(R)")["R"])
 
     def done(self) -> bool:
         """Thesis Eq. (3.1): full, or no action can change the shelf any more."""
@@ -174,8 +174,7 @@ class WorldModel:
 
     def suggestions(self) -> list[SidewaysPushSuggestion]:
         """Thesis Eq. (3.2): sideways pushes that bring objects onto a row."""
-        return [SidewaysPushSuggestion(object_id=o, x=float(x), y=float(y), dx=float(dx))
-                for o, x, y, dx in self._call("reasoner:suggestions(S)")["S"]]
+        return _suggestions(self._call("reasoner:suggestions(S)")["S"])
 
     def related(self, relation: Relation, object_id: str) -> list[str]:
         """Spatial queries: the objects right of / behind / in contact with ``object_id``."""
@@ -184,9 +183,12 @@ class WorldModel:
         return cast(list[str], self._call("reasoner:relation(R, A, Bs)", R=relation, A=object_id)["Bs"])
 
     def state(self) -> WorldModelState:
-        """The whole conclusion as one message."""
-        return WorldModelState(objects=tuple(self.objects()), rows=tuple(self.rows()), done=self.done(),
-                               suggestions=tuple(self.suggestions()))
+        """The whole conclusion as one message (one Prolog call: it is on every decision's path)."""
+        a = self._call("reasoner:state(O, R, B, S)")
+        objs = [ObjectState(id=oid, x=float(x), y=float(y), manipulable=_bool_or_none(m), detection=_method(method),
+                            t=float(t)) for oid, x, y, m, method, t in a["O"]]
+        return WorldModelState(objects=tuple(self._in_rows(objs)), rows=tuple(_rows(a["R"])), done=a["B"] == "true",
+                               suggestions=tuple(_suggestions(a["S"])))
 
     # --- snapshots ------------------------------------------------------------------------------
 
@@ -211,3 +213,12 @@ def _method(atom: str) -> DetectionMethod:
     if atom not in DETECTION_METHODS:
         raise ReasonerError(f"unknown detection method {atom!r} from the rules")
     return atom
+
+
+def _rows(rows: list[list[Any]]) -> list[RowState]:
+    return [RowState(index=i, x=float(x), count=n, capacity=c, front_occupied=occ == "true",
+                     front_blocked=blk == "true") for i, x, n, c, occ, blk in rows]
+
+
+def _suggestions(suggestions: list[list[Any]]) -> list[SidewaysPushSuggestion]:
+    return [SidewaysPushSuggestion(object_id=o, x=float(x), y=float(y), dx=float(dx)) for o, x, y, dx in suggestions]

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 from services.arm.worlds import ArmConfig
+from services.arm.worlds.base import ForeseeablePush
 from services.arm.worlds.pybullet import PyBulletArm
 from services.haptics.detector import BlockDetector
 from services.perception.aruco import MarkerPerception
 from shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
-from shared.ontology import grid_shelf
+from shared.shelves import grid_shelf
 
 SHELF: ShelfSpec = grid_shelf(2, 3)  # the real shelf: milk cartons
 D = SHELF.object_type.depth
@@ -119,3 +120,53 @@ def test_sideways_push_moves_a_carton_back_towards_its_row_centre(world: PyBulle
     assert world.push_sideways(0.09, D / 2, -0.015)
     ((x, _),) = world.ground_truth().objects
     assert abs(x - SHELF.row_centre(0)) < 0.008
+
+
+def batched_push(arm: PyBulletArm, row: int, x: float, y: float) -> tuple[PushResult, list[tuple[float, ...]]]:
+    """The same push in stretches simulated ahead (as the arm service sends them to haptics):
+    the result and every effort sample carried out."""
+    motion = arm.start_push(ArmCommand(1, "push", row=row, x=x, y=y, distance=D))
+    assert isinstance(motion, ForeseeablePush)
+    detector, blocked, done = BlockDetector(), False, []
+    while not blocked and (ahead := motion.preview()):
+        n = 0
+        for _, efforts in ahead:
+            n += 1
+            if detector.update(efforts).blocked:
+                blocked = True
+                break
+        motion.advance(n)
+        done += [e for _, e in ahead[:n]]
+    return motion.finish(blocked), done
+
+
+@pytest.mark.parametrize("spec", ["xxx,...", "x..,..."])
+def test_a_push_simulated_ahead_is_the_push_stepped(spec: str) -> None:
+    # blocked inside a stretch (the world goes back and replays) and free: the same world, bit for bit
+    runs = []
+    for batched in (False, True):
+        arm = PyBulletArm(ArmConfig(SHELF, spec, 1, world="pybullet"))
+        try:
+            if batched:
+                result, _ = batched_push(arm, 0, SHELF.row_centre(0), D / 2)
+            else:
+                result = push(arm, 0, SHELF.row_centre(0), D / 2)
+            runs.append((result, arm.ground_truth(), arm.panda.joints(), arm.frame(1).pixels))
+        finally:
+            arm.close()
+    assert runs[0] == runs[1]
+    assert runs[0][0].success == (spec == "x..,...")
+
+
+@pytest.mark.parametrize("world", [("x..,...", 2)], indirect=True)
+def test_an_image_redrawn_where_objects_moved_is_the_whole_render(world: PyBulletArm) -> None:
+    # bit for bit, after a place and a push (which shake the other objects too)
+    camera = world.camera
+    first = camera.image()
+    assert np.array_equal(first, camera.render_window(0, 0, camera.width, camera.height))
+    assert world.place(1)
+    push(world, 0, SHELF.row_centre(0), D / 2)
+    world.pass_time(0.5)
+    redrawn = camera.image()
+    assert np.array_equal(redrawn, camera.render_window(0, 0, camera.width, camera.height))
+    assert not np.array_equal(redrawn, first)

@@ -27,7 +27,7 @@ from shared.messages import (
     PushResult,
     Verdict,
 )
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 from shared.wire import decode
 from tests.nodes import Harness, in_process
 

@@ -12,7 +12,7 @@ from services.arm.worlds.geometry import KinematicWorld, generate
 from services.perception.aruco import MarkerPerception, NoShelfMarker
 from shared.markers import MarkerLayout
 from shared.messages import ShelfSpec
-from shared.ontology import grid_shelf, knowledge_base_shelf
+from shared.shelves import grid_shelf, knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")
 SIM = knowledge_base_shelf("simulated_shelf")

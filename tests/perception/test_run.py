@@ -11,7 +11,7 @@ from services.arm.worlds.camera import CameraRenderer, PinholeCamera
 from services.arm.worlds.geometry import from_spec
 from services.perception.service import PerceptionConfig, run
 from shared.messages import CameraFrame, Observation
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 from tests.nodes import in_process
 
 REAL = knowledge_base_shelf("real_shelf")

@@ -22,7 +22,7 @@ from shared.messages import (
     WorldModelState,
 )
 from shared.node import Node, local_session
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 from shared.wire import decode, encode
 
 REAL = knowledge_base_shelf("real_shelf")

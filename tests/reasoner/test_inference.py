@@ -77,3 +77,15 @@ def test_object_with_a_known_object_directly_behind_infers_nothing(sim_shelf: Sh
     # the one behind is blocked too (prop_front) and has a 3-object gap to the back
     ys = sorted(round(o.y, 3) for o in m.objects())
     assert ys == [0.03, 0.09, 0.15, 0.21, 0.27]
+
+
+def test_the_state_in_one_call_is_the_queries_one_by_one(real_shelf: ShelfSpec) -> None:
+    # what the planner gets (one Prolog call) is what objects(), rows(), done() and suggestions() say
+    m = WorldModel(real_shelf)
+    (x0, y00), (x1, y10) = slot(real_shelf, 0, 0), slot(real_shelf, 1, 0)
+    seen(m, 1.0, (x0, y00), (x1 + 0.025, y10))  # row 1's object off its row centre: a sideways push is suggested
+    m.apply_action(PushResult(t=2.0, x=x0, y=y00, distance=0.07, success=False))
+    state = m.state()
+    assert state.suggestions and any(o.detection == "inference" for o in state.objects)
+    assert (list(state.objects), list(state.rows), state.done, list(state.suggestions)) == (
+        m.objects(), m.rows(), m.done(), m.suggestions())

@@ -12,7 +12,7 @@ from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.replay import replay
 from services.reasoner.world_model import ReasonerError, WorldModel
 from shared.messages import Observation, PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 
 SHELF = knowledge_base_shelf("simulated_shelf")
 

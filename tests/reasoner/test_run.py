@@ -7,7 +7,7 @@ import queue
 
 from services.reasoner.service import ReasonerConfig, run
 from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
-from shared.ontology import knowledge_base_shelf
+from shared.shelves import knowledge_base_shelf
 from shared.wire import decode
 from tests.nodes import Harness, in_process
 

@@ -11,7 +11,8 @@ from services.reasoner.replay import replay
 from services.reasoner.snapshot import export_turtle, import_turtle
 from services.reasoner.world_model import StoredObject, WorldModel
 from shared.messages import PlaceResult
-from shared.ontology import SYR, KnowledgeBaseError
+from shared.ontology import SYR
+from shared.shelves import KnowledgeBaseError
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -72,9 +72,18 @@ def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:
     assert reports[1] == fresh
 
 
-def test_pybullet_refuses_a_shelf_out_of_reach_before_starting_anything(tmp_path: Path) -> None:
+def test_pybullet_refuses_a_shelf_out_of_reach_and_the_run_says_why(tmp_path: Path) -> None:
+    # the arm finds out when it builds its world, before it connects; the run ends then, with the reason
     p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--world", "pybullet", "--rows", "5",
                         "--depth", "10", "--random", "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
                        capture_output=True, text=True, timeout=60, check=False)
-    assert p.returncode == 2 and "out of the Panda's reach" in p.stderr
+    assert p.returncode == 2, p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert line.startswith("error: arm exited with 2") and "out of the Panda's reach" in line
+
+
+def test_a_bad_spec_is_refused_before_starting_anything(tmp_path: Path) -> None:
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--initial", "xx,x", "--log-dir",
+                        str(tmp_path / "logs")], cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 2 and p.stderr.startswith("error: ") and "SPEC" in p.stderr, p.stderr
     assert not (tmp_path / "logs").exists()  # no service was started

@@ -6,28 +6,16 @@ PyBullet world with a Franka Panda (:mod:`.pybullet`, loaded only when asked for
 from __future__ import annotations
 
 from services.arm.worlds.base import ArmBackend, ArmConfig, PushMotion, WorldName
-from services.arm.worlds.geometry import from_spec
 from services.arm.worlds.kinematic import KinematicArm
-from shared.messages import ShelfSpec
 
-__all__ = ["ArmBackend", "ArmConfig", "PushMotion", "WorldName", "check_world", "make_backend"]
+__all__ = ["ArmBackend", "ArmConfig", "PushMotion", "WorldName", "make_backend"]
 
 
 def make_backend(config: ArmConfig) -> ArmBackend:
-    """The backend ``config.world`` names, with its initial configuration; ValueError for a bad SPEC."""
+    """The backend ``config.world`` names, with its initial configuration; ValueError (saying
+    why) for a SPEC that does not fit the shelf, or a shelf the world's robot cannot reach."""
     if config.world == "pybullet":
         from services.arm.worlds.pybullet import PyBulletArm  # pybullet loads only when asked for
 
         return PyBulletArm(config)
     return KinematicArm(config)
-
-
-def check_world(shelf: ShelfSpec, initial: str | None, world: WorldName) -> None:
-    """The checks before anything starts (a usage error of ``syrepoe episode`` and ``syrepoe-arm``):
-    ValueError for a SPEC that does not fit ``shelf``, or a shelf the world's robot cannot reach."""
-    if initial is not None:
-        from_spec(shelf, initial)
-    if world == "pybullet":
-        from services.arm.worlds.pybullet import check_reach
-
-        check_reach(shelf)

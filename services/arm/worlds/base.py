@@ -49,14 +49,18 @@ class PushMotion(Protocol):
 
 @runtime_checkable
 class ForeseeablePush(PushMotion, Protocol):
-    """A push whose samples the world knows before it runs (the kinematic world's: its efforts
-    do not depend on being stopped), so that haptics can judge them in one batch."""
+    """A push whose next samples the world can tell before it carries them out, so that haptics
+    can judge them in one batch: the kinematic world knows the whole push (its efforts do not
+    depend on being stopped); PyBullet simulates a stretch ahead and goes back if the push stops
+    inside it (its replay is bit for bit the same)."""
 
     def preview(self) -> list[tuple[float, tuple[float, ...]]]:
-        """Every sample the push would give if it ran to its end; nothing moves."""
+        """The next samples the push would give (all of them, or the world's stretch ahead);
+        empty once it has covered its distance. Until :meth:`advance`, the push is where it was."""
 
     def advance(self, samples: int) -> None:
-        """Carries the push out for its first ``samples`` samples (as that many ``step`` calls)."""
+        """Carries the push out for the first ``samples`` samples of the last preview (as that
+        many ``step`` calls)."""
 
 
 class ArmBackend(Protocol):

@@ -74,10 +74,26 @@ class PinholeCamera:
 
 
 @functools.cache
-def _noise_bank(pixels: int, sigma: float) -> NDArray[np.int16]:
+def _noise_bank(pixels: int, sigma: float) -> tuple[NDArray[np.uint8], NDArray[np.uint8]]:
     """Gaussian pixel noise for images of ``pixels`` pixels: twice that many values, drawn once
-    per process (a world, and so a renderer, is made anew for every episode)."""
-    return np.rint(np.random.default_rng(0).normal(0.0, sigma, 2 * pixels)).astype(np.int16)
+    per process (a world, and so a renderer, is made anew for every episode), as its positive
+    and its negative part."""
+    noise = np.clip(np.rint(np.random.default_rng(0).normal(0.0, sigma, 2 * pixels)), -255, 255).astype(np.int16)
+    return np.maximum(noise, 0).astype(np.uint8), np.maximum(-noise, 0).astype(np.uint8)
+
+
+def add_pixel_noise(image: NDArray[np.uint8], sigma: float, rng: random.Random) -> NDArray[np.uint8]:
+    """``image`` with Gaussian pixel noise of ``sigma`` grey levels: a window of a bank of noise
+    drawn once, at an offset from ``rng`` (drawing 300k normals per image cost 4-10 ms, most of
+    a kinematic image's time)."""
+    if sigma <= 0:
+        return image
+    n = image.size
+    offset = rng.getrandbits(32) % n
+    up, down = _noise_bank(n, sigma)
+    # saturating adds in OpenCV: the same as clip(image + noise) (a pixel's noise is either up or down)
+    noisy = cv2.add(image, up[offset:offset + n].reshape(image.shape))
+    return np.asarray(cv2.subtract(noisy, down[offset:offset + n].reshape(image.shape)), dtype=np.uint8)
 
 
 @dataclass
@@ -127,15 +143,20 @@ class CameraRenderer:
         low = self.layout.shelf_marker_centre[2] - self.layout.shelf_marker_size / 2 - 0.01  # a quiet zone below
         edge = np.array([[0, 0, 0], [world.shelf.width, 0, 0], [world.shelf.width, 0, low], [0, 0, low]])
         cv2.fillConvexPoly(img, np.round(big.project(edge)).astype(np.int32), 235)
-        # front faces, far ones first, each with a dark outline
+        # front faces, far ones first, each with a dark outline (all of them: the camera looks down
+        # on the shelf, so it sees the top of a face that the one in front hides from the front),
+        # projected at once
         order = sorted(range(len(world.objects)), key=lambda i: -world.objects[i][1])
-        for i in order:
-            x, y = world.objects[i]
-            face = np.array([[x - t.width / 2, y - t.depth / 2, t.height], [x + t.width / 2, y - t.depth / 2, t.height],
-                             [x + t.width / 2, y - t.depth / 2, 0.0], [x - t.width / 2, y - t.depth / 2, 0.0]])
-            poly = np.round(big.project(face)).astype(np.int32)
-            cv2.fillConvexPoly(img, poly, 225)
-            cv2.polylines(img, [poly], True, 60, max(1, k))
+        if order:
+            xy = np.array([world.objects[i] for i in order])
+            xs, front = xy[:, :1], xy[:, 1:] - t.depth / 2
+            corners = np.stack([np.hstack([xs + dx, front, np.full_like(xs, z)])
+                                for dx, z in ((-t.width / 2, t.height), (t.width / 2, t.height), (t.width / 2, 0.0),
+                                              (-t.width / 2, 0.0))], axis=1)
+            polys = np.round(big.project(corners.reshape(-1, 3))).astype(np.int32).reshape(-1, 4, 2)
+            for poly in polys:
+                cv2.fillConvexPoly(img, poly, 225)
+                cv2.polylines(img, [poly], True, 60, max(1, k))
         # markers: the objects in line of sight (Sec. 4.3.2), each its own id, and the shelf's
         for n, i in enumerate(sorted(world.visible(), key=lambda i: -world.objects[i][1])):
             x, y = world.objects[i]
@@ -145,11 +166,4 @@ class CameraRenderer:
         self._paste(img, SHELF_MARKER_ID, big.project(shelf_corners))
         out = np.asarray(cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA) if k > 1 else img,
                          dtype=np.uint8)
-        if self.noise_sigma > 0:
-            # pixel noise: a window of a bank of Gaussian noise drawn once, at an offset from the
-            # generator (drawing 300k normals per image cost 4 ms, most of the image's time)
-            n = out.size
-            offset = rng.getrandbits(32) % n
-            noisy = out.astype(np.int16) + _noise_bank(n, self.noise_sigma)[offset:offset + n].reshape(out.shape)
-            out = np.clip(noisy, 0, 255).astype(np.uint8)
-        return out
+        return add_pixel_noise(out, self.noise_sigma, rng)

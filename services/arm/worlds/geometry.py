@@ -10,6 +10,7 @@ of its front face is in line of sight from the open front.
 
 from __future__ import annotations
 
+import bisect
 import math
 import random
 from dataclasses import dataclass
@@ -159,12 +160,15 @@ class KinematicWorld:
 
     # --- what the camera can see ---------------------------------------------------------------------
 
-    def visible_fraction(self, i: int) -> float:
-        """The part of object i's front face in line of sight from the open front."""
+    def visible_fraction(self, i: int, near: list[int] | None = None) -> float:
+        """The part of object i's front face in line of sight from the open front (``near``: the
+        objects that may hide it, if known; default all)."""
         x, y = self.objects[i]
         left, right = x - self.w / 2, x + self.w / 2
         spans = sorted((max(left, ox - self.w / 2), min(right, ox + self.w / 2))
-                       for j, (ox, oy) in enumerate(self.objects) if j != i and oy < y - EPS)
+                       for j, (ox, oy) in ((j, self.objects[j]) for j in (range(len(self.objects)) if near is None
+                                                                           else near))
+                       if j != i and oy < y - EPS)
         covered, reach = 0.0, left
         for a, b in spans:
             a = max(a, reach)
@@ -175,7 +179,12 @@ class KinematicWorld:
 
     def visible(self) -> list[int]:
         """Thesis Sec. 4.3.2: the objects with at least half their front face in line of sight."""
-        return [i for i in range(len(self.objects)) if self.visible_fraction(i) >= 0.5 - EPS]
+        # only objects less than a width away along x can hide one: found by bisection (a 5 x 10
+        # shelf's image would otherwise spend 1.6 ms here)
+        by_x = sorted(range(len(self.objects)), key=lambda j: self.objects[j][0])
+        xs = [self.objects[j][0] for j in by_x]
+        return [i for i, (x, _) in enumerate(self.objects) if self.visible_fraction(
+            i, by_x[bisect.bisect_left(xs, x - self.w):bisect.bisect_right(xs, x + self.w)]) >= 0.5 - EPS]
 
 
 def generate(shelf: ShelfSpec, rng: random.Random) -> KinematicWorld:

@@ -5,7 +5,7 @@
 */
 :- module(reasoner,
           [ configure_shelf/7, apply_push/6, apply_place/4, apply_sideways_push/5,
-            apply_observation/2, analyse/1, world_state/1, rows/1, done/1,
+            apply_observation/2, analyse/1, world_state/1, state/4, rows/1, done/1,
             suggestions/1, relation/3, load_object/6, finish_load/0
           ]).
 :- use_module(world_model).
@@ -76,6 +76,19 @@ world_state(Objects) :-
               ( asserted_manipulability(O, A) -> true ; A = unknown ),
               findall([DM, DT], has_detection(O, DM, DT), Ds) ),
             Objects).
+
+%!  state(-Objects, -Rows, -Done, -Suggestions)
+%   The conclusion the planner gets, in one call: Objects [[Id, X, Y, Manipulability,
+%   LatestMethod, LatestT], ...] (world_state/1 without the detections), rows/1, done/1 and
+%   suggestions/1.
+state(Objects, Rows, Done, Suggestions) :-
+    object_list(L),
+    findall([O, X, Y, M, Method, T],
+            ( member(O-X-Y, L), has_manipulability(O, M), latest_detection(O, Method, T) ),
+            Objects),
+    rows(Rows),
+    done(Done),
+    suggestions(Suggestions).
 
 rows(Rows) :-
     row_states(Rs),

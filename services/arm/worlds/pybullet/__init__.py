@@ -1,6 +1,6 @@
 """The PyBullet world: a Franka Panda at a shelf open only at the front (thesis Sec. 4.3-4.4).
 
-By concern: :mod:`.scene` (the client, the shelf, the objects and their markers, the camera),
+By concern: :mod:`.scene` (the client, the shelf, the objects and their markers), :mod:`.camera`,
 :mod:`.panda` (the robot and its motions), :mod:`.push` (a push, sample by sample, and its
 ground truth), :mod:`.arm` (the backend: the actions).
 
@@ -12,10 +12,12 @@ at its front-left corner. A camera in front of the shelf, above the robot, rende
 TinyRenderer while the arm waits out of view.
 
 Actions (thesis Sec. 4.3.1 / 4.4.1), each from waypoints through inverse kinematics in
-position control with the Panda's force limits (87 / 12 Nm):
-- place: a new object appears at the supply pose beside the robot; the hand takes it by its
-  front face (a fixed constraint stands in for the gripper), carries it in front of the row
-  and slides it into the front slot. It fails when an object stands in the front slot.
+position control with the Panda's force limits (87 / 12 Nm). Only what happens at the shelf
+is simulated: transits in free space (out of view to 5 cm in front of the shelf, and back)
+are jumps, since they touch nothing (:meth:`.panda.Panda.jump_to`).
+- place: the hand holds a new object by its front face (a fixed constraint stands in for the
+  gripper) 2 cm in front of the row and slides it into the front slot. It fails when an
+  object stands in the front slot.
 - push: the hand, fingers into the shelf and the finger axis vertical so that it fits
   between rows, pushes the row's front object back by one object depth at 4 cm/s,
   ``push_height`` above the floor. Every simulation step is one effort sample (the applied
@@ -26,8 +28,8 @@ Shelf frame: x from the shelf's left edge (seen from the front), y from the fron
 shelf, z up from the floor. World: the robot's base frame.
 """
 
-from services.arm.worlds.pybullet.arm import PyBulletArm, check_reach
+from services.arm.worlds.pybullet.arm import PyBulletArm
 from services.arm.worlds.pybullet.push import GRAZING
 from services.arm.worlds.pybullet.scene import PyBulletSettings
 
-__all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings", "check_reach"]
+__all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings"]

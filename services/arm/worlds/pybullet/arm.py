@@ -5,22 +5,18 @@ from __future__ import annotations
 import math
 import random
 from dataclasses import replace
-
-import rerun as rr
+from typing import TYPE_CHECKING
 
 from services.arm.worlds.base import ArmConfig, PushMotion
 from services.arm.worlds.geometry import from_spec, generate
+from services.arm.worlds.pybullet.camera import Camera
 from services.arm.worlds.pybullet.panda import ARM_JOINTS, FINGER_HALF_WIDTH, FINGERS, FINGERTIPS, MIN_REACH, TCP, Panda
 from services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
 from services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
 
-
-def check_reach(shelf: ShelfSpec) -> None:
-    """ValueError (saying why) if the Panda cannot reach every row of ``shelf`` (an empty one is
-    built to find out, without objects)."""
-    PyBulletArm(ArmConfig(shelf, ",".join("." * shelf.row_capacity for _ in range(shelf.rows)), 0,
-                          world="pybullet")).close()
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 
 class PyBulletArm:
@@ -50,7 +46,7 @@ class PyBulletArm:
         self.panda.park()
         self.scene.run(0.3)  # settle
         self.target: tuple[float, float, float] | None = None  # of the current action, for the 3D view
-        self._camera = self.scene.camera_matrices()
+        self.camera = Camera(self.scene)
 
     @property
     def clock(self) -> float:
@@ -79,12 +75,15 @@ class PyBulletArm:
         if in_slot:  # the hand feels the slot taken before it lets go
             self.scene.run(1.0)
             return False
-        sx, sy = s.supply
-        new = self.scene.spawn(sx, sy, s.shelf_floor + t.height / 2 + 0.0005)
-        self.scene.run(0.1)
-        grip_z = s.shelf_floor + min(s.push_height, 0.7 * t.height)
-        self.panda.approach((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z))
-        hand = self.scene.p.getLinkState(self.panda.body, TCP)
+        # the new object comes in the hand, held 2 cm in front of the row (where it comes from
+        # is a transit: not simulated, see Panda.jump_to)
+        grip_z, lift = s.shelf_floor + min(s.push_height, 0.7 * t.height), 0.01
+        gx, gy, _ = self.scene.to_world(x, 0.0, 0.0)
+        hold_x = max(MIN_REACH, gx - t.depth - FINGERTIPS - 0.02)
+        self.panda.jump_to((hold_x, gy, grip_z + lift))
+        hand = self.scene.p.getLinkState(self.panda.body, TCP, computeForwardKinematics=True)
+        new = self.scene.spawn(hand[4][0] + FINGERTIPS + 0.001 + t.depth / 2, gy,
+                               s.shelf_floor + t.height / 2 + 0.0005 + lift)
         body_pos, body_orn = self.scene.p.getBasePositionAndOrientation(new.body)
         inv_pos, inv_orn = self.scene.p.invertTransform(hand[4], hand[5])
         rel_pos, rel_orn = self.scene.p.multiplyTransforms(inv_pos, inv_orn, body_pos, body_orn)
@@ -94,11 +93,6 @@ class PyBulletArm:
         hand_links = (7, 8, *FINGERS, TCP)
         for link in hand_links:  # the constraint is the grip: the fingers must not fight it
             self.scene.p.setCollisionFilterPair(self.panda.body, new.body, link, -1, 0)
-        lift = 0.01
-        self.panda.move_line((sx - t.depth / 2 - FINGERTIPS - 0.001, sy, grip_z + lift))
-        gx, gy, _ = self.scene.to_world(x, 0.0, 0.0)
-        # in front of the row with the carried object wholly in front of the shelf (2 cm to spare)
-        self.panda.move_line((max(MIN_REACH, gx - t.depth - FINGERTIPS - 0.02), gy, grip_z + lift))
         self.panda.move_line((gx - FINGERTIPS - 0.001, gy, grip_z + lift), speed=0.1)
         self.panda.move_line((gx - FINGERTIPS - 0.001, gy, grip_z + 0.002), speed=0.05)
         self.scene.p.removeConstraint(grip)
@@ -132,13 +126,18 @@ class PyBulletArm:
         return abs((after[0] - before[0]) - dx) < abs(dx) / 2
 
     def pass_time(self, seconds: float) -> None:
-        self.scene.run(seconds)
+        """``seconds`` of simulated time between actions: the physics is stepped while an object
+        still moves (it settles after an action), then the clock moves on (the arm is parked, the
+        objects at rest: further steps would move nothing)."""
+        self.scene.settle(seconds)
 
     def frame(self, action_id: int) -> CameraFrame:
-        return self.scene.frame(action_id, self._camera, self.rng)
+        return self.camera.frame(action_id, self.rng)
 
     def show(self, rec: rr.RecordingStream) -> None:
         """The scene in 3D: shelf panels, objects, the Panda's links, the current action's target."""
+        import rerun as rr
+
         self.scene.show(rec)
         p, body = self.scene.p, self.panda.body
         links = [p.getBasePositionAndOrientation(body)[0]]

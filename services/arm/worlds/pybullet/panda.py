@@ -30,12 +30,12 @@ class Panda:
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
-        self.body = scene.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True)
-        self.ready_q: list[float] = []
+        # without its meshes (0.25 s to load): the camera does not draw the robot (see .camera)
+        self.body = scene.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True, flags=pb.URDF_IGNORE_VISUAL_SHAPES)
+        self.limits = [tuple(scene.p.getJointInfo(self.body, j)[8:10]) for j in ARM_JOINTS]
 
     def park(self) -> None:
-        """Out of the camera's view, fingers closed; the ready posture found from REST for later."""
-        self.ready_q = self.ik_from_rest(self.ready())
+        """Out of the camera's view, fingers closed."""
         for j, q in zip(ARM_JOINTS, AWAY, strict=True):
             self.scene.p.resetJointState(self.body, j, q)
         for j in FINGERS:
@@ -49,21 +49,23 @@ class Panda:
         self.scene.p.setJointMotorControlArray(self.body, FINGERS, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
                                          forces=[20.0, 20.0])
 
-    def ik(self, pos: tuple[float, float, float]) -> list[float]:
-        """Joint positions that put the hand at ``pos``, fingers into the shelf."""
+    def ik(self, pos: tuple[float, float, float], iterations: int = 10) -> list[float]:
+        """Joint positions that put the hand at ``pos``, fingers into the shelf. A motion's next
+        step is a fraction of a millimetre from where the arm is: 10 iterations reach it (the
+        solver's cost is its iterations: 50 cost 0.17 ms, four times a physics step)."""
         q = self.scene.p.calculateInverseKinematics(self.body, TCP, pos, HAND_DOWN_THE_SHELF, lowerLimits=LOWER,
-                                              upperLimits=UPPER, jointRanges=RANGES, restPoses=REST,
-                                              maxNumIterations=50, residualThreshold=1e-4)
+                                                    upperLimits=UPPER, jointRanges=RANGES, restPoses=REST,
+                                                    maxNumIterations=iterations, residualThreshold=1e-4)
         return list(q[:7])
 
-    def ik_from_rest(self, pos: tuple[float, float, float]) -> list[float]:
-        """An IK solution found from the REST posture (before the episode starts: it moves the
-        arm there). From an arbitrary posture the IK can land on a twisted branch on which the
-        hand cannot follow lines at the shelf."""
-        for j, q0 in zip(ARM_JOINTS, REST, strict=True):
+    def ik_from(self, seed: tuple[float, ...] | list[float], pos: tuple[float, float, float]) -> list[float]:
+        """An IK solution found from the posture ``seed``, which puts the arm there (the joints are
+        reset: for the checks before the episode, and for :meth:`jump_to`). From an arbitrary
+        posture the IK can land on a twisted branch on which the hand cannot follow lines at the shelf."""
+        for j, q0 in zip(ARM_JOINTS, seed, strict=True):
             self.scene.p.resetJointState(self.body, j, q0)
         for _ in range(10):
-            q = self.ik(pos)
+            q = self.ik(pos, iterations=50)
             for j, qj in zip(ARM_JOINTS, q, strict=True):
                 self.scene.p.resetJointState(self.body, j, qj)
         return q
@@ -76,7 +78,7 @@ class Panda:
         for row in range(sh.rows):
             for y in (-s.clearance, sh.depth - t.depth):
                 goal = self.scene.to_world(sh.row_centre(row), y, z)
-                self.ik_from_rest(goal)
+                self.ik_from(REST, goal)
                 error = float(np.linalg.norm(np.array(self.tcp()) - np.array(goal)))
                 if error > 0.005:
                     raise ValueError(f"the {sh.name} shelf ({sh.rows} x {sh.row_capacity}) is out of the Panda's "
@@ -97,6 +99,61 @@ class Panda:
         """The applied joint torques (Nm) of the 7 arm joints (FIELD-NOTES: index 3 of the joint state)."""
         return tuple(float(st[3]) for st in self.scene.p.getJointStates(self.body, ARM_JOINTS))
 
+    def move_line(self, goal: tuple[float, float, float], speed: float | None = None,
+                  tolerance: float = 0.002) -> None:
+        """The hand along a straight line to ``goal`` (one IK solution per step), until it is within
+        ``tolerance`` (m) of it or a second after the line's end."""
+        start = np.array(self.tcp())
+        end = np.array(goal)
+        n = max(1, math.ceil(float(np.linalg.norm(end - start)) / ((speed or self.scene.settings.move_speed)
+                                                                     * self.scene.settings.time_step)))
+        for k in range(1, n + 1):
+            p = start + (end - start) * k / n
+            self.hold(self.ik((float(p[0]), float(p[1]), float(p[2]))))
+            self.scene.step()
+        for _ in range(round(1.0 / self.scene.settings.time_step)):  # position control lags: let it arrive
+            if float(np.linalg.norm(np.array(self.tcp()) - end)) < tolerance:
+                break
+            self.hold(self.ik(goal))
+            self.scene.step()
+
+    def jump_to(self, pos: tuple[float, float, float]) -> None:
+        """The hand at ``pos`` at once, at rest. For transits in free space only (out of view, in
+        front of the shelf): they touch nothing, so simulating them would change no outcome and
+        cost most of an action's time. The posture must be one from which the hand can follow
+        lines at the shelf: converged and within the joint limits. It is searched from REST, then
+        along a straight line from the ready pose (IK without physics); if neither gives one, the
+        transit is simulated as a joint move to the ready posture and a line."""
+        for from_line in (False, True):
+            q = self._ik_along_line(pos) if from_line else self.ik_from(REST, pos)
+            if self._reached(pos, q):
+                self.hold(q)  # a joint reset leaves the arm at rest
+                return
+        self.park()
+        self.move_joints(self.ik_from(REST, self.ready()))
+        self.move_line(pos)
+
+    def _ik_along_line(self, pos: tuple[float, float, float]) -> list[float]:
+        """The posture at ``pos`` that IK without physics reaches along a line from the ready pose."""
+        self.ik_from(REST, self.ready())
+        start, end = np.array(self.tcp()), np.array(pos)
+        for k in range(1, 41):
+            p = start + (end - start) * k / 40
+            for j, qj in zip(ARM_JOINTS, self.ik((float(p[0]), float(p[1]), float(p[2])), 50), strict=True):
+                self.scene.p.resetJointState(self.body, j, qj)
+        return self.ik_from(self.joints(), pos)
+
+    def _reached(self, pos: tuple[float, float, float], q: list[float]) -> bool:
+        """Whether the posture ``q`` (the arm's now) puts the hand at ``pos`` within the URDF's joint
+        limits (0.1 rad to spare: the position control settles the joint on its limit)."""
+        inside = all(lo - 0.1 <= v <= hi + 0.1 for v, (lo, hi) in zip(q, self.limits, strict=True))
+        return inside and float(np.linalg.norm(np.array(self.tcp()) - np.array(pos))) < 0.001
+
+    def ready(self) -> tuple[float, float, float]:
+        """Where the hand waits between the out-of-view pose and the shelf: well in front of it."""
+        s = self.scene.settings
+        return s.shelf_front - 0.25, 0.0, s.shelf_floor + 0.25
+
     def move_joints(self, q: tuple[float, ...] | list[float], seconds: float = 1.0) -> None:
         """The joints to ``q`` in ``seconds``, smoothly."""
         q0 = self.joints()
@@ -107,39 +164,20 @@ class Panda:
             self.scene.step()
         self.scene.run(0.1)
 
-    def move_line(self, goal: tuple[float, float, float], speed: float | None = None) -> None:
-        """The hand along a straight line to ``goal`` (one IK solution per step)."""
-        start = np.array(self.tcp())
-        end = np.array(goal)
-        n = max(1, math.ceil(float(np.linalg.norm(end - start)) / ((speed or self.scene.settings.move_speed)
-                                                                     * self.scene.settings.time_step)))
-        for k in range(1, n + 1):
-            p = start + (end - start) * k / n
-            self.hold(self.ik((float(p[0]), float(p[1]), float(p[2]))))
-            self.scene.step()
-        for _ in range(round(1.0 / self.scene.settings.time_step)):  # position control lags: let it arrive
-            if float(np.linalg.norm(np.array(self.tcp()) - end)) < 0.002:
-                break
-            self.hold(self.ik(goal))
-            self.scene.step()
-
-    def ready(self) -> tuple[float, float, float]:
-        """Where the hand waits between the out-of-view pose and a waypoint: well in front of the shelf."""
-        s = self.scene.settings
-        return s.shelf_front - 0.25, 0.0, s.shelf_floor + 0.25
-
     def approach(self, goal: tuple[float, float, float]) -> None:
-        """From out of view to ``goal``: joints to the ready pose, then straight lines that stay in
-        front of the shelf until the last one."""
-        self.move_joints(self.ready_q, 1.0)
-        near = (min(goal[0], self.scene.settings.shelf_front) - 0.05, goal[1], goal[2])
-        if near[0] > MIN_REACH:
-            self.move_line(near)
-        self.move_line(goal)
+        """From out of view to ``goal``: a jump to 5 cm in front of the shelf (or of ``goal``),
+        then the last straight line, simulated."""
+        near = (max(MIN_REACH, min(goal[0], self.scene.settings.shelf_front) - 0.05), goal[1], goal[2])
+        self.jump_to(near)
+        self.move_line(goal, tolerance=0.004)  # the push or place that follows starts from its own waypoints
 
     def leave(self) -> None:
-        """Out of the shelf along -x, to the ready pose, then out of the camera's view."""
+        """Out of the shelf along -x (simulated: the hand may still touch an object), then a jump
+        out of the camera's view. Away from the objects, at twice the speed: only clearing the
+        shelf matters, not where exactly the hand ends (within 2 cm of 10 cm in front of it)."""
         x, y, z = self.tcp()
-        self.move_line((min(x, self.scene.settings.shelf_front) - 0.10, y, z))
-        self.move_line(self.ready())
-        self.move_joints(AWAY, 1.0)
+        self.move_line((min(x, self.scene.settings.shelf_front) - 0.10, y, z), 2 * self.scene.settings.move_speed,
+                       tolerance=0.02)
+        for j, q in zip(ARM_JOINTS, AWAY, strict=True):
+            self.scene.p.resetJointState(self.body, j, q)
+        self.hold(AWAY)

@@ -10,6 +10,7 @@ from services.arm.worlds.pybullet.panda import FINGERTIPS, Panda
 from services.arm.worlds.pybullet.scene import Scene
 from shared.messages import ArmCommand, PushResult
 
+LOOK_AHEAD = 48  # samples (0.2 s) simulated ahead for haptics to judge in one batch
 GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
 
 
@@ -45,6 +46,8 @@ class PyBulletPush:
     true_y0: float = 0.0
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     face_x: float = 0.0
+    saved: tuple[int, int, float, float | None] | None = None  # state, k, clock, contact_t before a preview
+    ahead: int = 0  # samples of the last preview
 
     def __post_init__(self) -> None:
         a, s, t = self.scene, self.scene.settings, self.scene.shelf.object_type
@@ -82,8 +85,41 @@ class PyBulletPush:
                 self.contact_t = a.clock
         return a.clock, self.panda.efforts()
 
+    def preview(self) -> list[tuple[float, tuple[float, ...]]]:
+        """The next ``LOOK_AHEAD`` samples, simulated from a state saved first (the world goes
+        back to it unless :meth:`advance` carries the whole stretch out)."""
+        if self.saved is None:
+            self.saved = (self.scene.p.saveState(), self.k, self.scene.clock, self.contact_t)
+        else:
+            self._back()
+        ahead: list[tuple[float, tuple[float, ...]]] = []
+        while len(ahead) < LOOK_AHEAD and (sample := self.step()) is not None:
+            ahead.append(sample)
+        self.ahead = len(ahead)
+        return ahead
+
+    def advance(self, samples: int) -> None:
+        """The world stays where the preview left it if the push went through it; else it goes
+        back to the saved state and replays ``samples`` steps (bit for bit what the preview did)."""
+        if self.saved is None:
+            raise RuntimeError("advance without a preview")
+        if samples < self.ahead:
+            self._back()
+            for _ in range(samples):
+                self.step()
+        self.scene.p.removeState(self.saved[0])
+        self.saved = None
+
+    def _back(self) -> None:
+        """The world and the push as they were before the preview."""
+        assert self.saved is not None
+        state, self.k, self.scene.clock, self.contact_t = self.saved
+        self.scene.p.restoreState(state)
+
     def finish(self, blocked: bool) -> PushResult:
         a, panda = self.scene, self.panda
+        if self.saved is not None:  # stopped while a preview was being judged: it did not happen
+            self.advance(0)
         self.stop_t = a.clock
         panda.hold(panda.joints())  # stop where the hand is
         travel = min(self.cmd.distance, max(0.0, panda.tcp()[0] - self.face_x))

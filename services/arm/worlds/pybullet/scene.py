@@ -1,5 +1,5 @@
 """The PyBullet scene: the client, the shelf open only at the front, the objects with their
-ArUco markers, the camera, and the 3D view (see the package docstring for the layout).
+ArUco markers, and the 3D view (the camera: :mod:`.camera`) (see the package docstring for the layout).
 
 Shelf frame: x from the shelf's left edge (seen from the front), y from the front into the
 shelf, z up from the floor. World: the robot's base frame.
@@ -11,21 +11,22 @@ import contextlib
 import ctypes
 import math
 import os
-import random
 import shutil
 import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
-import numpy as np
-import rerun as rr
 
 from services.arm.worlds.geometry import KinematicWorld
 from shared.markers import SHELF_MARKER_ID, MarkerLayout
-from shared.messages import CameraFrame, ShelfSpec
+from shared.messages import ShelfSpec
+
+if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
+    import rerun as rr
 
 __all__ = ["PyBulletSettings", "Scene", "SceneObject", "pb"]
 
@@ -72,7 +73,6 @@ class PyBulletSettings:
     move_speed: float = 0.15           # m/s of the hand between waypoints
     object_mass: float = 0.5
     friction: float = 0.3              # objects and shelf floor (PyBullet multiplies the two)
-    supply: tuple[float, float] = (0.42, 0.30)  # (x, y) of a new object on the supply table, left of the shelf
     image_width: int = 640
     image_height: int = 480
     fov: float = 50.0                  # vertical, degrees
@@ -130,8 +130,7 @@ class Scene:
         return int(self.p.createMultiBody(mass, col, vis, centre))
 
     def build_shelf(self) -> None:
-        """The shelf's floor (with the shelf marker on its front lip), back, sides and top, and the
-        supply table beside the robot."""
+        """The shelf's floor (with the shelf marker on its front lip), back, sides and top."""
         s, sh = self.settings, self.shelf
         h = sh.object_type.height + s.headroom
         wood, light = (0.55, 0.45, 0.35, 1.0), (0.92, 0.92, 0.92, 1.0)
@@ -148,9 +147,6 @@ class Scene:
         for half, centre in self.panels[2:]:
             self._box(half, centre, wood)
         self.p.changeDynamics(self.floor, -1, lateralFriction=s.friction)
-        # the supply table beside the robot, its top level with the shelf floor
-        sx, sy = s.supply
-        self._box((0.08, 0.08, s.shelf_floor / 2), (sx, sy, s.shelf_floor / 2), wood)
         mx, my, mz = self.layout.shelf_marker_centre
         self._quad(self.layout.shelf_marker_size, c(mx, my - 0.0005, mz), SHELF_MARKER_ID)
 
@@ -199,6 +195,18 @@ class Scene:
         for _ in range(max(1, round(seconds / self.settings.time_step))):
             self.step()
 
+    def settle(self, seconds: float, speed: float = 1e-3) -> None:
+        """Simulation steps until no object moves faster than ``speed`` (m/s, rad/s: checked
+        every 0.05 s) or ``seconds`` have passed; the clock moves on by ``seconds`` either way."""
+        end = self.clock + seconds
+        check = max(1, round(0.05 / self.settings.time_step))
+        while self.clock + check * self.settings.time_step <= end + 1e-9:
+            for _ in range(check):
+                self.step()
+            if all(max(map(abs, (*v, *w))) < speed for v, w in (self.p.getBaseVelocity(o.body) for o in self.objects)):
+                break
+        self.clock = end
+
     # --- what is where ------------------------------------------------------------------------
 
     def positions(self) -> list[tuple[float, float, float]]:
@@ -218,39 +226,13 @@ class Scene:
         w.objects = list(self.on_shelf())
         return w
 
-    # --- the camera ---------------------------------------------------------------------------
-
-    def camera_matrices(self) -> tuple[list[float], list[float], int, int]:
-        """View and projection matrices and the image size of the camera above the robot."""
-        s, sh = self.settings, self.shelf
-        scale = max(1.0, (sh.width + 0.1) / 0.4)
-        width, height = round(s.image_width * scale / 16) * 16, round(s.image_height * scale / 16) * 16
-        cx = sh.width / 2
-        eye = self.to_world(cx, -max(0.45, 1.1 * (sh.width + 0.1)), 0.32)
-        target = self.to_world(cx, 0.05, 0.09)
-        view = self.p.computeViewMatrix(eye, target, (0, 0, 1))
-        proj = self.p.computeProjectionMatrixFOV(s.fov, width / height, 0.05, 4.0)
-        return list(view), list(proj), width, height
-
-    def frame(self, action_id: int, camera: tuple[list[float], list[float], int, int],
-              rng: random.Random) -> CameraFrame:
-        """A grey image through ``camera`` with pixel noise from ``rng``."""
-        view, proj, w, h = camera
-        img = self.p.getCameraImage(w, h, view, proj, renderer=pb.ER_TINY_RENDERER)
-        rgb = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[:, :, :3]
-        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-        if self.settings.pixel_noise > 0:
-            noise = np.random.default_rng(rng.getrandbits(32)).normal(0.0, self.settings.pixel_noise, grey.shape)
-            grey = np.clip(grey.astype(np.float64) + noise, 0, 255).astype(np.uint8)
-        p = np.array(proj).reshape(4, 4).T  # column-major in the list
-        return CameraFrame(action_id, self.clock, w, h, float(p[0, 0] * w / 2), float(p[1, 1] * h / 2),
-                           (w - 1) / 2, (h - 1) / 2, grey.tobytes())
-
     # --- the 3D view --------------------------------------------------------------------------
 
     def show(self, rec: rr.RecordingStream) -> None:
         """The shelf panels and the true objects (wireframes) in 3D, and the shelf's frame, in which
         the reasoner shows its model (``scene/shelf_frame``: x right, y into the shelf, z up)."""
+        import rerun as rr
+
         s, sh = self.settings, self.shelf
         rec.log("scene/shelf_frame", rr.Transform3D(translation=(s.shelf_front, sh.width / 2, s.shelf_floor),
                                                     mat3x3=[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
