@@ -9,6 +9,12 @@ repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$repo/scripts/setup.sh"
 cd "$repo"
 world=(--world pybullet)
-for a in "$@"; do [ "$a" = "--world" ] && world=(); done
-if [ "$#" -eq 0 ]; then set -- --initial ".xx,x.." --seed 1; fi
+start=(--initial ".xx,x.." --seed 1)  # the paper's partly full shelf, unless the arguments say otherwise
+for a in "$@"; do
+  case "$a" in
+    --world) world=() ;;
+    --initial|--initial=*|--random) start=() ;;
+  esac
+done
+set -- "${start[@]}" "$@"
 exec "$repo/.venv/bin/syrepoe" episode "${world[@]}" --log-dir "$repo/out/episode" "$@"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -18,6 +19,7 @@ from collections.abc import Iterable
 
 import zenoh
 
+from shared import argtypes
 from shared.helptext import HelpFormatter
 from shared.keys import SERVICES, Keys
 from shared.messages import EpisodeReset, ServiceStats
@@ -34,6 +36,9 @@ def _base_config(mode: str) -> zenoh.Config:
     # with no multicast there is nothing to scout for: a router's open would wait the default
     # 500 ms for it all the same, before every service could connect
     c.insert_json5("scouting/delay", "0")
+    # a link whose other end does not answer the handshake (a stranger on the port) fails after
+    # 3 s, not Zenoh's 10: the service's stop and the launcher's error wait for it
+    c.insert_json5("transport/unicast/open_timeout", "3000")
     return c
 
 
@@ -63,23 +68,29 @@ def client_config(router: str, peer_listen: str | None = None) -> zenoh.Config:
     return c
 
 
-def open_client(router: str, timeout: float = 10.0, peer_listen: str | None = None) -> zenoh.Session:
-    """Opens a session to the router (see :func:`client_config`), retrying while the router is not up yet."""
+def open_client(router: str, timeout: float = 10.0, peer_listen: str | None = None,
+                give_up: threading.Event | None = None) -> zenoh.Session:
+    """Opens a session to the router (see :func:`client_config`), retrying while the router is
+    not up yet; ConnectionError after ``timeout`` s, or at once when ``give_up`` is set."""
     deadline = time.monotonic() + timeout
+    give_up = give_up or threading.Event()
     while True:
         try:
             return zenoh.open(client_config(router, peer_listen))
         except zenoh.ZError as e:
             if time.monotonic() > deadline:
                 raise ConnectionError(f"cannot reach the Zenoh router at {router} within {timeout:g} s ({e})") from None
-            time.sleep(0.05)  # polling a TCP connect: there is no event to wait for
+            if give_up.wait(0.05):  # polling a TCP connect: there is no event to wait for
+                raise ConnectionError(f"gave up connecting to the Zenoh router at {router}") from None
 
 
-def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], timeout: float) -> None:
-    """Blocks until every service in ``services`` has its liveliness token up."""
+def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], timeout: float,
+               give_up: threading.Event | None = None) -> None:
+    """Blocks until every service in ``services`` has its liveliness token up; TimeoutError after
+    ``timeout`` s or when ``give_up`` is set (by whoever knows that waiting is pointless)."""
     wanted = {keys.alive(s): s for s in services}
     seen: set[str] = set()
-    done = threading.Event()
+    done = give_up or threading.Event()
     lock = threading.Lock()
 
     def on_token(sample: zenoh.Sample) -> None:
@@ -91,8 +102,10 @@ def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], time
 
     sub = session.liveliness().declare_subscriber(keys.alive_all, on_token, history=True)
     try:
-        if not done.wait(timeout):
+        done.wait(timeout)
+        with lock:
             missing = sorted(s for k, s in wanted.items() if k not in seen)
+        if missing:
             raise TimeoutError(f"no liveliness token from {', '.join(missing)} within {timeout:g} s")
     finally:
         sub.undeclare()
@@ -135,15 +148,33 @@ def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float
     raise TimeoutError(f"no stats from {service} within {timeout:g} s")
 
 
+PARENT_ENV = "SYREPOE_PARENT_PID"  # set by the launcher: the process whose death stops this one
+
+
 def stop_on_signals(stop: threading.Event) -> None:
-    """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly)."""
+    """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly). Started by the launcher
+    (``SYREPOE_PARENT_PID`` set), the process also gets SIGTERM when the launcher dies, even
+    by SIGKILL (Linux's parent-death signal), and stops at once if the launcher is gone already."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    parent = os.environ.get(PARENT_ENV)
+    if parent and sys.platform == "linux":
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
+        if str(os.getppid()) != parent:  # it died before the signal was armed
+            stop.set()
 
 
 def run_router(listen: str, keys: Keys, stop: threading.Event) -> None:
-    """The Zenoh router of a deployment: routes between the services until ``stop``."""
-    session = zenoh.open(router_config(listen))
+    """The Zenoh router of a deployment: routes between the services until ``stop``.
+    ConnectionError (saying why) if it cannot listen on ``listen``."""
+    try:
+        session = zenoh.open(router_config(listen))
+    except zenoh.ZError as e:
+        reason = str(e).split(" at /")[0]  # Zenoh appends its source locations
+        raise ConnectionError(f"cannot listen on {listen}: {reason}") from None
     token = session.liveliness().declare_token(keys.alive("router"))
     log.info("router listening on %s", listen)
     try:
@@ -169,7 +200,12 @@ def router_main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
     stop = threading.Event()
     stop_on_signals(stop)
-    run_router(args.listen, Keys(args.robot, args.shelf), stop)
+    try:
+        run_router(args.listen, Keys(args.robot, args.shelf), stop)
+    except ConnectionError as e:
+        log.error("%s", e)
+        print(f"syrepoe-router: error: {e}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -182,7 +218,8 @@ def alive_parser() -> argparse.ArgumentParser:
     ap.add_argument("--router", default=DEFAULT_ROUTER, help="the Zenoh router")
     ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
-    ap.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for the router and the token")
+    ap.add_argument("--timeout", type=argtypes.seconds, default=2.0,
+                    help="seconds to wait for the router and the token")
     return ap
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import sys
 import threading
 from collections.abc import Callable
 from typing import TypeVar
@@ -55,7 +56,13 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         ap.error(str(e))
     stop = threading.Event()
     stop_on_signals(stop)
-    session = open_client(args.router, peer_listen=args.peer_listen)
+    try:
+        session = open_client(args.router, peer_listen=args.peer_listen, give_up=stop)
+    except ConnectionError as e:
+        if stop.is_set():
+            return 0  # told to stop before the router was reached
+        print(f"syrepoe-{service}: error: {e}", file=sys.stderr)
+        return 1
     rec = open_recording(service, args)
     try:
         status = run(Node(service, session, keys, stop, rec), config)

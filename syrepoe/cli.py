@@ -40,11 +40,13 @@ def run_demo(args: argparse.Namespace) -> int:
     """The main job until the stack exists: the paper's real-robot run, replayed through the reasoner."""
     from services.reasoner import DEFAULT_POSE_MARGIN
     from services.reasoner import cli as reasoner_cli
+    from services.reasoner.world_model import DEFAULT_LIMITS
 
     print(f"Replaying {DEMO_LOG.name}: the paper's partly full shelf (three cartons, two visible; the third is "
           "inferred after a blocked push).", file=sys.stderr)
     ns = argparse.Namespace(events=DEMO_LOG, json=args.json, pose_margin=DEFAULT_POSE_MARGIN,
-                            snapshot=None)
+                            snapshot=None, max_poses=None, max_time=DEFAULT_LIMITS.max_time,
+                            max_line=DEFAULT_LIMITS.max_line)
     return reasoner_cli.run_replay(ns)
 
 

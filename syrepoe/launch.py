@@ -22,7 +22,8 @@ import uuid
 from collections.abc import Iterable
 from pathlib import Path
 
-from shared import jsonout
+from shared import argtypes, jsonout
+from shared.bus import PARENT_ENV
 from shared.helptext import HelpFormatter
 from shared.messages import ShelfSpec
 
@@ -79,6 +80,35 @@ def stop_processes(procs: Iterable[subprocess.Popen[str]], grace: float = 10.0) 
             p.wait()
 
 
+def check_port_free(number: int) -> None:
+    """ValueError (saying so) if something listens on 127.0.0.1:``number`` already (say, another
+    ``syrepoe up``): the router could not, and the run would fail later with a vaguer reason."""
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", number))
+        except OSError as e:
+            raise ValueError(f"port {number} on 127.0.0.1 is in use ({e.strerror}): stop what holds it or pick "
+                             "another with --port") from None
+
+
+def make_log_dir(path: Path) -> Path:
+    """``path`` as a folder for the processes' logs (made if missing); ValueError saying why not."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--log-dir {path}: cannot be a folder of logs ({e.strerror})") from None
+    return path
+
+
+def check_record_path(path: Path) -> None:
+    """ValueError unless ``path`` can be the merged recording: a file in a folder that exists (it is
+    not made: a typo should not grow a folder tree)."""
+    if path.is_dir():
+        raise ValueError(f"--record {path}: is a folder; give the recording's file, e.g. {path / 'episode.rrd'}")
+    if not path.parent.is_dir():
+        raise ValueError(f"--record {path}: the folder {path.parent} does not exist")
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that is free now."""
     with socket.socket() as s:
@@ -89,8 +119,12 @@ def free_port() -> int:
 def _spawn(argv: list[str], log_dir: Path, name: str) -> subprocess.Popen[str]:
     exe = BIN / argv[0]
     log = open(log_dir / f"{name}.log", "w", encoding="utf-8")
+    # the child stops when this process dies, even by SIGKILL (see shared.bus.stop_on_signals):
+    # spawned from the main thread, whose end is what Linux's parent-death signal watches
+    # its own session: a Ctrl-C at the terminal reaches the launcher only, which stops the rest in order
     return subprocess.Popen([str(exe), *argv[1:]], stdout=subprocess.PIPE if name == "planner" else log,
-                            stderr=log, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            stderr=log, text=True, start_new_session=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())})
 
 
 def _exit_on_sigterm() -> None:
@@ -136,7 +170,7 @@ def _reports_with_progress(planner: subprocess.Popen[str], episodes: int, timeou
 def run_episode(args: argparse.Namespace) -> int:
     """``syrepoe episode``: one complete episode through the real services."""
     from services.arm.worlds.geometry import from_spec
-    from shared.shelves import KnowledgeBaseError, grid_shelf
+    from shared.shelves import grid_shelf
 
     try:
         if args.episodes < 1:
@@ -144,11 +178,14 @@ def run_episode(args: argparse.Namespace) -> int:
         shelf = grid_shelf(args.rows, args.depth)
         if not args.random:
             from_spec(shelf, args.initial)  # the arm checks the rest (its robot's reach) when it starts
-    except (KnowledgeBaseError, ValueError) as e:
+        if args.port is not None:
+            check_port_free(args.port)
+        if args.record is not None:
+            check_record_path(Path(args.record))
+        log_dir = make_log_dir(Path(args.log_dir))
+    except ValueError as e:  # KnowledgeBaseError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
-    log_dir = Path(args.log_dir)
-    log_dir.mkdir(parents=True, exist_ok=True)
     viewer = None
     connect = args.connect
     if args.spawn:
@@ -201,6 +238,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
             early.setdefault(name, code)
             procs["planner"].kill()
 
+    interrupted: str | None = None
+    out: str | None = None
     try:
         for name in ORDER:
             procs[name] = _spawn(cmds[name], log_dir, name)
@@ -219,11 +258,23 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
                   file=sys.stderr)
             return 1
         dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
+    except KeyboardInterrupt:
+        interrupted = "Ctrl-C"
+    except SystemExit as e:  # from _exit_on_sigterm
+        if e.code != 128 + signal.SIGTERM:
+            raise
+        interrupted = "SIGTERM"
     finally:
         ended.set()
         stop_processes(procs.values())
+    if interrupted is not None:
+        recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
+        print(f"error: stopped by {interrupted}; every process of the run was stopped"
+              + (f"; the recording so far: {recording}" if recording else "")
+              + (f"; the recording could not be merged: {problem}" if problem else ""), file=sys.stderr)
+        return 130 if interrupted == "Ctrl-C" else 143
     reports = []
-    for line in out.strip().splitlines():
+    for line in (out or "").strip().splitlines():
         try:
             reports.append(json.loads(line))
         except json.JSONDecodeError:
@@ -232,15 +283,10 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         print(f"error: the planner gave no report (exit {planner.returncode}): {_last_line(log_dir, 'planner')}",
               file=sys.stderr)
         return 1
-    recording = None
-    if record is not None:
-        from shared.recording import merge
-
-        try:
-            recording = str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record,
-                                  scene=args.world == "pybullet"))
-        except (OSError, subprocess.SubprocessError) as e:
-            reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {e})"
+    recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
+    if problem is not None:
+        reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {problem})"
+        print(f"error: the recording could not be merged: {problem}", file=sys.stderr)
     seconds = round(time.monotonic() - start, 3)
     if len(reports) < args.episodes:
         reports[-1]["error"] = (reports[-1].get("error") or "") + (
@@ -264,7 +310,17 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording}; on a machine without a "
               f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
               f"--port 9876 --web-viewer-port 9090 {recording})")
-    return 0 if all(r["success"] for r in reports) else 1
+    return 0 if all(r["success"] for r in reports) and problem is None else 1
+
+
+def _merge(parts: Path, recording_id: str, record: Path, world: str) -> tuple[str | None, str | None]:
+    """The services' recordings merged into ``record``: (its path, None), or (None, what went wrong)."""
+    from shared.recording import merge
+
+    try:
+        return str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record, scene=world == "pybullet")), None
+    except (OSError, subprocess.SubprocessError) as e:
+        return None, str(e)
 
 
 def _last_line(log_dir: Path, name: str) -> str:
@@ -313,16 +369,16 @@ def run_up(args: argparse.Namespace) -> int:
 
     from shared.bus import open_client, wait_alive
     from shared.keys import Keys
-    from shared.shelves import KnowledgeBaseError, grid_shelf
+    from shared.shelves import grid_shelf
 
     try:
         shelf = grid_shelf(args.rows, args.depth)
-    except KnowledgeBaseError as e:
+        check_port_free(args.port)
+        log_dir = make_log_dir(Path(args.log_dir))
+    except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     router = f"tcp/127.0.0.1:{args.port}"
-    log_dir = Path(args.log_dir)
-    log_dir.mkdir(parents=True, exist_ok=True)
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, world=args.world)
     cmds["planner"].append("--stay")
@@ -332,32 +388,38 @@ def run_up(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.set())
     procs: dict[str, subprocess.Popen[str]] = {}
 
+    starting = threading.Event()  # set when the wait for the stack to come up should end
+
     def watch(name: str, p: subprocess.Popen[str]) -> None:
         ended[name] = p.wait()
         stop.set()
+        starting.set()
 
     try:
         for name in ORDER:
             procs[name] = _spawn(cmds[name], log_dir, name)
             threading.Thread(target=watch, args=(name, procs[name]), daemon=True).start()
-        session = open_client(router)
+        session = open_client(router, give_up=starting)
         try:
-            wait_alive(session, Keys(), ORDER, timeout=60)
+            wait_alive(session, Keys(), ORDER, timeout=60, give_up=starting)
         finally:
             session.close()
         print(json.dumps({"up": True, "router": router, "logs": str(log_dir),
                           "pids": {n: p.pid for n, p in procs.items()}}), flush=True)
         stop.wait()
     except (TimeoutError, ConnectionError) as e:
-        print(f"error: the stack did not come up: {e} (logs in {log_dir})", file=sys.stderr)
-        ended.setdefault("start", 1)
+        if not ended:  # else a process died while the others came up: that is the reason
+            print(f"error: the stack did not come up: {e} (logs in {log_dir})", file=sys.stderr)
+            ended.setdefault("start", 1)
     finally:
         died = dict(ended)  # before stopping the rest: those exits are ours, not failures
         stop_processes(procs.values())
     if died:
-        print(f"error: {', '.join(f'{n} exited with {c}' for n, c in died.items())}; the stack was stopped "
-              f"(logs in {log_dir})", file=sys.stderr)
-        return 1
+        for n, c in died.items():
+            if n != "start":
+                print(f"error: {n} exited with {c}: {_last_line(log_dir, n)}; the stack was stopped",
+                      file=sys.stderr)
+        return 2 if set(died.values()) == {2} else 1
     print(json.dumps({"up": False, "stopped": True}), flush=True)
     return 0
 
@@ -372,9 +434,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     ug.add_argument("--initial", default=".xx,x..", help="SPEC of the kinematic world (default: the paper's "
                     "partly full shelf)")
     ug.add_argument("--random", action="store_true", help="the thesis generator")
-    u.add_argument("--seed", type=int, default=0, help="the seed of the arm's world")
+    u.add_argument("--seed", type=argtypes.seed, default=0, help="the seed of the arm's world")
     u.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
-    u.add_argument("--port", type=int, default=7447, help="the router's port on 127.0.0.1")
+    u.add_argument("--port", type=argtypes.port, default=7447, help="the router's port on 127.0.0.1")
     u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
     u.set_defaults(func=run_up)
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit",
@@ -387,13 +449,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or .")
     g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")
-    p.add_argument("--seed", type=int, default=0, help="the seed of the (first) episode's world")
+    p.add_argument("--seed", type=argtypes.seed, default=0, help="the seed of the (first) episode's world")
     p.add_argument("--json", action="store_true", help="print each episode's report as a JSON line")
     p.add_argument("--episodes", type=int, default=1,
                    help="run N episodes on one stack (seeds --seed, --seed + 1, ...; the arm and the reasoner "
                         "are reset between them); prints one report (JSON line) per episode")
-    p.add_argument("--port", type=int, help="router port (default: a free one)")
-    p.add_argument("--timeout", type=float, default=300.0, help="seconds per episode (default 300)")
+    p.add_argument("--port", type=argtypes.port, help="router port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--timeout", type=argtypes.seconds, default=300.0, help="seconds per episode (default 300)")
     p.add_argument("--log-dir", default="out/episode", help="where the services' logs go")
     p.add_argument("--max-actions", type=int, default=200, help="the episode fails after this many (default 200)")
     p.add_argument("--record", help="the merged Rerun recording (default <log-dir>/episode.rrd)")

@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 
 from services.arm.worlds import ArmBackend, ArmConfig, make_backend
 from services.arm.worlds.base import ForeseeablePush
+from shared import argtypes
 from shared.messages import (
     ActionResult,
     ArmCommand,
@@ -203,7 +204,7 @@ def parser() -> argparse.ArgumentParser:
     ap = service_parser("arm", __doc__)
     ap.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the world backend")
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
-    ap.add_argument("--seed", type=int, default=0,
+    ap.add_argument("--seed", type=argtypes.seed, default=0,
                     help="the seed of the world (the generator, the camera's and the efforts' noise)")
     return ap
 

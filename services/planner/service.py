@@ -29,7 +29,7 @@ from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve_task
 from services.planner.rows import DOMAIN_FILES, Row, problem
-from shared import jsonout
+from shared import argtypes, jsonout
 from shared.bus import query_stats, reset_services, wait_alive
 from shared.keys import Keys
 from shared.messages import (
@@ -157,6 +157,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     episode.ready()
     started: float | None = None
     action_id = 0
+    state: ReasonerState | None = None  # the last one: the report keeps it, also when the episode fails
     try:
         if alive_timeout is not None:
             wait_alive(session, keys, REQUIRED, alive_timeout)
@@ -188,14 +189,15 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
         if rec is not None:
             at(rec, action_id, state.t)
             rec.log("log", rr.TextLog("the reasoner reports the shelf done", level=rr.TextLogLevel.INFO))
-        report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
-        report.objects_known = len(state.state.objects)
     except (EpisodeFailed, TimeoutError) as e:
         report.error = str(e) + _where_it_stopped(session, keys)
         log.error("episode failed: %s", report.error)
         if rec is not None:
             rec.log("log", rr.TextLog(f"episode failed: {report.error}", level="ERROR"))
     finally:
+        if state is not None:
+            report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
+            report.objects_known = len(state.state.objects)
         _collect_results(results, report, expected=action_id + 1 if started is not None else 0)
         truth = _ground_truth(session, keys)
         if truth is not None:
@@ -327,7 +329,7 @@ def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-planner``."""
     ap = service_parser("planner", __doc__)
     ap.add_argument("--max-actions", type=int, default=200, help="an episode fails after this many actions")
-    ap.add_argument("--step-timeout", type=float, default=30.0,
+    ap.add_argument("--step-timeout", type=argtypes.seconds, default=30.0,
                     help="seconds for the result of an action and the observation after it")
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
@@ -335,7 +337,7 @@ def parser() -> argparse.ArgumentParser:
                     help="run this many episodes on the running stack, seeds --seed, --seed + 1, ...; each "
                          "starts with a reset of the arm's world and the reasoner (default 1: the world the "
                          "arm started with, no reset); one JSON line per episode")
-    ap.add_argument("--seed", type=int, default=0, help="the first episode's seed (with --episodes)")
+    ap.add_argument("--seed", type=argtypes.seed, default=0, help="the first episode's seed (with --episodes)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
     return ap
 

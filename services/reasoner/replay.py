@@ -1,18 +1,20 @@
 """``syrepoe reasoner replay``: feeds an event log through the reasoner.
 
 One JSON object per line (see README): a shelf first, then observations and action
-results. A bad line is reported with its number and what is wrong; the rest of the
-log is still processed.
+results. A bad line is reported with its number and what is wrong, and changes nothing
+(an event is applied whole or not at all); the rest of the log is still processed. The
+log is read a line at a time, within :class:`~services.reasoner.world_model.InputLimits`.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.world_model import ReasonerError, WorldModel
+from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
 from shared.messages import MessageError, ShelfSpec, WorldModelState, event_from_dict
 from shared.shelves import KnowledgeBaseError, knowledge_base_shelf
 
@@ -33,11 +35,43 @@ def _shelf_by_name(d: dict[str, object], where: str) -> ShelfSpec:
     return knowledge_base_shelf(name)
 
 
-def replay(lines: Iterable[str], pose_margin: float = DEFAULT_POSE_MARGIN, source: str = "events") -> ReplayResult:
+def replay(lines: Iterable[str], pose_margin: float = DEFAULT_POSE_MARGIN, source: str = "events",
+           limits: InputLimits = DEFAULT_LIMITS) -> ReplayResult:
     """Applies each event line in order; returns the final model and the errors."""
+    return _replay(((n, line, None) for n, line in enumerate(lines, start=1)), pose_margin, source, limits)
+
+
+def replay_stream(stream: BinaryIO, pose_margin: float = DEFAULT_POSE_MARGIN, source: str = "events",
+                  limits: InputLimits = DEFAULT_LIMITS) -> ReplayResult:
+    """:func:`replay` of a byte stream, read a line at a time (a log of any size in bounded memory):
+    a line longer than ``limits.max_line`` or not UTF-8 is an error of its own."""
+    return _replay(_read_lines(stream, limits.max_line), pose_margin, source, limits)
+
+
+def _read_lines(stream: BinaryIO, max_line: int) -> Iterator[tuple[int, str | None, str | None]]:
+    """(line number, text, None) or (line number, None, what is wrong with it), as they come."""
+    number = 0
+    while line := stream.readline(max_line + 1):
+        number += 1
+        if len(line) > max_line and not line.endswith(b"\n"):
+            while (rest := stream.readline(1 << 16)) and not rest.endswith(b"\n"):
+                pass  # the rest of the line, skipped
+            yield number, None, f"longer than {max_line} bytes (the limit of a line, --max-line)"
+            continue
+        try:
+            yield number, line.decode("utf-8"), None
+        except UnicodeDecodeError as e:
+            yield number, None, f"not UTF-8 text (byte {e.start + 1} of the line)"
+
+
+def _replay(lines: Iterable[tuple[int, str | None, str | None]], pose_margin: float, source: str,
+            limits: InputLimits) -> ReplayResult:
     result = ReplayResult(model=None)
-    for number, line in enumerate(lines, start=1):
+    for number, line, problem in lines:
         where = f"{source}:{number}"
+        if line is None:
+            result.errors.append(f"{where}: {problem}")
+            continue
         if not line.strip():
             continue
         try:
@@ -47,13 +81,15 @@ def replay(lines: Iterable[str], pose_margin: float = DEFAULT_POSE_MARGIN, sourc
             else:
                 event = event_from_dict(raw)
             if isinstance(event, ShelfSpec):
-                result.model = WorldModel(event, pose_margin)
+                result.model = WorldModel(event, pose_margin, limits)
             elif result.model is None:
                 raise MessageError("no shelf yet: the log must start with a shelf event")
             else:
-                result.model.apply(event)  # type: ignore[arg-type]
+                result.model.apply(event)  # type: ignore[arg-type]  # a whole event or none of it
         except json.JSONDecodeError as e:
             result.errors.append(f"{where}: not JSON: {e.msg} at column {e.colno}")
+        except RecursionError:
+            result.errors.append(f"{where}: JSON nested too deeply")
         except (MessageError, KnowledgeBaseError, ReasonerError) as e:
             result.errors.append(f"{where}: {e}")
     return result

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from msgspec.structs import replace
 
 from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.world_model import ReasonerError, WorldModel
+from services.reasoner.cli import add_limit_args, limits_from
+from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
 from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec
 from shared.node import Node, Received, Stats
 from shared.service import serve, service_parser
@@ -34,6 +35,7 @@ class ReasonerConfig:
     shelf: ShelfSpec
     pose_margin: float = DEFAULT_POSE_MARGIN
     vision_only: bool = False
+    limits: InputLimits = DEFAULT_LIMITS  # what one event may hold
 
 
 def run(node: Node, config: ReasonerConfig) -> Stats:
@@ -49,7 +51,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     warm = WorldModel(shelf, margin)
     warm.observe(Observation(0.0, ((shelf.row_centre(0), shelf.object_type.depth / 2),)))
     warm.rows()
-    model = WorldModel(shelf, margin)
+    model = WorldModel(shelf, margin, config.limits)
     # results, observations and resets in the order they came
     inbox = node.subscribe(keys.result, ArmResult)
     node.subscribe(keys.observation, Observation, inbox)
@@ -85,7 +87,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         message = received.message
         if isinstance(message, EpisodeReset):
             log.info("episode %d: an empty world model", message.episode)
-            model = WorldModel(shelf, margin)
+            model = WorldModel(shelf, margin, config.limits)
             applied, observed, errors, unpublished, last_t = -1, -1, 0, False, 0.0
             waiting.clear()
             markers.clear()
@@ -137,6 +139,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN,
                     help="the pose error margin, a fraction of the object's width and depth (thesis: 0.2)")
     ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
+    add_limit_args(ap)
     return ap
 
 
@@ -146,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
         assert shelf is not None  # the parser has the shelf options
-        return ReasonerConfig(shelf, args.pose_margin, args.vision_only)
+        return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args))
 
     return serve("reasoner", ap, argv, configure, run)
 

@@ -43,6 +43,24 @@ class ReasonerError(ValueError):
 
 
 @dataclass(frozen=True)
+class InputLimits:
+    """What one event may hold; beyond it the event is refused whole (the model unchanged).
+    The rules' cost grows with the poses of an observation, and an absurd time would make
+    every later event "earlier than the previous one"."""
+
+    max_poses: int | None = None  # poses per observation; None: 4 x the shelf's capacity, at least 64
+    max_time: float = 1e9         # s (31 years): an event's t is in [0, max_time]
+    max_line: int = 1 << 20       # bytes per line of an event log (replay reads line by line)
+
+    def poses_for(self, shelf: ShelfSpec) -> int:
+        """The most poses an observation of ``shelf`` may hold."""
+        return self.max_poses if self.max_poses is not None else max(64, 4 * shelf.capacity)
+
+
+DEFAULT_LIMITS = InputLimits()
+
+
+@dataclass(frozen=True)
 class StoredObject:
     """An object with everything the model keeps about it (for snapshots)."""
 
@@ -61,7 +79,8 @@ def _bool_or_none(atom: str) -> bool | None:
 class WorldModel:
     """The reasoner's world model for one shelf."""
 
-    def __init__(self, shelf: ShelfSpec, pose_margin: float = DEFAULT_POSE_MARGIN) -> None:
+    def __init__(self, shelf: ShelfSpec, pose_margin: float = DEFAULT_POSE_MARGIN,
+                 limits: InputLimits = DEFAULT_LIMITS) -> None:
         if not (isinstance(pose_margin, (int, float)) and math.isfinite(pose_margin) and 0 < pose_margin < 0.5):
             raise ValueError(f"pose_margin must be a fraction in (0, 0.5), got {pose_margin!r}")
         global _generation
@@ -72,6 +91,7 @@ class WorldModel:
         self._generation = _generation
         self.shelf = shelf
         self.pose_margin = float(pose_margin)
+        self.limits = limits
         self.last_t: float | None = None
         ot = shelf.object_type
         self._call("reasoner:configure_shelf(W, D, C, G, Type, OW-OD-OH, M)",
@@ -95,6 +115,8 @@ class WorldModel:
     # --- input checks ---------------------------------------------------------------------
 
     def _check_time(self, t: float, what: str) -> None:
+        if not 0.0 <= t <= self.limits.max_time:
+            raise ReasonerError(f"{what}: t={t} is outside 0..{self.limits.max_time:g} s")
         if self.last_t is not None and t < self.last_t:
             raise ReasonerError(f"{what}: t={t} is earlier than the previous event's t={self.last_t}")
 
@@ -131,7 +153,11 @@ class WorldModel:
         self.last_t = a.t
 
     def check_observation(self, o: Observation) -> None:
-        """Raises ReasonerError if a pose of ``o`` is off the shelf (without applying it)."""
+        """Raises ReasonerError if ``o`` has too many poses or one off the shelf (without applying it)."""
+        most = self.limits.poses_for(self.shelf)
+        if len(o.poses) > most:
+            raise ReasonerError(f"observation: {len(o.poses)} poses, more than the {most} an observation of this "
+                                "shelf may hold (InputLimits.max_poses)")
         for i, (x, y) in enumerate(o.poses):
             self._check_pose(x, y, f"observation pose {i}")
 

@@ -18,10 +18,16 @@
 
 configure_shelf(W, D, C, G, Type, Dims, Margin) :- configure(W, D, C, G, Type, Dims, Margin).
 
-apply_push(X, Y, Delta, Success, Travel, T) :- push_effect(X, Y, Delta, Success, Travel, T), analyse(T).
-apply_place(X, Y, Success, T) :- place_effect(X, Y, Success, T), analyse(T).
-apply_sideways_push(X, Y, DX, Success, T) :- sideways_push_effect(X, Y, DX, Success, T), analyse(T).
-apply_observation(Poses, T) :- observe(Poses, T), analyse(T).
+%   Each event is applied whole or not at all: transaction/1 undoes every change to the
+%   world model when the event's rules fail or raise (a bad value, a resource error).
+apply_push(X, Y, Delta, Success, Travel, T) :-
+    transaction(( push_effect(X, Y, Delta, Success, Travel, T), analyse(T) )).
+apply_place(X, Y, Success, T) :-
+    transaction(( place_effect(X, Y, Success, T), analyse(T) )).
+apply_sideways_push(X, Y, DX, Success, T) :-
+    transaction(( sideways_push_effect(X, Y, DX, Success, T), analyse(T) )).
+apply_observation(Poses, T) :-
+    transaction(( observe(Poses, T), analyse(T) )).
 
 %!  analyse(+T)  T is the time given to inferred objects.
 analyse(T) :-

@@ -49,13 +49,17 @@ class Panda:
         self.scene.p.setJointMotorControlArray(self.body, FINGERS, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
                                          forces=[20.0, 20.0])
 
-    def ik(self, pos: tuple[float, float, float], iterations: int = 10) -> list[float]:
-        """Joint positions that put the hand at ``pos``, fingers into the shelf. A motion's next
-        step is a fraction of a millimetre from where the arm is: 10 iterations reach it (the
-        solver's cost is its iterations: 50 cost 0.17 ms, four times a physics step)."""
+    def ik(self, pos: tuple[float, float, float], iterations: int = 10,
+           seed: list[float] | None = None) -> list[float]:
+        """Joint positions that put the hand at ``pos``, fingers into the shelf, searched from the
+        arm's posture (or ``seed``: a motion's last target, so that its targets cannot jump to
+        another IK branch while the arm lags behind them). A motion's next step is a fraction of
+        a millimetre from the last: 10 iterations reach it (the solver's cost is its iterations:
+        50 cost 0.17 ms, four times a physics step)."""
+        extra = {} if seed is None else {"currentPositions": [*seed, 0.0, 0.0, 0.0, 0.0, 0.0][:9]}
         q = self.scene.p.calculateInverseKinematics(self.body, TCP, pos, HAND_DOWN_THE_SHELF, lowerLimits=LOWER,
                                                     upperLimits=UPPER, jointRanges=RANGES, restPoses=REST,
-                                                    maxNumIterations=iterations, residualThreshold=1e-4)
+                                                    maxNumIterations=iterations, residualThreshold=1e-4, **extra)
         return list(q[:7])
 
     def ik_from(self, seed: tuple[float, ...] | list[float], pos: tuple[float, float, float]) -> list[float]:

@@ -46,8 +46,9 @@ class PyBulletPush:
     true_y0: float = 0.0
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     face_x: float = 0.0
-    saved: tuple[int, int, float, float | None] | None = None  # state, k, clock, contact_t before a preview
+    saved: tuple[int, int, float, float | None, list[float] | None] | None = None  # before a preview
     ahead: int = 0  # samples of the last preview
+    target: list[float] | None = None  # the joints' last target (the seed of the next IK)
 
     def __post_init__(self) -> None:
         a, s, t = self.scene, self.scene.settings, self.scene.shelf.object_type
@@ -74,7 +75,8 @@ class PyBulletPush:
             return None
         self.k += 1
         x = self.start[0] + (s.clearance + self.cmd.distance) * self.k / self.steps
-        self.panda.hold(self.panda.ik((x, self.start[1], self.start[2])))
+        self.target = self.panda.ik((x, self.start[1], self.start[2]), seed=self.target)
+        self.panda.hold(self.target)
         a.step()
         if self.contact_t is None and self.front is not None:
             # the block meets the push when the hand is on the front object and that has gone as
@@ -89,7 +91,7 @@ class PyBulletPush:
         """The next ``LOOK_AHEAD`` samples, simulated from a state saved first (the world goes
         back to it unless :meth:`advance` carries the whole stretch out)."""
         if self.saved is None:
-            self.saved = (self.scene.p.saveState(), self.k, self.scene.clock, self.contact_t)
+            self.saved = (self.scene.p.saveState(), self.k, self.scene.clock, self.contact_t, self.target)
         else:
             self._back()
         ahead: list[tuple[float, tuple[float, ...]]] = []
@@ -113,7 +115,7 @@ class PyBulletPush:
     def _back(self) -> None:
         """The world and the push as they were before the preview."""
         assert self.saved is not None
-        state, self.k, self.scene.clock, self.contact_t = self.saved
+        state, self.k, self.scene.clock, self.contact_t, self.target = self.saved
         self.scene.p.restoreState(state)
 
     def finish(self, blocked: bool) -> PushResult:

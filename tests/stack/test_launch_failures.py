@@ -1,0 +1,180 @@
+"""The launcher's failure paths, each the case a new user ran into: the cause in one line, at
+once, and no process left behind. Real processes on loopback."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SYREPOE = [sys.executable, "-m", "syrepoe.cli"]
+
+
+@pytest.fixture
+def busy_port() -> Iterator[int]:
+    """A port on 127.0.0.1 that something else listens on."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        yield int(s.getsockname()[1])
+
+
+def run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*SYREPOE, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def one_error_line(p: subprocess.CompletedProcess[str]) -> str:
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", ["episode", "up"])
+def test_a_busy_port_is_named_before_anything_starts(command: str, busy_port: int, tmp_path: Path) -> None:
+    extra = ["--initial", "x..,xx."] if command == "episode" else []
+    p = run(command, "--port", str(busy_port), "--log-dir", str(tmp_path / "logs"), *extra)
+    assert p.returncode == 2 and f"port {busy_port} on 127.0.0.1 is in use" in one_error_line(p)
+    assert not (tmp_path / "logs").exists()
+
+
+@pytest.mark.parametrize("bad", ["70000", "0", "-1", "http"])
+def test_a_port_out_of_range_is_a_usage_error(bad: str, tmp_path: Path) -> None:
+    p = run("episode", "--initial", "x..,xx.", "--port", bad, "--log-dir", str(tmp_path / "logs"))
+    assert p.returncode == 2 and "--port" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_router_that_cannot_listen_says_why(busy_port: int) -> None:
+    router = Path(sys.executable).parent / "syrepoe-router"
+    p = subprocess.run([str(router), "--listen", f"tcp/127.0.0.1:{busy_port}"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=30, check=False)
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr
+    assert f"syrepoe-router: error: cannot listen on tcp/127.0.0.1:{busy_port}" in p.stderr
+    assert "Address already in use" in p.stderr
+
+
+def test_up_with_a_bad_spec_fails_at_once_with_the_arms_reason(tmp_path: Path) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]
+    p = run("up", "--initial", "abc", "--port", str(free), "--log-dir", str(tmp_path / "logs"), timeout=30)
+    line = one_error_line(p)
+    assert p.returncode == 2 and line.startswith("error: arm exited with 2: SPEC 'abc'"), line
+
+
+def _wait_gone(pids: list[int], timeout: float) -> list[int]:
+    """The processes of ``pids`` still running after ``timeout`` s (waited on with pidfds: an event per exit)."""
+    fds = {}
+    for pid in pids:
+        try:
+            fds[os.pidfd_open(pid)] = pid
+        except ProcessLookupError:
+            continue  # gone already
+    try:
+        pending = set(fds)
+        while pending:
+            ready, _, _ = select.select(list(pending), [], [], timeout)
+            if not ready:
+                break
+            pending -= set(ready)
+        return [fds[fd] for fd in pending]
+    finally:
+        for fd in fds:
+            os.close(fd)
+
+
+def test_no_process_outlives_up_killed_with_sigkill(tmp_path: Path) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]
+    up = subprocess.Popen([*SYREPOE, "up", "--port", str(free), "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert up.stdout is not None
+        line = up.stdout.readline()
+        pids = list(json.loads(line)["pids"].values())
+        assert len(pids) == 6
+        os.kill(up.pid, signal.SIGKILL)
+        up.wait()
+        assert _wait_gone(pids, timeout=20) == []
+    finally:
+        if up.poll() is None:
+            up.kill()
+            up.wait()
+
+
+@pytest.mark.parametrize(("args", "says"), [
+    (["--seed", "-1"], "a seed is an integer >= 0"),
+    (["--timeout", "0"], "a duration is a number of seconds > 0"),
+    (["--timeout", "-5"], "a duration is a number of seconds > 0"),
+    (["--timeout", "nan"], "a duration is a number of seconds > 0"),
+])
+def test_bad_numbers_are_usage_errors(args: list[str], says: str, tmp_path: Path) -> None:
+    p = run("episode", "--initial", "x..,xx.", "--log-dir", str(tmp_path / "logs"), *args)
+    assert p.returncode == 2 and says in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
+def test_bad_paths_are_refused_before_anything_starts(tmp_path: Path) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("", encoding="utf-8")
+    cases = [(["--log-dir", str(a_file)], "--log-dir"),
+             (["--record", str(tmp_path)], "is a folder"),
+             (["--record", str(tmp_path / "no" / "such" / "x.rrd")], "does not exist")]
+    for args, says in cases:
+        p = run("episode", "--initial", "x..,xx.", *args, *([] if "--log-dir" in args else
+                                                            ["--log-dir", str(tmp_path / "logs")]))
+        assert p.returncode == 2 and says in one_error_line(p), (args, p.stderr)
+    assert not (tmp_path / "no").exists() and not (tmp_path / "logs").exists()
+
+
+def test_a_failed_episode_keeps_what_the_reasoner_knew(tmp_path: Path) -> None:
+    # the episode fails on its action limit: the report still has the model as it was
+    p = run("episode", "--initial", ".xx,x..", "--seed", "1", "--max-actions", "2", "--json", "--no-record",
+            "--log-dir", str(tmp_path / "logs"))
+    report = json.loads(p.stdout)
+    assert p.returncode == 1 and not report["success"] and "after 2 actions" in report["error"]
+    assert report["objects_known"] >= 3 and len(report["world_model"]["rows"]) == 2
+
+
+@pytest.mark.parametrize(("sig", "name", "status"), [(signal.SIGINT, "Ctrl-C", 130), (signal.SIGTERM, "SIGTERM", 143)])
+def test_a_stopped_run_says_so_and_keeps_its_recording(sig: int, name: str, status: int, tmp_path: Path) -> None:
+    import threading
+
+    from shared.bus import open_client
+    from shared.keys import Keys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        free = s.getsockname()[1]
+    record = tmp_path / "run.rrd"
+    run_ = subprocess.Popen([*SYREPOE, "episode", "--random", "--episodes", "1000", "--record", str(record),
+                             "--port", str(free), "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # stopped once the stack works: the arm's first result is seen on the bus
+        session = open_client(f"tcp/127.0.0.1:{free}", timeout=30)
+        working = threading.Event()
+        sub = session.declare_subscriber(Keys().result, lambda _: working.set())
+        try:
+            assert working.wait(60)
+        finally:
+            sub.undeclare()
+            session.close()
+        run_.send_signal(sig)
+        _, err = run_.communicate(timeout=60)
+    finally:
+        if run_.poll() is None:
+            run_.kill()
+            run_.wait()
+    assert run_.returncode == status, err
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"error: stopped by {name}"), err
+    assert record.exists() and "the recording so far" in lines[0]
