@@ -39,7 +39,7 @@ from shared.messages import (
 from shared.node import Inbox, Node, Publisher, Received, Stats
 from shared.recording import at
 from shared.service import serve, service_parser
-from shared.wire import encode
+from shared.wire import decode, encode
 
 log = logging.getLogger("syrepoe.arm")
 
@@ -58,6 +58,9 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     node.serve(keys.ground_truth, lambda: truth[0])
     efforts, batches, results, camera = (node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result,
                                                                       keys.camera))
+    for i in range(8):  # the command's decoder and the result's encoder: Python specializes code that runs often
+        decode(encode(ArmCommand(i, "place", 0, 0.1, 0.03)), ArmCommand)
+        encode(ArmResult(i, "place", 0, PlaceResult(0.0, 0.1, 0.03), 1.0))
     node.ready()
     last_result: float | None = None
     d = config.shelf.object_type.depth

@@ -18,6 +18,7 @@ from shared.messages import CameraFrame, ObjectType, Observation, ShelfSpec
 from shared.node import Node, Received, Stats
 from shared.recording import at
 from shared.service import serve, service_parser
+from shared.wire import decode, encode
 
 log = logging.getLogger("syrepoe.perception")
 
@@ -38,7 +39,11 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
     observations = node.publisher(keys.observation)
     if rec is not None:
         import rerun as rr
-    perception.warm_up()  # before the first frame counts
+    blank = encode(CameraFrame(0, 0.0, 64, 48, 50.0, 50.0, 31.5, 23.5, bytes(64 * 48)))
+    for _ in range(8):  # before the first frame counts: Python specializes code that runs often
+        perception.warm_up()
+        frame = decode(blank, CameraFrame)  # and the frame's decoder, the observation's encoder
+        encode(Observation(t=frame.t, poses=((0.1, 0.1),), action_id=frame.action_id))
     node.ready()
 
     def handle(received: Received[CameraFrame]) -> None:

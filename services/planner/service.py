@@ -38,15 +38,17 @@ from shared.messages import (
     ArmResult,
     EpisodeReset,
     GroundTruth,
+    ObjectState,
     PlaceResult,
     ReasonerState,
+    RowState,
     ShelfSpec,
     WorldModelState,
 )
 from shared.node import Inbox, Node
 from shared.recording import at
 from shared.service import serve, service_parser
-from shared.wire import WireError, decode
+from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
 REQUIRED = ("arm", "reasoner", "perception", "haptics")
@@ -135,6 +137,17 @@ def _row_plan(row: Row, index: int) -> tuple[str, ...]:
     return tuple(a.replace("row0", f"row{index}") for a in _plan(problem([row])))
 
 
+def _warm_up(shelf: ShelfSpec, rounds: int = 8) -> None:
+    """The decision path a few times on a made-up state (Python specializes code that runs often:
+    a fresh process's first decisions would otherwise be several times slower)."""
+    d = shelf.object_type.depth
+    objects = tuple(ObjectState(f"o{r}", shelf.row_centre(r), d / 2, None, "sight", 0.0) for r in range(shelf.rows))
+    rows = tuple(RowState(r, shelf.row_centre(r), 1, shelf.row_capacity, True, False) for r in range(shelf.rows))
+    state = encode(ReasonerState(0, 0, WorldModelState(objects, rows, False, ())))
+    for i in range(rounds):
+        next_command(decode(state, ReasonerState).state, shelf, i + 1)
+
+
 def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0) -> EpisodeReport:
     """Runs one episode; the report says how it went (``error`` when it failed). It first waits
     up to ``alive_timeout`` s for the services it needs (None: they were seen up already)."""
@@ -154,6 +167,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
         for occupied, blocked in ((False, False), (True, False), (True, True)):
             if count or not occupied:
                 _row_plan(Row(count, occupied, blocked, cap), 0)
+    _warm_up(config.shelf)
     episode.ready()
     started: float | None = None
     action_id = 0

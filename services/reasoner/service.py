@@ -19,12 +19,13 @@ from msgspec.structs import replace
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.cli import add_limit_args, limits_from
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState, ShelfSpec
+from shared.messages import ArmResult, EpisodeReset, Observation, PlaceResult, PushResult, ReasonerState, ShelfSpec
 from shared.node import Node, Received, Stats
 from shared.service import serve, service_parser
-from shared.wire import encode
+from shared.wire import decode, encode
 
 log = logging.getLogger("syrepoe.reasoner")
+WARM_UP = 8  # rounds of the decision path on a throwaway model before the real one starts
 
 
 @dataclass(frozen=True)
@@ -49,8 +50,13 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     # warm up the rules on a throwaway model (the first analysis is several times slower),
     # then start the real one afresh: janus holds one world model per process
     warm = WorldModel(shelf, margin)
-    warm.observe(Observation(0.0, ((shelf.row_centre(0), shelf.object_type.depth / 2),)))
-    warm.rows()
+    front = (shelf.row_centre(0), shelf.object_type.depth / 2)
+    for i in range(WARM_UP):  # the decision path a few times: Python specializes code that runs often
+        warm.observe(Observation(2.0 * i, (front,)))
+        warm.apply_action(PlaceResult(2.0 * i + 1.0, *front, success=False))
+        decode(encode(ReasonerState(i, i, warm.state())), ReasonerState)
+        decode(encode(ArmResult(i, "place", 0, PlaceResult(1.0, *front))), ArmResult)  # what comes in, too
+        decode(encode(Observation(1.0, (front,), i)), Observation)
     model = WorldModel(shelf, margin, config.limits)
     # results, observations and resets in the order they came
     inbox = node.subscribe(keys.result, ArmResult)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from planning import returncodes
@@ -15,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def plan(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "syrepoe.cli", "plan", *args], cwd=ROOT, capture_output=True,
-                          text=True, check=False)
+                          text=True, check=False, timeout=300)
 
 
 def test_plan_output_and_plan_file(tmp_path: Path) -> None:
@@ -53,8 +54,65 @@ def test_exit_statuses(tmp_path: Path) -> None:
     usage = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"), "--search", "dfs")
     assert usage.returncode == 2
     timeout = plan(str(PDDL / "logistics-domain.pddl"), str(PDDL / "logistics-2.pddl"), "--search", "bfs",
-                   "--time-limit", "0.000001")
-    assert timeout.returncode == returncodes.SEARCH_OUT_OF_TIME == 23 and "time limit" in timeout.stderr
+                   "--time-limit", "0.000001")  # out before parsing is done: the translate phase's code
+    assert timeout.returncode == returncodes.TRANSLATE_OUT_OF_TIME == 21 and "time limit" in timeout.stderr
+
+
+CUBE = """(define (domain cube) (:requirements :strips)
+  (:predicates (p ?a ?b ?c) (q ?a))
+  (:action a :parameters (?a ?b ?c) :precondition (and (q ?a) (q ?b) (q ?c)) :effect (p ?a ?b ?c)))"""
+
+
+def _cube_problem(n: int) -> str:
+    """One action of three parameters over ``n`` objects: n^3 ground actions (the issue's case: 8 million)."""
+    objs = " ".join(f"o{i}" for i in range(n))
+    init = " ".join(f"(q o{i})" for i in range(n))
+    return f"(define (problem c) (:domain cube) (:objects {objs}) (:init {init}) (:goal (p o0 o1 o2)))"
+
+
+def _timed(*args: str) -> tuple[subprocess.CompletedProcess[str], float]:
+    start = time.monotonic()
+    p = plan(*args)
+    return p, time.monotonic() - start
+
+
+def test_the_time_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> None:
+    # each would run for minutes (grounding 8 million actions; a blind breadth-first search of
+    # gripper with 40 balls): the limit ends them within a second of it, with the phase's code
+    (tmp_path / "cube.pddl").write_text(CUBE)
+    (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
+    grounding, t1 = _timed(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--time-limit", "2")
+    assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_TIME, grounding.stderr
+    assert "ran out in grounding the task" in grounding.stderr and t1 < 2 + 1 + 1  # + the interpreter's start
+    balls = " ".join(f"b{i}" for i in range(40))
+    (tmp_path / "gripper-40.pddl").write_text(
+        f"(define (problem g40) (:domain gripper) (:objects rooma roomb - room {balls} - ball left right - gripper)"
+        " (:init (at-robby rooma) (free left) (free right) " + " ".join(f"(at b{i} rooma)" for i in range(40)) + ")"
+        " (:goal (and " + " ".join(f"(at b{i} roomb)" for i in range(40)) + ")))")
+    search, t2 = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
+                        "--no-decompose", "--time-limit", "2")
+    assert search.returncode == returncodes.SEARCH_OUT_OF_TIME, search.stderr
+    assert "ran out in the search" in search.stderr and t2 < 2 + 1 + 1
+
+
+def test_the_memory_limit_has_its_own_code(tmp_path: Path) -> None:
+    (tmp_path / "cube.pddl").write_text(CUBE)
+    (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
+    p = plan(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--memory-limit", "300",
+             "--time-limit", "60")
+    assert p.returncode == returncodes.TRANSLATE_OUT_OF_MEMORY == 20, p.stderr
+    assert "the memory limit of 300 MiB ran out in grounding the task" in p.stderr
+
+
+def test_a_binary_file_and_a_missing_plan_folder_are_one_line_errors(tmp_path: Path) -> None:
+    binary = tmp_path / "x.pddl"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff")
+    p = plan(str(binary), str(PDDL / "gripper-4.pddl"))
+    assert p.returncode == returncodes.TRANSLATE_INPUT_ERROR and p.stderr.strip() == (
+        f"error: {binary}: not a PDDL text file (byte 1 is not UTF-8)")
+    p = plan(str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"), "--plan-file",
+             str(tmp_path / "no" / "plan"))
+    assert p.returncode == returncodes.USAGE_ERROR and p.stdout == "" and "does not exist" in p.stderr
 
 
 def test_the_bundled_example_problem_plans() -> None:

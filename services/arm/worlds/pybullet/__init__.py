@@ -12,9 +12,11 @@ at its front-left corner. A camera in front of the shelf, above the robot, rende
 TinyRenderer while the arm waits out of view.
 
 Actions (thesis Sec. 4.3.1 / 4.4.1), each from waypoints through inverse kinematics in
-position control with the Panda's force limits (87 / 12 Nm). Only what happens at the shelf
-is simulated: transits in free space (out of view to 5 cm in front of the shelf, and back)
-are jumps, since they touch nothing (:meth:`.panda.Panda.jump_to`).
+position control with the Panda's force limits (87 / 12 Nm). Transits in free space that
+decide nothing are jumps, since they touch nothing (:meth:`.panda.Panda.jump_to`): out of view
+after an action, to 5 cm in front of the row before a place or a sideways push. A push's
+approach is simulated (:meth:`.panda.Panda.approach_to_push`): its end posture decides the
+torques that haptics judges.
 - place: the hand holds a new object by its front face (a fixed constraint stands in for the
   gripper) 2 cm in front of the row and slides it into the front slot. It fails when an
   object stands in the front slot.

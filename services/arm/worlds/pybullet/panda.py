@@ -33,6 +33,7 @@ class Panda:
         # without its meshes (0.25 s to load): the camera does not draw the robot (see .camera)
         self.body = scene.p.loadURDF("franka_panda/panda.urdf", useFixedBase=True, flags=pb.URDF_IGNORE_VISUAL_SHAPES)
         self.limits = [tuple(scene.p.getJointInfo(self.body, j)[8:10]) for j in ARM_JOINTS]
+        self._ready: list[float] | None = None  # the posture the joint move from out of view reaches
 
     def park(self) -> None:
         """Out of the camera's view, fingers closed."""
@@ -49,17 +50,13 @@ class Panda:
         self.scene.p.setJointMotorControlArray(self.body, FINGERS, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
                                          forces=[20.0, 20.0])
 
-    def ik(self, pos: tuple[float, float, float], iterations: int = 10,
-           seed: list[float] | None = None) -> list[float]:
-        """Joint positions that put the hand at ``pos``, fingers into the shelf, searched from the
-        arm's posture (or ``seed``: a motion's last target, so that its targets cannot jump to
-        another IK branch while the arm lags behind them). A motion's next step is a fraction of
-        a millimetre from the last: 10 iterations reach it (the solver's cost is its iterations:
-        50 cost 0.17 ms, four times a physics step)."""
-        extra = {} if seed is None else {"currentPositions": [*seed, 0.0, 0.0, 0.0, 0.0, 0.0][:9]}
+    def ik(self, pos: tuple[float, float, float], iterations: int = 10) -> list[float]:
+        """Joint positions that put the hand at ``pos``, fingers into the shelf. A motion's next
+        step is a fraction of a millimetre from where the arm is: 10 iterations reach it (the
+        solver's cost is its iterations: 50 cost 0.17 ms, four times a physics step)."""
         q = self.scene.p.calculateInverseKinematics(self.body, TCP, pos, HAND_DOWN_THE_SHELF, lowerLimits=LOWER,
                                                     upperLimits=UPPER, jointRanges=RANGES, restPoses=REST,
-                                                    maxNumIterations=iterations, residualThreshold=1e-4, **extra)
+                                                    maxNumIterations=iterations, residualThreshold=1e-4)
         return list(q[:7])
 
     def ik_from(self, seed: tuple[float, ...] | list[float], pos: tuple[float, float, float]) -> list[float]:
@@ -104,21 +101,21 @@ class Panda:
         return tuple(float(st[3]) for st in self.scene.p.getJointStates(self.body, ARM_JOINTS))
 
     def move_line(self, goal: tuple[float, float, float], speed: float | None = None,
-                  tolerance: float = 0.002) -> None:
-        """The hand along a straight line to ``goal`` (one IK solution per step), until it is within
-        ``tolerance`` (m) of it or a second after the line's end."""
+                  tolerance: float = 0.002, iterations: int = 10) -> None:
+        """The hand along a straight line to ``goal`` (one IK solution of ``iterations`` per step),
+        until it is within ``tolerance`` (m) of it or a second after the line's end."""
         start = np.array(self.tcp())
         end = np.array(goal)
         n = max(1, math.ceil(float(np.linalg.norm(end - start)) / ((speed or self.scene.settings.move_speed)
                                                                      * self.scene.settings.time_step)))
         for k in range(1, n + 1):
             p = start + (end - start) * k / n
-            self.hold(self.ik((float(p[0]), float(p[1]), float(p[2]))))
+            self.hold(self.ik((float(p[0]), float(p[1]), float(p[2])), iterations))
             self.scene.step()
         for _ in range(round(1.0 / self.scene.settings.time_step)):  # position control lags: let it arrive
             if float(np.linalg.norm(np.array(self.tcp()) - end)) < tolerance:
                 break
-            self.hold(self.ik(goal))
+            self.hold(self.ik(goal, iterations))
             self.scene.step()
 
     def jump_to(self, pos: tuple[float, float, float]) -> None:
@@ -173,7 +170,25 @@ class Panda:
         then the last straight line, simulated."""
         near = (max(MIN_REACH, min(goal[0], self.scene.settings.shelf_front) - 0.05), goal[1], goal[2])
         self.jump_to(near)
-        self.move_line(goal, tolerance=0.004)  # the push or place that follows starts from its own waypoints
+        self.move_line(goal, tolerance=0.004)  # the place that follows starts from its own waypoints
+
+    def approach_to_push(self, goal: tuple[float, float, float]) -> None:
+        """From out of view to ``goal``, all of it simulated as the posture at a push's start decides
+        the joint torques that haptics judges (a jumped posture, on another branch of the arm's
+        redundancy, missed blocks and made false ones): from the ready posture, which the joint
+        move from out of view always reaches (simulated once per scene), straight lines in front
+        of the shelf (at twice the speed) and to ``goal``, with IK at its full 50 iterations."""
+        if self._ready is None:  # the joint move from out of view, once: it touches nothing
+            self.move_joints(self.ik_from(REST, self.ready()))
+            self._ready = self.joints()
+            self.park()
+        for j, q in zip(ARM_JOINTS, self._ready, strict=True):
+            self.scene.p.resetJointState(self.body, j, q)
+        self.hold(self._ready)
+        near = (min(goal[0], self.scene.settings.shelf_front) - 0.05, goal[1], goal[2])
+        if near[0] > MIN_REACH:  # in free space: at twice the speed
+            self.move_line(near, 2 * self.scene.settings.move_speed, iterations=50)
+        self.move_line(goal, iterations=50)
 
     def leave(self) -> None:
         """Out of the shelf along -x (simulated: the hand may still touch an object), then a jump

@@ -46,16 +46,15 @@ class PyBulletPush:
     true_y0: float = 0.0
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     face_x: float = 0.0
-    saved: tuple[int, int, float, float | None, list[float] | None] | None = None  # before a preview
+    saved: tuple[int, int, float, float | None] | None = None  # state, k, clock, contact_t before a preview
     ahead: int = 0  # samples of the last preview
-    target: list[float] | None = None  # the joints' last target (the seed of the next IK)
 
     def __post_init__(self) -> None:
         a, s, t = self.scene, self.scene.settings, self.scene.shelf.object_type
         z = min(s.push_height, 0.7 * t.height)
         self.face_x = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2, z)[0] - FINGERTIPS  # TCP at the face
         self.start = a.to_world(self.cmd.x, self.cmd.y - t.depth / 2 - s.clearance - FINGERTIPS, z)
-        self.panda.approach(self.start)
+        self.panda.approach_to_push(self.start)
         # ground truth, for the benchmark: the row's front object and how far it can go
         w = a.model()
         front = w.front_object(self.cmd.row)
@@ -75,8 +74,7 @@ class PyBulletPush:
             return None
         self.k += 1
         x = self.start[0] + (s.clearance + self.cmd.distance) * self.k / self.steps
-        self.target = self.panda.ik((x, self.start[1], self.start[2]), seed=self.target)
-        self.panda.hold(self.target)
+        self.panda.hold(self.panda.ik((x, self.start[1], self.start[2]), 50))  # as precise as the approach
         a.step()
         if self.contact_t is None and self.front is not None:
             # the block meets the push when the hand is on the front object and that has gone as
@@ -91,7 +89,7 @@ class PyBulletPush:
         """The next ``LOOK_AHEAD`` samples, simulated from a state saved first (the world goes
         back to it unless :meth:`advance` carries the whole stretch out)."""
         if self.saved is None:
-            self.saved = (self.scene.p.saveState(), self.k, self.scene.clock, self.contact_t, self.target)
+            self.saved = (self.scene.p.saveState(), self.k, self.scene.clock, self.contact_t)
         else:
             self._back()
         ahead: list[tuple[float, tuple[float, ...]]] = []
@@ -115,7 +113,7 @@ class PyBulletPush:
     def _back(self) -> None:
         """The world and the push as they were before the preview."""
         assert self.saved is not None
-        state, self.k, self.scene.clock, self.contact_t, self.target = self.saved
+        state, self.k, self.scene.clock, self.contact_t = self.saved
         self.scene.p.restoreState(state)
 
     def finish(self, blocked: bool) -> PushResult:
