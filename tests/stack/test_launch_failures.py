@@ -178,3 +178,20 @@ def test_a_stopped_run_says_so_and_keeps_its_recording(sig: int, name: str, stat
     lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
     assert len(lines) == 1 and lines[0].startswith(f"error: stopped by {name}"), err
     assert record.exists() and "the recording so far" in lines[0]
+
+
+def test_alive_names_the_services_it_knows() -> None:
+    alive = Path(sys.executable).parent / "syrepoe-alive"
+    p = subprocess.run([str(alive), "nosuch"], cwd=ROOT, capture_output=True, text=True, timeout=30, check=False)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "invalid choice: 'nosuch'" in p.stderr and "arm" in p.stderr
+
+
+def test_main_sh_with_only_a_world_runs_the_papers_shelf(tmp_path: Path) -> None:
+    # the README suggests `bash scripts/main.sh --world kinematic`: it needs no --initial or --random
+    p = subprocess.run(["bash", str(ROOT / "scripts" / "main.sh"), "--world", "kinematic", "--json", "--no-record",
+                        "--log-dir", str(tmp_path / "logs")], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                       check=False)
+    assert p.returncode == 0, p.stderr[-2000:]
+    report = json.loads(p.stdout.strip().splitlines()[-1])
+    assert report["success"] and report["seed"] == 1 and report["objects_present"] == 6
