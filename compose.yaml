@@ -12,6 +12,7 @@ services:
       interval: 5s
       timeout: 4s
       retries: 5
+    restart: on-failure
   haptics:
     build: .
     image: syrepoe:latest
@@ -24,6 +25,7 @@ services:
       interval: 5s
       timeout: 4s
       retries: 5
+    restart: on-failure
   perception:
     build: .
     image: syrepoe:latest
@@ -36,6 +38,7 @@ services:
       interval: 5s
       timeout: 4s
       retries: 5
+    restart: on-failure
   reasoner:
     build: .
     image: syrepoe:latest
@@ -48,6 +51,7 @@ services:
       interval: 5s
       timeout: 4s
       retries: 5
+    restart: on-failure
   arm:
     build: .
     image: syrepoe:latest
@@ -60,6 +64,7 @@ services:
       interval: 5s
       timeout: 4s
       retries: 5
+    restart: on-failure
   planner:
     build: .
     image: syrepoe:latest

@@ -29,8 +29,9 @@ def compose_yaml(rows: int = 2, depth: int = 3, initial: str | None = ".xx,x..",
         probe = ["syrepoe-alive", name, "--router", COMPOSE_ROUTER]
         lines += ["    healthcheck:", "      test: [\"CMD\", " + ", ".join(json.dumps(a) for a in probe) + "]",
                   "      interval: 5s", "      timeout: 4s", "      retries: 5"]
-        if name == "planner":
-            lines += ["    restart: \"no\""]
+        # a crashed service (or one that lost the race with the router) is started again; the
+        # planner is the run's one-shot job
+        lines += ["    restart: \"no\""] if name == "planner" else ["    restart: on-failure"]
     return "\n".join(lines) + "\n"
 
 
