@@ -37,7 +37,9 @@ def haptics() -> Iterator[tuple[Stack, zenoh.Session, queue.Queue[BlockedEvent]]
 
 def _stream(session: zenoh.Session, action_id: int, samples: list[list[float]]) -> None:
     for seq, efforts in enumerate(samples):
-        session.put(KEYS.efforts, encode(JointEfforts(action_id, seq, seq / 240.0, tuple(efforts))))
+        # blocking, as the services' publishers: Zenoh's default drops under load (a loaded CI machine)
+        session.put(KEYS.efforts, encode(JointEfforts(action_id, seq, seq / 240.0, tuple(efforts))),
+                    congestion_control=zenoh.CongestionControl.BLOCK)
 
 
 def _processed(session: zenoh.Session, n: int, timeout: float = 60.0) -> None:
