@@ -1,8 +1,10 @@
 """The arm service: executes place and push actions in a world backend (``--world``: the
 kinematic world, or PyBullet with a Franka Panda).
 
-Commands come on ``arm/command``. A push moves in steps at the effort sample rate and
-streams the joint efforts to haptics (``arm/efforts``), waiting for each sample's
+Commands come on ``arm/command``; each id is executed at most once per episode (a repeated
+command is answered with its stored result; another command under a used id is refused).
+A push moves in steps at the effort sample rate and streams the joint efforts to haptics
+(``arm/efforts``), waiting for each sample's
 verdict (``haptics/verdict``): it stops at once on the first blocked one. After every
 action the arm publishes the result (``arm/result``) and a camera image
 (``arm/camera``). The ground truth is served on ``arm/ground_truth`` (simulation only).
@@ -64,10 +66,23 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     node.ready()
     last_result: float | None = None
     d = config.shelf.object_type.depth
+    # at most once: this episode's commands by id with their results, and the last one's image
+    executed: dict[int, tuple[ArmCommand, ArmResult]] = {}
+    last_frame: list[bytes] = []
 
     def handle(received: Received[ArmCommand | EpisodeReset]) -> None:
         nonlocal arm, last_result
         cmd = received.message
+        if isinstance(cmd, ArmCommand) and cmd.action_id in executed:
+            done, answer = executed[cmd.action_id]
+            if cmd != done:
+                raise ValueError(f"{received.key}: action {cmd.action_id} was already executed as a different "
+                                 f"command ({done.action}); an id is executed at most once")
+            log.warning("action %d again: answered with its stored result, not executed twice", cmd.action_id)
+            if last_frame and max(executed) == cmd.action_id:
+                camera.put(last_frame[0])  # the image after it, if it is the last action
+            results.put(answer)
+            return
         if isinstance(cmd, EpisodeReset):
             fresh = make_backend(replace(config, seed=cmd.seed, initial=cmd.initial))  # ValueError: refused
             arm.close()
@@ -76,6 +91,8 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
                      "" if cmd.initial is None else f", {cmd.initial}")
             truth[0] = encode(arm.ground_truth())
             last_result = None  # no decision spans two episodes
+            executed.clear()  # the ids start again
+            last_frame.clear()
             return
         if cmd.action in ("place", "push") and not 0 <= cmd.row < config.shelf.rows:
             raise ValueError(f"{received.key}: row {cmd.row} is not a row of the shelf (0..{config.shelf.rows - 1})")
@@ -116,7 +133,10 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         # the decision time starts here, before the result goes out: the next command can
         # arrive (in Zenoh's thread) before this thread runs again after the put
         last_result = time.monotonic()
-        results.put(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms))
+        answer = ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)
+        executed[cmd.action_id] = (cmd, answer)
+        last_frame[:] = [frame]
+        results.put(answer)
 
     try:
         with node:
