@@ -31,6 +31,7 @@ from planning import returncodes
 
 SEARCHES = ("astar", "gbfs", "lazy-gbfs", "bfs")
 HEURISTICS = ("blind", "hmax", "hadd", "hff")
+PHASES = {"translate": "grounding the task", "search": "the search"}  # where a limit ran out, in its message
 
 
 def positive_seconds(text: str) -> float:
@@ -141,12 +142,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return returncodes.TRANSLATE_INPUT_ERROR
     except (SearchTimeout, OutOfTime):
-        where = "grounding the task" if phase == "translate" else "the search"
-        print(f"error: the time limit of {args.time_limit:g} s ran out in {where}", file=sys.stderr)
+        print(f"error: the time limit of {args.time_limit:g} s ran out in {PHASES[phase]}", file=sys.stderr)
         return returncodes.TRANSLATE_OUT_OF_TIME if phase == "translate" else returncodes.SEARCH_OUT_OF_TIME
     except MemoryError:
-        where = "grounding the task" if phase == "translate" else "the search"
-        print(f"error: the memory limit of {args.memory_limit} MiB ran out in {where}", file=sys.stderr)
+        print(f"error: the memory limit of {args.memory_limit} MiB ran out in {PHASES[phase]}", file=sys.stderr)
         return returncodes.TRANSLATE_OUT_OF_MEMORY if phase == "translate" else returncodes.SEARCH_OUT_OF_MEMORY
     if args.statistics:
         print(f"; search {args.search}, heuristic {args.heuristic}; components {result.components}; expanded "

@@ -137,9 +137,16 @@ def _row_plan(row: Row, index: int) -> tuple[str, ...]:
     return tuple(a.replace("row0", f"row{index}") for a in _plan(problem([row])))
 
 
-def _warm_up(shelf: ShelfSpec, rounds: int = 8) -> None:
-    """The decision path a few times on a made-up state (Python specializes code that runs often:
-    a fresh process's first decisions would otherwise be several times slower)."""
+def warm_up(shelf: ShelfSpec, rounds: int = 8) -> None:
+    """Before the first decision: every state a row of ``shelf`` can be in, planned (33 on a
+    10-deep shelf, ~2 ms each: then no decision waits for a search), and the decision path a
+    few times on a made-up state (Python specializes code that runs often: a fresh process's
+    first decisions would otherwise be several times slower)."""
+    cap = shelf.row_capacity
+    for count in range(cap + 1):
+        for occupied, blocked in ((False, False), (True, False), (True, True)):
+            if count or not occupied:
+                _row_plan(Row(count, occupied, blocked, cap), 0)
     d = shelf.object_type.depth
     objects = tuple(ObjectState(f"o{r}", shelf.row_centre(r), d / 2, None, "sight", 0.0) for r in range(shelf.rows))
     rows = tuple(RowState(r, shelf.row_centre(r), 1, shelf.row_capacity, True, False) for r in range(shelf.rows))
@@ -160,14 +167,6 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     states = episode.subscribe(keys.reasoner_state, ReasonerState)
     results = episode.subscribe(keys.result, ArmResult)
     commands = episode.publisher(keys.command)
-    # every state a row of this shelf can be in, planned before the first decision (33 on a
-    # 10-deep shelf, ~2 ms each): then no decision waits for a search
-    cap = config.shelf.row_capacity
-    for count in range(cap + 1):
-        for occupied, blocked in ((False, False), (True, False), (True, True)):
-            if count or not occupied:
-                _row_plan(Row(count, occupied, blocked, cap), 0)
-    _warm_up(config.shelf)
     episode.ready()
     started: float | None = None
     action_id = 0
@@ -269,6 +268,7 @@ def run(node: Node, config: PlannerConfig) -> int:
     """Runs the episodes and prints each report as a JSON line; with ``config.stay``, then stays
     up until ``node.stop``. Exit status 0 if every episode succeeded, else 1."""
     ok = True
+    warm_up(config.shelf)
     for report in episodes(node, config):
         print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
         ok &= report.success

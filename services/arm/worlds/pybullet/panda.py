@@ -124,15 +124,25 @@ class Panda:
         cost most of an action's time. The posture must be one from which the hand can follow
         lines at the shelf: converged and within the joint limits. It is searched from REST, then
         along a straight line from the ready pose (IK without physics); if neither gives one, the
-        transit is simulated as a joint move to the ready posture and a line."""
+        transit is simulated: a line from the ready posture (:meth:`to_ready`)."""
         for from_line in (False, True):
             q = self._ik_along_line(pos) if from_line else self.ik_from(REST, pos)
             if self._reached(pos, q):
                 self.hold(q)  # a joint reset leaves the arm at rest
                 return
-        self.park()
-        self.move_joints(self.ik_from(REST, self.ready()))
+        self.to_ready()
         self.move_line(pos)
+
+    def to_ready(self) -> None:
+        """The arm at rest in the ready posture: the one the joint move from out of view always
+        reaches (simulated the first time: it touches nothing)."""
+        if self._ready is None:  # from out of view, where every action leaves the arm
+            self.move_joints(self.ik_from(REST, self.ready()))
+            self._ready = self.joints()
+            self.park()
+        for j, q in zip(ARM_JOINTS, self._ready, strict=True):
+            self.scene.p.resetJointState(self.body, j, q)
+        self.hold(self._ready)
 
     def _ik_along_line(self, pos: tuple[float, float, float]) -> list[float]:
         """The posture at ``pos`` that IK without physics reaches along a line from the ready pose."""
@@ -178,13 +188,7 @@ class Panda:
         redundancy, missed blocks and made false ones): from the ready posture, which the joint
         move from out of view always reaches (simulated once per scene), straight lines in front
         of the shelf (at twice the speed) and to ``goal``, with IK at its full 50 iterations."""
-        if self._ready is None:  # the joint move from out of view, once: it touches nothing
-            self.move_joints(self.ik_from(REST, self.ready()))
-            self._ready = self.joints()
-            self.park()
-        for j, q in zip(ARM_JOINTS, self._ready, strict=True):
-            self.scene.p.resetJointState(self.body, j, q)
-        self.hold(self._ready)
+        self.to_ready()
         near = (min(goal[0], self.scene.settings.shelf_front) - 0.05, goal[1], goal[2])
         if near[0] > MIN_REACH:  # in free space: at twice the speed
             self.move_line(near, 2 * self.scene.settings.move_speed, iterations=50)
