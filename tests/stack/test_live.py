@@ -7,6 +7,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import pytest
@@ -28,6 +29,8 @@ def test_connect_streams_the_run_to_a_live_viewer(tmp_path: Path) -> None:
         for line in server.stdout:  # it says when it listens
             if "Listening for gRPC connections" in line:
                 break
+        # then it logs each connection: read on, or a full pipe stalls it (and its stop)
+        threading.Thread(target=server.stdout.read, daemon=True).start()
         p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--initial", ".xx,x..", "--seed", "1",
                             "--json", "--no-record", "--log-dir", str(tmp_path / "logs"), "--connect",
                             f"rerun+http://127.0.0.1:{port}/proxy"], cwd=ROOT, capture_output=True, text=True,
@@ -35,7 +38,12 @@ def test_connect_streams_the_run_to_a_live_viewer(tmp_path: Path) -> None:
         assert p.returncode == 0, p.stderr[-2000:]
     finally:
         os.killpg(server.pid, signal.SIGINT)
-        server.wait(20)
+        try:
+            server.wait(20)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)  # leave nothing running, then fail
+            server.wait()
+            raise
     paths = {str(ch.entity_path) for ch in RrdReader(saved).stream().to_chunks()}
     assert {"/world_model/objects/border", "/haptics/filtered", "/camera/image", "/log", "/plan"} <= paths
 
