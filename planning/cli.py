@@ -6,26 +6,22 @@ lower case, in parentheses, then ; cost = N (unit cost|general cost)).
 Exit status, Fast Downward's (driver/returncodes.py):
   0  a plan was found                11  proven unsolvable
   12 the search ended without a plan
-  20 / 22 --memory-limit reached while grounding / in the search
   21 / 23 --time-limit reached while parsing or grounding / in the search
   31 the PDDL could not be read (a missing or binary file; FILE:LINE:COL for a syntax error)
   34 the PDDL uses a requirement or construct this planner does not support
   2  bad command-line arguments (a --plan-file in a folder that does not exist, too)
 
 The time limit covers every phase (parsing, grounding, search, heuristics): a timer
-interrupts the planner wherever it is, within milliseconds. The memory limit caps the
-process's address space (default 8 GiB, at most 3/4 of the machine's memory).
+interrupts the planner wherever it is, within milliseconds.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
 
 from planning import returncodes
 
@@ -43,26 +39,6 @@ def positive_seconds(text: str) -> float:
     if not v > 0:
         raise argparse.ArgumentTypeError(f"the time limit must be > 0, got {v}")
     return v
-
-
-def positive_mib(text: str) -> int:
-    """argparse type: a memory limit in MiB, >= 64."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number of MiB, got {text!r}") from None
-    if v < 64:
-        raise argparse.ArgumentTypeError(f"the memory limit must be at least 64 MiB, got {v}")
-    return v
-
-
-def default_memory_mib() -> int:
-    """8 GiB, or 3/4 of the machine's memory if that is less."""
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // (1 << 20)
-    except (ValueError, OSError):
-        return 8192
-    return int(min(8192, total * 3 // 4))
 
 
 class OutOfTime(BaseException):
@@ -85,9 +61,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                    help="search the whole task at once instead of its independent sub-tasks")
     p.add_argument("--time-limit", type=positive_seconds,
                    help="seconds for the whole run: parsing, grounding and search (default: none)")
-    p.add_argument("--memory-limit", type=positive_mib, default=default_memory_mib(),
-                   help="MiB of address space the planner may use (default: %(default)s, 8 GiB at most 3/4 of the "
-                        "machine's memory)")
     p.add_argument("--statistics", action="store_true", help="print search statistics on standard error")
     p.set_defaults(func=run)
 
@@ -121,7 +94,6 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         try:
-            _limit_memory(args.memory_limit)
             if args.time_limit is not None:
                 signal.signal(signal.SIGALRM, out_of_time)
                 signal.setitimer(signal.ITIMER_REAL, args.time_limit)
@@ -134,7 +106,6 @@ def run(args: argparse.Namespace) -> int:
         finally:  # disarmed before anything is reported (the timer could go off in a handler)
             if args.time_limit is not None:
                 signal.setitimer(signal.ITIMER_REAL, 0)
-            _limit_memory(None)  # and room to report
     except UnsupportedFeature as e:
         print(f"error: unsupported: {e}", file=sys.stderr)
         return returncodes.SEARCH_UNSUPPORTED
@@ -144,9 +115,6 @@ def run(args: argparse.Namespace) -> int:
     except (SearchTimeout, OutOfTime):
         print(f"error: the time limit of {args.time_limit:g} s ran out in {PHASES[phase]}", file=sys.stderr)
         return returncodes.TRANSLATE_OUT_OF_TIME if phase == "translate" else returncodes.SEARCH_OUT_OF_TIME
-    except MemoryError:
-        print(f"error: the memory limit of {args.memory_limit} MiB ran out in {PHASES[phase]}", file=sys.stderr)
-        return returncodes.TRANSLATE_OUT_OF_MEMORY if phase == "translate" else returncodes.SEARCH_OUT_OF_MEMORY
     if args.statistics:
         print(f"; search {args.search}, heuristic {args.heuristic}; components {result.components}; expanded "
               f"{result.expanded}, generated {result.generated}, evaluated {result.evaluated}; search time "
@@ -164,28 +132,3 @@ def run(args: argparse.Namespace) -> int:
             print(f"error: cannot write --plan-file {args.plan_file}: {e.strerror}", file=sys.stderr)
             return returncodes.USAGE_ERROR
     return returncodes.SUCCESS
-
-
-def _limit_memory(mib: int | None) -> None:
-    """Caps the address space (RLIMIT_AS) at ``mib`` MiB: past it, allocations raise MemoryError
-    (None: back to the hard limit). While capped, standard error goes nowhere: the "Exception
-    ignored" noise of objects that cannot be torn down for want of memory is not printed, the
-    run ends with its own message."""
-    import resource
-
-    global _stderr
-    _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    if mib is None:
-        resource.setrlimit(resource.RLIMIT_AS, (hard, hard))
-        if _stderr is not None:
-            sys.stderr.close()
-            sys.stderr, _stderr = _stderr, None
-        return
-    limit = mib << 20
-    if hard != resource.RLIM_INFINITY:
-        limit = min(limit, hard)
-    _stderr, sys.stderr = sys.stderr, open(os.devnull, "w", encoding="utf-8")  # restored by _limit_memory(None)
-    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
-
-
-_stderr: TextIO | None = None  # the real standard error while the memory limit holds

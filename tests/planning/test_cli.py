@@ -95,15 +95,6 @@ def test_the_time_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> 
     assert "ran out in the search" in search.stderr and t2 < 2 + 1 + 1
 
 
-def test_the_memory_limit_has_its_own_code(tmp_path: Path) -> None:
-    (tmp_path / "cube.pddl").write_text(CUBE)
-    (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
-    p = plan(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--memory-limit", "300",
-             "--time-limit", "60")
-    assert p.returncode == returncodes.TRANSLATE_OUT_OF_MEMORY == 20, p.stderr
-    assert "the memory limit of 300 MiB ran out in grounding the task" in p.stderr
-
-
 def test_a_binary_file_and_a_missing_plan_folder_are_one_line_errors(tmp_path: Path) -> None:
     binary = tmp_path / "x.pddl"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff")

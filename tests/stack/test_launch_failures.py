@@ -104,7 +104,7 @@ def test_no_process_outlives_up_killed_with_sigkill(tmp_path: Path) -> None:
         assert len(pids) == 6
         os.kill(up.pid, signal.SIGKILL)
         up.wait()
-        assert _wait_gone(pids, timeout=20) == []
+        assert _wait_gone(pids, timeout=60) == []  # a loaded machine: one took over 20 s once
     finally:
         if up.poll() is None:
             up.kill()
