@@ -16,11 +16,15 @@ import argparse
 import logging
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING, TypeVar
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
 
+import msgspec
+
+from services.arm.journal import ArmJournal, Executed, HapticsHeard, ScriptedHaptics, WorldStart
 from services.arm.worlds import ArmBackend, ArmConfig, make_backend
 from services.arm.worlds.base import ForeseeablePush
 from shared import argtypes
@@ -48,9 +52,20 @@ log = logging.getLogger("syrepoe.arm")
 
 def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats:
     """Serves commands until ``node.stop``; returns the counters. ``node.rec``: where the simulated
-    scene goes; ``world``: the backend, if already built from ``config`` (else it is built here)."""
+    scene goes; ``world``: the backend, if already built from ``config`` (else it is built here).
+    With ``config.journal``, a log from before (a restart) gives back the world and the results."""
     keys, rec = node.keys, node.rec
     arm = world or make_backend(config)
+    # at most once: this episode's commands by id with their results, and the last one's image
+    executed: dict[int, tuple[ArmCommand, ArmResult]] = {}
+    last_frame: list[bytes] = []
+    journal = None if config.journal is None else ArmJournal(config.journal)
+    if journal is not None:
+        logged = journal.read()
+        if logged is None:
+            journal.start(WorldStart(0, config.seed, config.initial))
+        else:
+            arm = rebuild(arm, config, *logged, executed, last_frame)
     # commands and resets, in the order they came
     commands = node.subscribe(keys.command, ArmCommand)
     node.requests(keys.reset("arm"), EpisodeReset, commands)
@@ -65,10 +80,6 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         encode(ArmResult(i, "place", 0, PlaceResult(0.0, 0.1, 0.03), 1.0))
     node.ready()
     last_result: float | None = None
-    d = config.shelf.object_type.depth
-    # at most once: this episode's commands by id with their results, and the last one's image
-    executed: dict[int, tuple[ArmCommand, ArmResult]] = {}
-    last_frame: list[bytes] = []
 
     def handle(received: Received[ArmCommand | EpisodeReset]) -> None:
         nonlocal arm, last_result
@@ -87,6 +98,8 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             fresh = make_backend(replace(config, seed=cmd.seed, initial=cmd.initial))  # ValueError: refused
             arm.close()
             arm = fresh
+            if journal is not None:
+                journal.start(WorldStart(cmd.episode, cmd.seed, cmd.initial))
             log.info("episode %d: a new world (seed %d%s)", cmd.episode, cmd.seed,
                      "" if cmd.initial is None else f", {cmd.initial}")
             truth[0] = encode(arm.ground_truth())
@@ -97,26 +110,10 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         if cmd.action in ("place", "push") and not 0 <= cmd.row < config.shelf.rows:
             raise ValueError(f"{received.key}: row {cmd.row} is not a row of the shelf (0..{config.shelf.rows - 1})")
         decision_ms = None if last_result is None else (received.arrived - last_result) * 1000.0
-        result: ActionResult | None
         if rec is not None:
             at(rec, cmd.action_id, arm.clock)
-        if cmd.action == "push":
-            try:
-                result = push_in_step_with_haptics(arm, cmd, efforts, batches, verdicts, config.verdict_timeout,
-                                                   node)
-            except TimeoutError as e:
-                # the push was stopped; without haptics its result is unknown, so none is
-                # reported (the planner sees haptics gone, or times out on this action)
-                log.error("action %d: %s; the push was stopped", cmd.action_id, e)
-                return
-        elif cmd.action == "place":
-            ok = arm.place(cmd.row)
-            result = PlaceResult(arm.clock, config.shelf.row_centre(cmd.row), d / 2, ok)
-        elif cmd.action == "push_sideways":
-            result = SidewaysPushResult(arm.clock, cmd.x, cmd.y, cmd.dx, arm.push_sideways(cmd.x, cmd.y, cmd.dx))
-        else:
-            result = None
-        arm.pass_time(0.5)
+        haptics = HapticsLink(efforts, batches, verdicts, config.verdict_timeout, node)
+        result = carry_out(arm, cmd, haptics, config.shelf)
         log.info("action %d: %s row %d at (%.4f, %.4f) -> %s", cmd.action_id, cmd.action, cmd.row, cmd.x, cmd.y,
                  "image only" if result is None else ("success" if result.success else "blocked/failed"))
         if rec is not None and result is not None:
@@ -126,6 +123,9 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         # time): result and image go out together, and the decision time starts then.
         # The frame goes first: perception's detection is the longer branch of the decision path.
         frame = encode(arm.frame(cmd.action_id))
+        answer = ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)
+        if journal is not None:  # before anything goes out: what others saw, a restart knows
+            journal.record(cmd, answer, haptics.heard)
         if rec is not None:
             at(rec, cmd.action_id, arm.clock)
             arm.show(rec)
@@ -133,7 +133,6 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         # the decision time starts here, before the result goes out: the next command can
         # arrive (in Zenoh's thread) before this thread runs again after the put
         last_result = time.monotonic()
-        answer = ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)
         executed[cmd.action_id] = (cmd, answer)
         last_frame[:] = [frame]
         results.put(answer)
@@ -143,7 +142,44 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             node.run(commands, handle, verdicts.drain)  # verdicts while no push runs: count the malformed ones
     finally:
         arm.close()
+        if journal is not None:
+            journal.close()
     return node.stats
+
+
+def carry_out(arm: ArmBackend, cmd: ArmCommand, haptics: Judge, shelf: ShelfSpec) -> ActionResult | None:
+    """The world's part of a command: the action (a push judged by ``haptics``), then the half
+    second to the next; its result (None for ``observe``)."""
+    result: ActionResult | None = None
+    if cmd.action == "push":
+        result = push_with_haptics(arm, cmd, haptics)
+    elif cmd.action == "place":
+        ok = arm.place(cmd.row)
+        result = PlaceResult(arm.clock, shelf.row_centre(cmd.row), shelf.object_type.depth / 2, ok)
+    elif cmd.action == "push_sideways":
+        result = SidewaysPushResult(arm.clock, cmd.x, cmd.y, cmd.dx, arm.push_sideways(cmd.x, cmd.y, cmd.dx))
+    arm.pass_time(0.5)
+    return result
+
+
+def rebuild(arm: ArmBackend, config: ArmConfig, start: WorldStart, logged: list[Executed],
+            executed: dict[int, tuple[ArmCommand, ArmResult]], last_frame: list[bytes]) -> ArmBackend:
+    """The world of a journal (a restart): its episode's world, with the logged commands carried
+    out again as they were (the same verdicts); ``executed`` and ``last_frame`` filled as they
+    were. ``arm``: the world built from ``config``, used if the journal's starts the same."""
+    if (start.seed, start.initial) != (config.seed, config.initial):
+        arm.close()
+        arm = make_backend(replace(config, seed=start.seed, initial=start.initial))
+    began = time.monotonic()
+    for entry in logged:
+        scripted = ScriptedHaptics(HapticsHeard(list(entry.heard), entry.silent))
+        carry_out(arm, entry.command, scripted, config.shelf)
+        frame = arm.frame(entry.command.action_id)  # the camera's noise is part of the world's course
+        executed[entry.command.action_id] = (entry.command, entry.result)
+        last_frame[:] = [encode(frame)]
+    log.info("rebuilt the world of episode %d from %s: %d commands in %.2f s", start.episode, config.journal,
+             len(logged), time.monotonic() - began)
+    return arm
 
 
 def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, t: float) -> None:
@@ -161,44 +197,79 @@ def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, 
     rec.log("log", rr.TextLog(text, level=level))
 
 
-def push_in_step_with_haptics(arm: ArmBackend, cmd: ArmCommand, efforts: Publisher, batches: Publisher,
-                              verdicts: Inbox[HapticVerdict | HapticVerdicts], timeout: float,
-                              node: Node) -> PushResult:
-    """A push in lock-step with haptics: every effort sample waits for its verdict; the
-    push stops at the first blocked one. A push the world can foresee goes to haptics in batches
+class Judge(Protocol):
+    """Haptics as a push sees it: the live service (:class:`HapticsLink`) or a journal's record of
+    it (:class:`~services.arm.journal.ScriptedHaptics`)."""
+
+    heard: HapticsHeard
+
+    def judge(self, action_id: int, seq: int, samples: list[tuple[float, tuple[float, ...]]],
+              batched: bool) -> tuple[int, bool]:
+        """The verdicts on ``samples`` (from sample ``seq`` on; ``batched``: as one batch, else one
+        sample): how many were judged (up to and including the first blocked one) and whether one
+        was blocked; TimeoutError if haptics is silent."""
+
+
+def push_with_haptics(arm: ArmBackend, cmd: ArmCommand, haptics: Judge) -> PushResult | None:
+    """A push in lock-step with haptics: every effort sample is judged before the push goes on;
+    the push stops at the first blocked one. A push the world can foresee goes to haptics in batches
     (the kinematic world's as one, PyBullet's a stretch at a time), each carried out up to its
-    first blocked sample: the same push, in a round trip per batch instead of per sample."""
+    first blocked sample: the same push, in a round trip per batch instead of per sample.
+
+    If haptics falls silent the push is stopped where it is, and the result says the truth: the
+    pusher went this far (every sample of it judged free), so it is a push of that distance; no
+    result (None) if it did not move."""
     motion = arm.start_push(cmd)
     seq, blocked = 0, False
-    verdicts.drain()  # left over from an earlier action (or malformed): not for this push
-    if isinstance(motion, ForeseeablePush):
-        while not blocked and (samples := motion.preview()):
-            batches.put(JointEffortsBatch(cmd.action_id, seq, tuple(t for t, _ in samples),
-                                          tuple(e for _, e in samples)))
-            try:
-                judged = _await_verdict(verdicts, cmd.action_id, seq, timeout, HapticVerdicts)
-            except TimeoutError:
-                motion.finish(True)
-                raise
-            node.accept(node.keys.verdicts)
-            motion.advance(len(judged.verdicts))
-            seq += len(judged.verdicts)
-            blocked = judged.blocked
-        return motion.finish(blocked)
-    while (sample := motion.step()) is not None:
-        t, joint_efforts = sample
-        efforts.put(JointEfforts(cmd.action_id, seq, t, joint_efforts))
-        try:
-            verdict = _await_verdict(verdicts, cmd.action_id, seq, timeout, HapticVerdict)
-        except TimeoutError:
-            motion.finish(True)  # stop the hand where it is, and take it out of the shelf
-            raise
-        node.accept(node.keys.verdict)
-        seq += 1
-        if verdict.blocked:
-            blocked = True
-            break
+    try:
+        if isinstance(motion, ForeseeablePush):
+            while not blocked and (samples := motion.preview()):
+                judged, blocked = haptics.judge(cmd.action_id, seq, samples, batched=True)
+                motion.advance(judged)
+                seq += judged
+        else:
+            while not blocked and (sample := motion.step()) is not None:
+                _, blocked = haptics.judge(cmd.action_id, seq, [sample], batched=False)
+                seq += 1
+    except TimeoutError as e:
+        haptics.heard.silent = True
+        stopped = motion.finish(True)  # stop the hand where it is, and take it out of the shelf
+        travel = stopped.travel or 0.0
+        log.error("action %d: %s; the push was stopped after %.1f mm", cmd.action_id, e, travel * 1000)
+        return None if travel <= 0 else msgspec.structs.replace(stopped, distance=travel, success=True, travel=None)
     return motion.finish(blocked)
+
+
+class HapticsLink:
+    """The haptics service, over Zenoh: effort samples out, verdicts in (see :class:`Judge`)."""
+
+    def __init__(self, efforts: Publisher, batches: Publisher, verdicts: Inbox[HapticVerdict | HapticVerdicts],
+                 timeout: float, node: Node) -> None:
+        self._efforts, self._batches, self._verdicts = efforts, batches, verdicts
+        self._timeout, self._node = timeout, node
+        self.heard = HapticsHeard()
+        self._drained = False
+
+    def judge(self, action_id: int, seq: int, samples: list[tuple[float, tuple[float, ...]]],
+              batched: bool) -> tuple[int, bool]:
+        if not self._drained:
+            self._verdicts.drain()  # left over from an earlier action (or malformed): not for this push
+            self._drained = True
+        keys = self._node.keys
+        if batched:
+            self._batches.put(JointEffortsBatch(action_id, seq, tuple(t for t, _ in samples),
+                                                tuple(e for _, e in samples)))
+            judged = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdicts)
+            self._node.accept(keys.verdicts)
+            answer = (len(judged.verdicts), judged.blocked)
+        else:
+            t, joint_efforts = samples[0]
+            self._efforts.put(JointEfforts(action_id, seq, t, joint_efforts))
+            verdict = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdict)
+            self._node.accept(keys.verdict)
+            answer = (1, verdict.blocked)
+        self.heard.heard.append(answer)
+        return answer
 
 
 V = TypeVar("V", HapticVerdict, HapticVerdicts)
@@ -229,6 +300,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
     ap.add_argument("--seed", type=argtypes.seed, default=0,
                     help="the seed of the world (the generator, the camera's and the efforts' noise)")
+    ap.add_argument("--journal", type=Path, metavar="FILE",
+                    help="log what the arm executes to FILE and, at start, rebuild the world and the results from "
+                         "it (a restart repeats nothing and loses nothing); default: no log")
     return ap
 
 
@@ -240,7 +314,9 @@ def main(argv: list[str] | None = None) -> int:
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
         assert shelf is not None  # the parser has the shelf options
-        config = ArmConfig(shelf, args.initial, args.seed, world=args.world)
+        if args.journal is not None and not args.journal.parent.is_dir():
+            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
+        config = ArmConfig(shelf, args.initial, args.seed, world=args.world, journal=args.journal)
         # the world is built once, before connecting: a SPEC that does not fit or a shelf out of
         # the robot's reach is a usage error (ValueError)
         built.append(make_backend(config))

@@ -1,9 +1,12 @@
 """``syrepoe reasoner replay``: feeds an event log through the reasoner.
 
 One JSON object per line (see README): a shelf first, then observations and action
-results. A bad line is reported with its number and what is wrong, and changes nothing
-(an event is applied whole or not at all); the rest of the log is still processed. The
-log is read a line at a time, within :class:`~services.reasoner.world_model.InputLimits`.
+results. A reasoner's journal (:mod:`services.reasoner.journal`) is such a log too: its
+action results are ``arm_result`` lines (with their action id), and it may start with a
+``world_model`` snapshot instead of a shelf. A bad line is reported with its number and
+what is wrong, and changes nothing (an event is applied whole or not at all); the rest of
+the log is still processed. The log is read a line at a time, within
+:class:`~services.reasoner.world_model.InputLimits`.
 """
 
 from __future__ import annotations
@@ -14,8 +17,9 @@ from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.journal import WorldModelSnapshot
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import MessageError, ShelfSpec, WorldModelState, event_from_dict
+from shared.messages import ArmResult, MessageError, Observation, ShelfSpec, WorldModelState, event_from_dict
 from shared.shelves import KnowledgeBaseError, knowledge_base_shelf
 
 
@@ -25,6 +29,9 @@ class ReplayResult:
 
     model: WorldModel | None
     errors: list[str] = field(default_factory=list)
+    applied: int = -1   # the last action id of an arm_result line (a journal's)
+    observed: int = -1  # the last action id an observation followed
+    events: int = 0     # events applied since the model was started (a snapshot counts its own)
 
 
 def _shelf_by_name(d: dict[str, object], where: str) -> ShelfSpec:
@@ -78,14 +85,31 @@ def _replay(lines: Iterable[tuple[int, str | None, str | None]], pose_margin: fl
             raw = json.loads(line)
             if isinstance(raw, dict) and raw.get("type") == "shelf" and set(raw) <= {"type", "name", "schema_version"}:
                 event: object = _shelf_by_name(raw, "shelf")
+            elif isinstance(raw, dict) and raw.get("type") == "arm_result":
+                event = ArmResult.from_dict(raw)
+            elif isinstance(raw, dict) and raw.get("type") == "world_model":
+                event = WorldModelSnapshot.from_dict(raw)
             else:
                 event = event_from_dict(raw)
             if isinstance(event, ShelfSpec):
                 result.model = WorldModel(event, pose_margin, limits)
+                result.applied, result.observed, result.events = -1, -1, 0
+            elif isinstance(event, WorldModelSnapshot):
+                result.model = WorldModel(event.shelf, pose_margin, limits)
+                result.model.restore(event.facts, event.t)
+                result.applied, result.observed, result.events = event.applied, event.observed, event.events
             elif result.model is None:
                 raise MessageError("no shelf yet: the log must start with a shelf event")
+            elif isinstance(event, ArmResult):  # a journal's: the result with its action id
+                if event.result is not None:
+                    result.model.apply_action(event.result)
+                result.applied = max(result.applied, event.action_id)
+                result.events += 1
             else:
                 result.model.apply(event)  # type: ignore[arg-type]  # a whole event or none of it
+                if isinstance(event, Observation) and event.action_id is not None:
+                    result.observed = max(result.observed, event.action_id)
+                result.events += 1
         except json.JSONDecodeError as e:
             result.errors.append(f"{where}: not JSON: {e.msg} at column {e.colno}")
         except RecursionError:

@@ -13,11 +13,13 @@ from __future__ import annotations
 import argparse
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 
 from msgspec.structs import replace
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.cli import add_limit_args, limits_from
+from services.reasoner.journal import Journal
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
 from shared.messages import ArmResult, EpisodeReset, Observation, PlaceResult, PushResult, ReasonerState, ShelfSpec
 from shared.node import Node, Received, Stats
@@ -37,6 +39,8 @@ class ReasonerConfig:
     pose_margin: float = DEFAULT_POSE_MARGIN
     vision_only: bool = False
     limits: InputLimits = DEFAULT_LIMITS  # what one event may hold
+    journal: Path | None = None  # the journal (see services.reasoner.journal); None: keep none
+    snapshot_every: int = 1000   # events between the journal's snapshots
 
 
 def run(node: Node, config: ReasonerConfig) -> Stats:
@@ -58,15 +62,26 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         decode(encode(ArmResult(i, "place", 0, PlaceResult(1.0, *front))), ArmResult)  # what comes in, too
         decode(encode(Observation(1.0, (front,), i)), Observation)
     model = WorldModel(shelf, margin, config.limits)
+    applied, observed, errors, last_t = -1, -1, 0, 0.0
+    journal = None if config.journal is None else Journal(config.journal, config.snapshot_every)
+    if journal is not None:  # a restart: the model as it was, from the journal
+        recovered = journal.recover(margin, config.limits, shelf)
+        if recovered is None:
+            journal.start(shelf)
+        else:
+            model, applied, observed, last_t = recovered.model, recovered.applied, recovered.observed, recovered.last_t
+            for problem in recovered.errors:
+                log.error("journal: %s (the line was not applied)", problem)
+            log.info("rebuilt the world model from %s: %d events, action %d applied, observation after %d",
+                     config.journal, recovered.events, applied, observed)
     # results, observations and resets in the order they came
     inbox = node.subscribe(keys.result, ArmResult)
     node.subscribe(keys.observation, Observation, inbox)
     node.requests(keys.reset("reasoner"), EpisodeReset, inbox)
     states = node.publisher(keys.reasoner_state)
-    applied, observed, errors, last_t = -1, -1, 0, 0.0
     markers: dict[str, int] = {}  # object id -> the marker it was last seen by (for the recording)
     last_seen: list[Observation | None] = [None]  # the observation applied since the last publish
-    current = [encode(ReasonerState(applied, observed, model.state()))]
+    current = [encode(ReasonerState(applied, observed, model.state(), errors, last_t))]
     node.serve(keys.reasoner_state, lambda: current[0])
     node.ready()
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
@@ -97,7 +112,16 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             applied, observed, errors, unpublished, last_t = -1, -1, 0, False, 0.0
             waiting.clear()
             markers.clear()
+            if journal is not None:
+                journal.start(shelf)
             current[0] = encode(ReasonerState(applied, observed, model.state()))
+            return
+        if (message.action_id is not None and message.action_id <= (
+                applied if isinstance(message, ArmResult) else observed)):
+            # applied already: sent again after a restart somewhere (the arm answers a repeated
+            # command with its stored result); the asker is waiting for the state: send it again
+            log.info("%s of action %d again: applied already", type(message).__name__, message.action_id)
+            states.put(current[0])
             return
         try:
             if isinstance(message, ArmResult):
@@ -107,7 +131,10 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                         result = replace(result, success=True)
                     model.apply_action(result)
                     last_t = max(last_t, result.t)
+                    message = replace(message, result=result)  # the journal holds what was applied
                 applied = max(applied, message.action_id)
+                if journal is not None:
+                    journal.append(message)
             else:
                 model.check_observation(message)  # now, not when its action's result has come
                 waiting[message.action_id if message.action_id is not None else applied] = message
@@ -116,6 +143,8 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                 model.observe(seen)
                 observed, last_t = max(observed, aid), max(last_t, seen.t)
                 last_seen[0] = seen
+                if journal is not None:
+                    journal.append(replace(seen, action_id=aid))
         except ReasonerError:
             # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
             errors += 1
@@ -127,6 +156,8 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         unpublished = observed < applied
         if not unpublished:
             publish()
+        if journal is not None and journal.due():
+            journal.snapshot(model, applied, observed, model.last_t)
 
     def idle() -> None:
         nonlocal unpublished
@@ -134,8 +165,12 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             publish()
             unpublished = False
 
-    with node:
-        node.run(inbox, handle, idle, rejects=(ReasonerError,))
+    try:
+        with node:
+            node.run(inbox, handle, idle, rejects=(ReasonerError,))
+    finally:
+        if journal is not None:
+            journal.close()
     return node.stats
 
 
@@ -145,6 +180,11 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN,
                     help="the pose error margin, a fraction of the object's width and depth (thesis: 0.2)")
     ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
+    ap.add_argument("--journal", type=Path, metavar="FILE",
+                    help="journal every applied event to FILE and, at start, rebuild the world model from it (a "
+                         "restart loses nothing); default: no journal")
+    ap.add_argument("--snapshot-every", type=int, default=1000, metavar="N",
+                    help="compact the journal to a snapshot every N events (bounds the time to rebuild)")
     add_limit_args(ap)
     return ap
 
@@ -155,7 +195,12 @@ def main(argv: list[str] | None = None) -> int:
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
         assert shelf is not None  # the parser has the shelf options
-        return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args))
+        if args.snapshot_every < 1:
+            raise ValueError(f"--snapshot-every must be at least 1, got {args.snapshot_every}")
+        if args.journal is not None and not args.journal.parent.is_dir():
+            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
+        return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args), args.journal,
+                              args.snapshot_every)
 
     return serve("reasoner", ap, argv, configure, run)
 

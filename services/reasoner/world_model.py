@@ -218,6 +218,18 @@ class WorldModel:
 
     # --- snapshots ------------------------------------------------------------------------------
 
+    def facts(self) -> str:
+        """The whole world model as Prolog text (the journal's snapshot): :meth:`restore` of it
+        gives the same model exactly, object numbering included."""
+        return str(self._call("reasoner:model_facts(T)")["T"])
+
+    def restore(self, facts: str, last_t: float | None) -> None:
+        """Replaces the world model with ``facts`` (from :meth:`facts`), whole or not at all;
+        ``last_t``: the time of the latest event they include."""
+        self._call("reasoner:restore_facts(T)", T=facts)
+        self.last_t = last_t
+
+
     def load_objects(self, objects: list[StoredObject]) -> None:
         """Replaces the objects with ``objects`` (a snapshot's), keeping the shelf."""
         for s in objects:

@@ -10,6 +10,7 @@ the first blocked verdict of the haptics service.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
@@ -34,6 +35,7 @@ class ArmConfig:
     press_limit: float = 15.0       # Nm above the free load: the force limit (kinematic)
     effort_noise: float = 0.05      # Nm (kinematic)
     verdict_timeout: float = 5.0    # s: haptics must answer every sample
+    journal: Path | None = None     # the world's log of what it executed (services.arm.journal)
 
 
 class PushMotion(Protocol):

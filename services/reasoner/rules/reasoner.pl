@@ -6,7 +6,8 @@
 :- module(reasoner,
           [ configure_shelf/7, apply_push/6, apply_place/4, apply_sideways_push/5,
             apply_observation/2, analyse/1, world_state/1, state/4, rows/1, done/1,
-            suggestions/1, relation/3, load_object/6, finish_load/0
+            suggestions/1, relation/3, load_object/6, finish_load/0, model_facts/1,
+            restore_facts/1
           ]).
 :- use_module(world_model).
 :- use_module(spatial).
@@ -127,3 +128,34 @@ finish_load :-
     max_list([0|Ns], Max), Next is Max + 1,
     retractall(world_model:next_object_id(_)), assertz(world_model:next_object_id(Next)),
     lane_pairs(Pairs), propagate_manipulability(Pairs).
+
+%   The facts that are the world model (the shelf's configuration is not: it comes with
+%   the model), for the reasoner's journal: a snapshot must restore the model exactly,
+%   object numbering and failed places included.
+model_predicate(has_pose/3).
+model_predicate(has_detection/3).
+model_predicate(asserted_manipulability/2).
+model_predicate(has_manipulability/2).
+model_predicate(next_object_id/1).
+model_predicate(failed_place/2).
+
+%!  model_facts(-Text)  the world model's facts as Prolog text; ~q writes floats so that
+%   they read back as the same float.
+model_facts(Text) :-
+    findall(Head, (model_predicate(N/A), functor(Head, N, A), world_model:Head), Facts),
+    format(string(Text), '~q', [Facts]).
+
+%!  restore_facts(+Text)  replaces the world model with the facts of model_facts/1, whole
+%   or not at all; anything but a list of world-model facts is an error.
+restore_facts(Text) :-
+    term_string(Facts, Text),
+    must_be(list, Facts),
+    transaction(( world_model:clear_objects,
+                  retractall(world_model:next_object_id(_)),
+                  forall(member(F, Facts), restore_fact(F)) )).
+
+restore_fact(F) :-
+    (   callable(F), ground(F), functor(F, N, A), model_predicate(N/A)
+    ->  assertz(world_model:F)
+    ;   throw(error(domain_error(world_model_fact, F), context(restore_facts/1, 'not a fact of the world model')))
+    ).

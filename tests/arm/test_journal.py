@@ -1,0 +1,105 @@
+"""The arm's journal (the world's own log): a restarted arm rebuilds the very world it left, bit
+for bit, in both worlds, and answers a command it executed before the restart with the stored
+result instead of executing it again."""
+
+from __future__ import annotations
+
+import queue
+from pathlib import Path
+
+import pytest
+
+from services.arm.journal import ArmJournal
+from services.arm.service import run
+from services.arm.worlds import ArmConfig, WorldName
+from shared.messages import ArmCommand, ArmResult, CameraFrame, GroundTruth
+from shared.shelves import knowledge_base_shelf
+from shared.wire import decode
+from tests.arm.test_run import _answer_as_haptics
+from tests.nodes import Harness, in_process
+
+REAL = knowledge_base_shelf("real_shelf")
+D = REAL.object_type.depth
+X0, X1 = REAL.row_centre(0), REAL.row_centre(1)
+COMMANDS = (ArmCommand(0, "observe"), ArmCommand(1, "push", 0, X0, D / 2, D), ArmCommand(2, "place", 1, X1, D / 2),
+            ArmCommand(3, "push", 1, X1, D / 2, D), ArmCommand(4, "observe"))
+
+
+def _send(h: Harness, commands: tuple[ArmCommand, ...]) -> list[tuple[ArmResult, bytes]]:
+    """Each command's result (its timing left out) and the image after it."""
+    results = h.collect(h.keys.result, ArmResult)
+    frames = h.collect(h.keys.camera, CameraFrame)
+    out = []
+    for cmd in commands:
+        h.put(h.keys.command, cmd)
+        r = results.get(timeout=60)
+        f = frames.get(timeout=60)
+        assert r.action_id == f.action_id == cmd.action_id
+        out.append((r, f.pixels))
+    return out
+
+
+def _truth(h: Harness) -> GroundTruth:
+    reply = h.ask(h.keys.ground_truth)
+    assert reply.ok is not None
+    return decode(reply.ok.payload.to_bytes(), GroundTruth)
+
+
+def _same(a: list[tuple[ArmResult, bytes]], b: list[tuple[ArmResult, bytes]]) -> bool:
+    return [(r.action_id, r.result, px) for r, px in a] == [(r.action_id, r.result, px) for r, px in b]
+
+
+@pytest.mark.parametrize("world", ["kinematic", "pybullet"])
+def test_a_restarted_arm_has_the_world_it_left(world: WorldName, tmp_path: Path) -> None:
+    config = ArmConfig(REAL, "x..,...", 5, world=world)
+    with in_process("arm", run, config) as h:  # the run without a restart
+        _answer_as_haptics(h, block_at={1: 30})
+        whole = _send(h, COMMANDS)
+        whole_truth = _truth(h)
+    logged = ArmConfig(REAL, "x..,...", 5, world=world, journal=tmp_path / "arm.journal")
+    with in_process("arm", run, logged) as h:
+        _answer_as_haptics(h, block_at={1: 30})
+        before = _send(h, COMMANDS[:3])
+    with in_process("arm", run, logged) as h:  # the restart
+        _answer_as_haptics(h, block_at={1: 30})
+        again = _send(h, COMMANDS[2:3])  # sent again (its result was lost, say): answered, not executed
+        after = _send(h, COMMANDS[3:])
+        truth = _truth(h)
+    assert whole[1][0].blocked  # the log holds a push stopped by haptics
+    assert _same(before + after, whole) and _same(again, whole[2:3])
+    assert truth.objects == whole_truth.objects and truth.pushes == whole_truth.pushes
+    start, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    assert [e.command.action_id for e in executed] == [0, 1, 2, 3, 4]  # each once
+
+
+def test_a_push_that_haptics_does_not_judge_is_stopped_and_says_how_far_it_went(tmp_path: Path) -> None:
+    # nobody answers as haptics: the push stops before it moves, and the result says so (none);
+    # the log keeps it, so a restart gives the same world and the same answer
+    config = ArmConfig(REAL, "x..,...", 5, verdict_timeout=0.3, journal=tmp_path / "arm.journal")
+    with in_process("arm", run, config) as h:
+        results: queue.Queue[ArmResult] = h.collect(h.keys.result, ArmResult)
+        h.put(h.keys.command, COMMANDS[1])
+        silent = results.get(timeout=20)
+        truth = _truth(h)
+    with in_process("arm", run, config) as h:
+        results = h.collect(h.keys.result, ArmResult)
+        h.put(h.keys.command, COMMANDS[1])
+        again = results.get(timeout=20)
+        rebuilt = _truth(h)
+    assert silent.result is None and again == silent
+    assert truth.objects == rebuilt.objects and truth.row_counts == (1, 0)
+
+
+def test_a_last_line_cut_short_is_dropped(tmp_path: Path) -> None:
+    config = ArmConfig(REAL, "x..,...", 5, journal=tmp_path / "arm.journal")
+    with in_process("arm", run, config) as h:
+        _send(h, COMMANDS[:1])
+    with (tmp_path / "arm.journal").open("ab") as f:
+        f.write(b'{"type": "executed", "comm')  # the arm died while writing this
+    with in_process("arm", run, config) as h:
+        _send(h, (ArmCommand(1, "place", 1, X1, D / 2),))
+    start, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    assert [e.command.action_id for e in executed] == [0, 1]
+    (tmp_path / "arm.journal").write_bytes(b"nonsense\n{}\n")
+    with pytest.raises(ValueError, match="arm.journal:1: not a line"):
+        ArmJournal(tmp_path / "arm.journal").read()
