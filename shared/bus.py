@@ -151,12 +151,27 @@ def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float
 PARENT_ENV = "SYREPOE_PARENT_PID"  # set by the launcher: the process whose death stops this one
 
 
+def set_on_signals(event: threading.Event, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
+    """``signals`` set ``event``. The handler only writes a byte to a pipe, and a thread sets the
+    event: a handler that set it itself could interrupt the main thread inside ``event.set()`` or
+    ``wait()`` and deadlock on the event's lock when a second signal follows (a router hung so,
+    SIGTERMed twice)."""
+    read_end, write_end = os.pipe()
+
+    def relay() -> None:
+        os.read(read_end, 1)
+        event.set()
+
+    threading.Thread(target=relay, name="signals", daemon=True).start()
+    for sig in signals:
+        signal.signal(sig, lambda *_: os.write(write_end, b"\0"))
+
+
 def stop_on_signals(stop: threading.Event) -> None:
     """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly). Started by the launcher
     (``SYREPOE_PARENT_PID`` set), the process also gets SIGTERM when the launcher dies, even
     by SIGKILL (Linux's parent-death signal), and stops at once if the launcher is gone already."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    set_on_signals(stop)
     parent = os.environ.get(PARENT_ENV)
     if parent and sys.platform == "linux":
         import ctypes

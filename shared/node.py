@@ -20,6 +20,7 @@ import logging
 import queue
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import TracebackType
@@ -116,21 +117,55 @@ class Inbox(Generic[M]):
             return Received(key, message, arrived, query)
 
 
+class _Waker:
+    """Interrupts the inboxes it holds when ``stop`` is set: one thread per node, however many
+    inboxes (the planner makes new ones every episode)."""
+
+    def __init__(self, stop: threading.Event) -> None:
+        self._stop = stop
+        self._inboxes: weakref.WeakSet[Inbox[Any]] = weakref.WeakSet()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+
+    def add(self, inbox: Inbox[Any]) -> None:
+        with self._lock:
+            self._inboxes.add(inbox)
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._wake, name="wake-on-stop", daemon=True)
+                self._thread.start()
+        if self._stop.is_set():
+            inbox.interrupt()
+
+    def _wake(self) -> None:
+        self._stop.wait()
+        with self._lock:
+            for inbox in list(self._inboxes):
+                inbox.interrupt()
+
+
 class Node:
     """A service's connection to the bus (see the module docstring)."""
 
     def __init__(self, service: str, session: zenoh.Session, keys: Keys, stop: threading.Event,
-                 rec: rr.RecordingStream | None = None, *, _stats: Stats | None = None) -> None:
+                 rec: rr.RecordingStream | None = None, *, _stats: Stats | None = None,
+                 _waker: _Waker | None = None) -> None:
         self.service, self.session, self.keys, self.stop, self.rec = service, session, keys, stop, rec
         self._declared: list[Any] = []  # undeclared in reverse order on close
         self.stats = _stats or Stats(service)
+        self._waker = _waker or _Waker(stop)
         if _stats is None:
             self.serve(keys.stats(service), lambda: encode(self.stats.snapshot()))
 
     def child(self) -> Node:
         """A node on the same session, stop event, recording and counters whose declarations are
         its own: closing it undeclares only them (say, what one episode of the planner declares)."""
-        return Node(self.service, self.session, self.keys, self.stop, self.rec, _stats=self.stats)
+        return Node(self.service, self.session, self.keys, self.stop, self.rec, _stats=self.stats,
+                    _waker=self._waker)
+
+    def wake_on_stop(self, inbox: Inbox[Any]) -> None:
+        """A wait on ``inbox`` ends (returns None) when ``stop`` is set: a SIGTERM ends it at once,
+        not after its timeout."""
+        self._waker.add(inbox)
 
     # --- what comes in --------------------------------------------------------------------------------
 
@@ -171,12 +206,11 @@ class Node:
         self._declared.append(pub.zenoh)
         return pub
 
-    def on_lost(self, callback: Callable[[str], None]) -> None:
-        """Calls ``callback(service)`` (in Zenoh's thread: it must not block) when a service's
-        liveliness token goes away."""
+    def on_liveliness(self, callback: Callable[[str, bool], None]) -> None:
+        """Calls ``callback(service, up)`` (in Zenoh's thread: it must not block) when a service's
+        liveliness token comes (``up``) or goes away."""
         def on_token(sample: zenoh.Sample) -> None:
-            if sample.kind == zenoh.SampleKind.DELETE:
-                callback(str(sample.key_expr).rsplit("/", 1)[-1])
+            callback(str(sample.key_expr).rsplit("/", 1)[-1], sample.kind == zenoh.SampleKind.PUT)
 
         self._declared.append(self.session.liveliness().declare_subscriber(self.keys.alive_all, on_token))
 
@@ -194,11 +228,7 @@ class Node:
         when it raises one of ``rejects`` (the state it would have changed stays as it was). A
         query is answered with what ``handle`` returned (a message, bytes, or an echo of the
         request for None), or with the error. ``idle`` runs when nothing came for ``poll`` s."""
-        def wake_on_stop() -> None:  # a stop (SIGTERM) ends the wait below at once, not after ``poll``
-            self.stop.wait()
-            inbox.interrupt()
-
-        threading.Thread(target=wake_on_stop, name=f"{self.service}-stop", daemon=True).start()
+        self.wake_on_stop(inbox)  # a stop (SIGTERM) ends the wait below at once, not after ``poll``
         while not self.stop.is_set():
             received = inbox.get(timeout=poll)
             if received is None:

@@ -71,12 +71,22 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
     sinks: list[rr.FileSink | rr.GrpcSink] = []
     if args.record_dir:
         args.record_dir.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(args.record_dir / f"{service}.rrd")))
+        sinks.append(rr.FileSink(str(part_path(args.record_dir, service))))
     if args.connect:
         sinks.append(rr.GrpcSink(args.connect))
     rec = rr.RecordingStream(APP_ID, recording_id=args.recording_id)
     rec.set_sinks(*sinks)
     return rec
+
+
+def part_path(folder: Path, service: str) -> Path:
+    """The file of a service's part of the recording in ``folder``: ``<service>.rrd``, or after a
+    restart ``<service>.<n>.rrd`` (the first free n): a restarted service must not overwrite what
+    it recorded before."""
+    path, n = folder / f"{service}.rrd", 1
+    while path.exists():
+        path, n = folder / f"{service}.{n}.rrd", n + 1
+    return path
 
 
 def send_blueprint(url: str, recording_id: str, scene: bool) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import os
 import re
 import signal
@@ -19,28 +20,34 @@ import sys
 import threading
 import time
 import uuid
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from shared import argtypes, jsonout
-from shared.bus import PARENT_ENV
+from shared.bus import PARENT_ENV, set_on_signals
 from shared.helptext import HelpFormatter
 from shared.messages import ShelfSpec
 
 BIN = Path(sys.executable).parent
+log = logging.getLogger("syrepoe.launch")
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
 RECORDED = ("haptics", "perception", "reasoner", "planner", "arm")
+JOURNALED = ("reasoner", "arm", "planner")  # the processes with a state to keep across a restart
 
 
 def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
              listen: str | None = None, vision_only: bool = False,
              recording: tuple[str, Path | None] | None = None, peer_listen: str | None = None,
-             world: str = "kinematic", connect: str | None = None) -> dict[str, list[str]]:
+             world: str = "kinematic", connect: str | None = None,
+             journal_dir: Path | None = None) -> dict[str, list[str]]:
     """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts,
     or None for no parts); ``connect``: a live viewer's gRPC URL the services also stream to;
-    ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``)."""
+    ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``);
+    ``journal_dir``: where the reasoner, the arm and the planner keep their journals (a restarted
+    one goes on from it; see :class:`Supervisor`)."""
     common = ["--router", router, "--robot", robot, "--shelf", shelf]
     if peer_listen is not None:
         common += ["--peer-listen", peer_listen]
@@ -63,6 +70,9 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
                 cmds[name] += ["--record-dir", str(recording[1])]
             if connect is not None:
                 cmds[name] += ["--connect", connect]
+    if journal_dir is not None:
+        for name in JOURNALED:
+            cmds[name] += ["--journal", str(journal_dir / f"{name}.journal")]
     return cmds
 
 
@@ -78,6 +88,104 @@ def stop_processes(procs: Iterable[subprocess.Popen[str]], grace: float = 10.0) 
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
+
+
+@dataclass(frozen=True)
+class Restart:
+    """A crashed process started again: which, its exit status, when (s since the run began)."""
+
+    process: str
+    exit: int
+    at: float
+
+
+class Supervisor:
+    """The processes of a run (:func:`commands`), each restarted when it crashes.
+
+    A process that exits while the run goes on is started again after a back-off (0.1 s,
+    doubling to 2 s); one that crashes more than ``max_restarts`` times within ``window``
+    s, or exits with 2 (a usage error: it would fail the same way again), is given up on:
+    :attr:`gave_up` names it and ``on_give_up`` is called (the run then ends). The reasoner,
+    the arm and the planner keep journals (``--journal`` in the log folder), so a restarted
+    one goes on where it was. ``watched``: the processes whose exits a thread watches here;
+    the caller watches the others (the planner of ``syrepoe episode``), reads their standard
+    output (a pipe) and calls :meth:`restart` itself. The watched ones' output goes to their
+    log, but the planner's to ``on_output(name, line)`` if given (``syrepoe up`` prints its reports).
+    """
+
+    def __init__(self, cmds: dict[str, list[str]], log_dir: Path, watched: Iterable[str],
+                 on_give_up: Callable[[], None], max_restarts: int = 5, window: float = 60.0,
+                 on_restart: Callable[[Restart], None] | None = None,
+                 on_output: Callable[[str, str], None] | None = None) -> None:
+        self.cmds, self.log_dir, self.watched = cmds, log_dir, set(watched)
+        self.on_give_up, self.on_restart, self.on_output = on_give_up, on_restart, on_output
+        self.max_restarts, self.window = max_restarts, window
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        self.restarts: list[Restart] = []
+        self.gave_up: tuple[str, int, str] | None = None  # process, exit status, why
+        self.ended = threading.Event()
+        self._began = time.monotonic()
+        self._crashes: dict[str, list[float]] = {}
+        self._lock = threading.Lock()
+
+    def start(self) -> None:
+        """Starts every process, in :data:`ORDER` (the journals of an earlier run go). The log
+        folder's ``pids.json`` says which process is which (rewritten on every restart)."""
+        for name in ORDER:
+            (self.log_dir / f"{name}.journal").unlink(missing_ok=True)
+        for name in ORDER:
+            self._start(name, first=True)
+
+    def _start(self, name: str, first: bool) -> None:
+        with self._lock:
+            if self.ended.is_set():
+                return
+            self.procs[name] = _spawn(self.cmds[name], self.log_dir, name, append=not first,
+                                      capture=name not in self.watched or (name == "planner" and
+                                                                            self.on_output is not None))
+            # which process is which, now (a restart changes it): for people and fault tests alike
+            pids = self.log_dir / "pids.json"
+            pids.with_suffix(".tmp").write_text(json.dumps({n: p.pid for n, p in self.procs.items()}))
+            pids.with_suffix(".tmp").replace(pids)
+        if name in self.watched:
+            threading.Thread(target=self._watch, args=(name, self.procs[name]), daemon=True).start()
+
+    def _watch(self, name: str, p: subprocess.Popen[str]) -> None:
+        if p.stdout is not None and self.on_output is not None:
+            for line in p.stdout:
+                self.on_output(name, line)
+        code = p.wait()
+        if not self.ended.is_set():
+            self.restart(name, code)
+
+    def restart(self, name: str, code: int) -> bool:
+        """``name`` exited with ``code`` while the run goes on: starts it again after the back-off
+        (True), or gives up (False; see the class docstring)."""
+        now = time.monotonic()
+        crashes = [t for t in self._crashes.get(name, []) if now - t < self.window] + [now]
+        self._crashes[name] = crashes
+        why = ("a usage error: not restarted, it would fail again" if code == 2 else
+               f"it crashed {len(crashes)} times within {self.window:g} s" if len(crashes) > self.max_restarts else "")
+        if why:
+            with self._lock:
+                if self.gave_up is None:
+                    self.gave_up = (name, code, why)
+            self.on_give_up()
+            return False
+        if self.ended.wait(min(2.0, 0.1 * 2 ** (len(crashes) - 1))):
+            return False
+        restart = Restart(name, code, round(now - self._began, 3))
+        self.restarts.append(restart)
+        self._start(name, first=False)
+        if self.on_restart is not None:
+            self.on_restart(restart)
+        return True
+
+    def stop(self) -> None:
+        """Stops every process (no restart from now on)."""
+        with self._lock:
+            self.ended.set()
+        stop_processes(self.procs.values())
 
 
 def check_port_free(number: int) -> None:
@@ -116,13 +224,14 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _spawn(argv: list[str], log_dir: Path, name: str) -> subprocess.Popen[str]:
+def _spawn(argv: list[str], log_dir: Path, name: str, append: bool = False,
+           capture: bool = False) -> subprocess.Popen[str]:
     exe = BIN / argv[0]
-    log = open(log_dir / f"{name}.log", "w", encoding="utf-8")
+    log = open(log_dir / f"{name}.log", "a" if append else "w", encoding="utf-8")  # a restart's log follows
     # the child stops when this process dies, even by SIGKILL (see shared.bus.stop_on_signals):
     # spawned from the main thread, whose end is what Linux's parent-death signal watches
     # its own session: a Ctrl-C at the terminal reaches the launcher only, which stops the rest in order
-    return subprocess.Popen([str(exe), *argv[1:]], stdout=subprocess.PIPE if name == "planner" else log,
+    return subprocess.Popen([str(exe), *argv[1:]], stdout=subprocess.PIPE if capture else log,
                             stderr=log, text=True, start_new_session=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())})
 
@@ -136,32 +245,40 @@ def _exit_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, stop)
 
 
-def _reports_with_progress(planner: subprocess.Popen[str], episodes: int, timeout: float) -> str | None:
-    """What the planner prints (a JSON line per episode), with a progress bar on a terminal's
-    standard error for more than one episode; None if it did not end within ``timeout`` s."""
+def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float) -> str | None:
+    """What the planner prints (a JSON line per episode), across its restarts, with a progress bar
+    on a terminal's standard error for more than one episode; None if it did not end within
+    ``timeout`` s. It ends early when the supervisor gives up on a process (see :func:`_run_episodes`)."""
     from tqdm import tqdm
 
     expired = threading.Event()
 
     def expire() -> None:
         expired.set()
-        planner.kill()
+        sup.procs["planner"].kill()
 
     timer = threading.Timer(timeout, expire)
     timer.start()
     lines: list[str] = []
-    ok = 0
-    assert planner.stdout is not None
+    ok = reports = 0
     try:
         with tqdm(total=episodes, unit="episode", file=sys.stderr, disable=None if episodes > 1 else True,
                   dynamic_ncols=True) as bar:
-            for line in planner.stdout:
-                lines.append(line)
-                if line.startswith("{"):
-                    ok += '"success": true' in line
-                    bar.update(1)
-                    bar.set_postfix_str(f"{ok} succeeded")
-        planner.wait()
+            while True:
+                planner = sup.procs["planner"]
+                assert planner.stdout is not None
+                for line in planner.stdout:
+                    lines.append(line)
+                    if line.startswith("{"):
+                        reports += 1
+                        ok += '"success": true' in line
+                        bar.update(1)
+                        bar.set_postfix_str(f"{ok} succeeded")
+                code = planner.wait()
+                if expired.is_set() or sup.gave_up is not None or reports >= episodes:
+                    break
+                if not sup.restart("planner", code):  # it crashed: it goes on from its journal
+                    break
     finally:
         timer.cancel()
     return None if expired.is_set() else "".join(lines)
@@ -211,6 +328,9 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     router = f"tcp/127.0.0.1:{args.port or free_port()}"
     record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
     parts = log_dir / "rrd-parts"
+    if parts.is_dir():  # an earlier run's (a restarted service's part goes beside its first: see part_path)
+        for old in parts.glob("*.rrd"):
+            old.unlink()
     recording_id = f"syrepoe-{uuid.uuid4()}"
     if connect is not None:
         from shared.recording import send_blueprint
@@ -220,44 +340,39 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, vision_only=args.vision_only,
                     recording=(recording_id, None if record is None else parts) if watched else None,
-                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world, connect=connect)
+                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world, connect=connect,
+                    journal_dir=log_dir)
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
     if args.episodes != 1:
         cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
         if not args.random:
             cmds["planner"] += ["--initial", args.initial]
-    procs: dict[str, subprocess.Popen[str]] = {}
     start = time.monotonic()
     _exit_on_sigterm()  # so that the services are stopped below, not left running
-    ended = threading.Event()
-    early: dict[str, int] = {}
 
-    def watch(name: str, p: subprocess.Popen[str]) -> None:
-        code = p.wait()
-        if not ended.is_set():  # the run cannot go on without it: end it now, with the reason
-            early.setdefault(name, code)
-            procs["planner"].kill()
+    def give_up() -> None:  # the run cannot go on without it: end it now, with the reason
+        with contextlib.suppress(KeyError):
+            sup.procs["planner"].kill()
 
+    sup = Supervisor(cmds, log_dir, watched=ORDER[:-1], on_give_up=give_up,
+                     on_restart=lambda r: print(f"warning: {r.process} exited with {r.exit} and was restarted "
+                                                f"({r.at:.2f} s into the run)", file=sys.stderr, flush=True))
     interrupted: str | None = None
     out: str | None = None
     try:
-        for name in ORDER:
-            procs[name] = _spawn(cmds[name], log_dir, name)
-        planner = procs["planner"]
-        for name in ORDER[:-1]:
-            threading.Thread(target=watch, args=(name, procs[name]), daemon=True).start()
-        out = _reports_with_progress(planner, args.episodes, args.timeout * args.episodes)
-        ended.set()
-        if early:
-            name, code = next(iter(early.items()))
-            print(f"error: {name} exited with {code} before the episodes ended: {_last_line(log_dir, name)}",
+        sup.start()
+        out = _reports_with_progress(sup, args.episodes, args.timeout * args.episodes)
+        sup.ended.set()
+        if sup.gave_up is not None:
+            name, code, why = sup.gave_up
+            print(f"error: {name} exited with {code} before the episodes ended"
+                  + ("" if code == 2 else f" ({why})") + f": {_last_line(log_dir, name)}",
                   file=sys.stderr)
             return 2 if code == 2 else 1
         if out is None:
             print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
                   file=sys.stderr)
             return 1
-        dead = [n for n, p in procs.items() if n != "planner" and p.poll() is not None]
     except KeyboardInterrupt:
         interrupted = "Ctrl-C"
     except SystemExit as e:  # from _exit_on_sigterm
@@ -265,8 +380,7 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
             raise
         interrupted = "SIGTERM"
     finally:
-        ended.set()
-        stop_processes(procs.values())
+        sup.stop()
     if interrupted is not None:
         recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
         print(f"error: stopped by {interrupted}; every process of the run was stopped"
@@ -280,7 +394,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         except json.JSONDecodeError:
             continue
     if not reports:
-        print(f"error: the planner gave no report (exit {planner.returncode}): {_last_line(log_dir, 'planner')}",
+        print(f"error: the planner gave no report (exit {sup.procs['planner'].returncode}): "
+              f"{_last_line(log_dir, 'planner')}",
               file=sys.stderr)
         return 1
     recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
@@ -296,8 +411,7 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         report["recording"] = recording
         report["seed"] = args.seed + i
         report["seconds"] = seconds  # the whole run, processes' start-up included
-        if dead:
-            report["error"] = (report.get("error") or "") + f" (exited early: {', '.join(dead)}; logs in {log_dir})"
+        report["restarts"] = [asdict(r) for r in sup.restarts]  # the run's, on every report of it
         if args.json:
             print(jsonout.dumps(report))
         else:
@@ -318,7 +432,7 @@ def _merge(parts: Path, recording_id: str, record: Path, world: str) -> tuple[st
     from shared.recording import merge
 
     try:
-        return str(merge([parts / f"{n}.rrd" for n in RECORDED], recording_id, record, scene=world == "pybullet")), None
+        return str(merge(sorted(parts.glob("*.rrd")), recording_id, record, scene=world == "pybullet")), None
     except (OSError, subprocess.SubprocessError) as e:
         return None, str(e)
 
@@ -364,9 +478,10 @@ def stop_viewer(proc: subprocess.Popen[str]) -> None:
 
 
 def run_up(args: argparse.Namespace) -> int:
-    """``syrepoe up``: the stack as local processes, supervised until Ctrl-C or until one of them dies."""
-    import signal
-
+    """``syrepoe up``: the stack as local processes until Ctrl-C. It prints JSON lines: ``up`` once
+    every process is alive, ``report`` with the planner's report of the episode, ``restarted``
+    when a crashed process was started again (one that keeps crashing stops the stack: see
+    :class:`Supervisor`), and ``up: false`` when it stopped."""
     from shared.bus import open_client, wait_alive
     from shared.keys import Keys
     from shared.shelves import grid_shelf
@@ -380,53 +495,58 @@ def run_up(args: argparse.Namespace) -> int:
         return 2
     router = f"tcp/127.0.0.1:{args.port}"
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
-                    args.seed, world=args.world)
+                    args.seed, world=args.world, journal_dir=log_dir)
     cmds["planner"].append("--stay")
     stop = threading.Event()
-    ended: dict[str, int] = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    procs: dict[str, subprocess.Popen[str]] = {}
-
+    set_on_signals(stop)
     starting = threading.Event()  # set when the wait for the stack to come up should end
 
-    def watch(name: str, p: subprocess.Popen[str]) -> None:
-        ended[name] = p.wait()
+    def give_up() -> None:
         stop.set()
         starting.set()
 
+    def restarted(r: Restart) -> None:
+        print(json.dumps({"restarted": r.process, "exit": r.exit, "at": r.at, "pid": sup.procs[r.process].pid}),
+              flush=True)
+
+    def reported(_name: str, line: str) -> None:  # the planner's report of the episode: said on stdout too
+        with contextlib.suppress(json.JSONDecodeError):
+            print(json.dumps({"report": json.loads(line)}), flush=True)
+
+    sup = Supervisor(cmds, log_dir, watched=ORDER, on_give_up=give_up, on_restart=restarted, on_output=reported)
+    failed_to_start: str | None = None
     try:
-        for name in ORDER:
-            procs[name] = _spawn(cmds[name], log_dir, name)
-            threading.Thread(target=watch, args=(name, procs[name]), daemon=True).start()
+        sup.start()
         session = open_client(router, give_up=starting)
         try:
             wait_alive(session, Keys(), ORDER, timeout=60, give_up=starting)
         finally:
             session.close()
         print(json.dumps({"up": True, "router": router, "logs": str(log_dir),
-                          "pids": {n: p.pid for n, p in procs.items()}}), flush=True)
+                          "pids": {n: p.pid for n, p in sup.procs.items()}}), flush=True)
         stop.wait()
     except (TimeoutError, ConnectionError) as e:
-        if not ended:  # else a process died while the others came up: that is the reason
-            print(f"error: the stack did not come up: {e} (logs in {log_dir})", file=sys.stderr)
-            ended.setdefault("start", 1)
+        if sup.gave_up is None:  # else a process failed while the others came up: that is the reason
+            failed_to_start = str(e)
     finally:
-        died = dict(ended)  # before stopping the rest: those exits are ours, not failures
-        stop_processes(procs.values())
-    if died:
-        for n, c in died.items():
-            if n != "start":
-                print(f"error: {n} exited with {c}: {_last_line(log_dir, n)}; the stack was stopped",
-                      file=sys.stderr)
-        return 2 if set(died.values()) == {2} else 1
+        sup.stop()
+    if sup.gave_up is not None:
+        name, code, why = sup.gave_up
+        print(f"error: {name} exited with {code}" + ("" if code == 2 else f" ({why})")
+              + f": {_last_line(log_dir, name)}; the stack was stopped",
+              file=sys.stderr)
+        return 2 if code == 2 else 1
+    if failed_to_start is not None:
+        print(f"error: the stack did not come up: {failed_to_start} (logs in {log_dir})", file=sys.stderr)
+        return 1
     print(json.dumps({"up": False, "stopped": True}), flush=True)
     return 0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``episode`` and ``up``."""
-    u = sub.add_parser("up", help="start the router and every service locally, supervise them until Ctrl-C",
+    u = sub.add_parser("up", help="start the router and every service locally, restart any that crashes, until "
+                                  "Ctrl-C",
                        formatter_class=HelpFormatter)
     u.add_argument("--rows", type=int, default=2, help="rows of the shelf")
     u.add_argument("--depth", type=int, default=3, help="objects per row")

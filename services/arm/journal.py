@@ -13,14 +13,13 @@ happen, and it is executed when the planner sends it again.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
 
 import msgspec
 
+from shared.journal import Appender, read_lines, rewrite
 from shared.messages import ArmCommand, ArmResult, Count, Name
 
 
@@ -78,25 +77,19 @@ class ArmJournal:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self._file: IO[bytes] | None = None
+        self._out: Appender | None = None
         self._encoder = msgspec.json.Encoder()
 
     def start(self, world: WorldStart) -> None:
         """A new world (the start of a run, an episode reset): the log is that world alone."""
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("wb") as f:
-            f.write(self._encoder.encode(world) + b"\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
-        self._open()
+        self.close()
+        rewrite(self.path, self._encoder.encode(world))
+        self._out = Appender(self.path)
 
     def record(self, command: ArmCommand, result: ArmResult, heard: HapticsHeard) -> None:
         """Logs an executed command (flushed: the result may go out after this)."""
-        assert self._file is not None, "start() or read() first"
-        line = Executed(command, result, tuple(heard.heard), heard.silent)
-        self._file.write(self._encoder.encode(line) + b"\n")
-        self._file.flush()
+        assert self._out is not None, "start() or read() first"
+        self._out.write(self._encoder.encode(Executed(command, result, tuple(heard.heard), heard.silent)))
 
     def read(self) -> tuple[WorldStart, list[Executed]] | None:
         """The world and the commands executed in it (None if there is no log yet); the log is then
@@ -104,37 +97,21 @@ class ArmJournal:
         arm died while writing it) is dropped: its result never went out."""
         if not self.path.exists():
             return None
-        decoder = msgspec.json.Decoder(Line)
-        lines = self.path.read_bytes().split(b"\n")
         start: WorldStart | None = None
         executed: list[Executed] = []
-        for number, raw in enumerate(lines, start=1):
-            if not raw.strip():
-                continue
-            try:
-                line = decoder.decode(raw)
-            except msgspec.DecodeError as e:
-                if number == len(lines):  # no newline after it: written in part; cut it off
-                    with self.path.open("r+b") as f:
-                        f.truncate(sum(len(b) + 1 for b in lines[:-1]))
-                    break
-                raise ValueError(f"{self.path}:{number}: not a line of an arm's journal ({e})") from None
+        for line in read_lines(self.path, msgspec.json.Decoder(Line), "an arm's journal"):
             if isinstance(line, WorldStart):
                 start, executed = line, []
             elif start is None:
-                raise ValueError(f"{self.path}:{number}: a command before the world it was executed in")
+                raise ValueError(f"{self.path}: a command before the world it was executed in")
             else:
                 executed.append(line)
         if start is None:
             raise ValueError(f"{self.path}: no world in it")
-        self._open()
+        self._out = Appender(self.path)
         return start, executed
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-    def _open(self) -> None:
-        self.close()
-        self._file = self.path.open("ab")
+        if self._out is not None:
+            self._out.close()
+            self._out = None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import threading
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -78,6 +79,17 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     for i in range(8):  # the command's decoder and the result's encoder: Python specializes code that runs often
         decode(encode(ArmCommand(i, "place", 0, 0.1, 0.03)), ArmCommand)
         encode(ArmResult(i, "place", 0, PlaceResult(0.0, 0.1, 0.03), 1.0))
+    haptics_away = threading.Event()  # a push waiting for a verdict stops at once when haptics goes
+
+    def on_liveliness(service: str, up: bool) -> None:
+        if service == "haptics":
+            if up:
+                haptics_away.clear()
+            else:
+                haptics_away.set()
+                verdicts.interrupt()
+
+    node.on_liveliness(on_liveliness)
     node.ready()
     last_result: float | None = None
 
@@ -112,7 +124,7 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         decision_ms = None if last_result is None else (received.arrived - last_result) * 1000.0
         if rec is not None:
             at(rec, cmd.action_id, arm.clock)
-        haptics = HapticsLink(efforts, batches, verdicts, config.verdict_timeout, node)
+        haptics = HapticsLink(efforts, batches, verdicts, config.verdict_timeout, node, haptics_away)
         result = carry_out(arm, cmd, haptics, config.shelf)
         log.info("action %d: %s row %d at (%.4f, %.4f) -> %s", cmd.action_id, cmd.action, cmd.row, cmd.x, cmd.y,
                  "image only" if result is None else ("success" if result.success else "blocked/failed"))
@@ -244,8 +256,9 @@ class HapticsLink:
     """The haptics service, over Zenoh: effort samples out, verdicts in (see :class:`Judge`)."""
 
     def __init__(self, efforts: Publisher, batches: Publisher, verdicts: Inbox[HapticVerdict | HapticVerdicts],
-                 timeout: float, node: Node) -> None:
+                 timeout: float, node: Node, away: threading.Event | None = None) -> None:
         self._efforts, self._batches, self._verdicts = efforts, batches, verdicts
+        self.away = away  # set while haptics' liveliness token is gone
         self._timeout, self._node = timeout, node
         self.heard = HapticsHeard()
         self._drained = False
@@ -259,13 +272,13 @@ class HapticsLink:
         if batched:
             self._batches.put(JointEffortsBatch(action_id, seq, tuple(t for t, _ in samples),
                                                 tuple(e for _, e in samples)))
-            judged = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdicts)
+            judged = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdicts, self.away)
             self._node.accept(keys.verdicts)
             answer = (len(judged.verdicts), judged.blocked)
         else:
             t, joint_efforts = samples[0]
             self._efforts.put(JointEfforts(action_id, seq, t, joint_efforts))
-            verdict = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdict)
+            verdict = _await_verdict(self._verdicts, action_id, seq, self._timeout, HapticVerdict, self.away)
             self._node.accept(keys.verdict)
             answer = (1, verdict.blocked)
         self.heard.heard.append(answer)
@@ -276,12 +289,15 @@ V = TypeVar("V", HapticVerdict, HapticVerdicts)
 
 
 def _await_verdict(verdicts: Inbox[HapticVerdict | HapticVerdicts], action_id: int, seq: int, timeout: float,
-                   kind: type[V]) -> V:
+                   kind: type[V], haptics_away: threading.Event | None = None) -> V:
     """The verdict (or the batch of verdicts) for sample ``seq`` of action ``action_id``; others are
-    left over from an earlier push and dropped."""
+    left over from an earlier push and dropped. TimeoutError after ``timeout`` s, or at once when
+    ``haptics_away`` is set (its liveliness token went: no verdict can come)."""
     deadline = time.monotonic() + timeout
     while True:
         left = deadline - time.monotonic()
+        if haptics_away is not None and haptics_away.is_set():
+            raise TimeoutError(f"haptics went away before its verdict on sample {seq} of action {action_id}")
         if left <= 0:
             raise TimeoutError(f"haptics gave no verdict for sample {seq} of action {action_id} within {timeout:g} s")
         received = verdicts.get(timeout=left)

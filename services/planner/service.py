@@ -4,8 +4,11 @@ The loop of thesis Fig. 3.2: take an image (``observe``), then until the reasone
 says the shelf is done: plan on the rows (PDDL, the search planner), send the plan's
 first action to the arm, wait until the reasoner has applied its result and the
 observation after it, replan. Sideways-push suggestions of the reasoner (thesis
-Eq. 3.2) go first. A required service whose liveliness token goes away ends the
-episode with an error, as does a bound on actions or on the time of a step.
+Eq. 3.2) go first. A required service whose liveliness token goes away is waited for
+(the launcher restarts a crashed process): when it is back, the command under way is sent
+again (the arm executes an id at most once, the reasoner applies a result once); one that
+stays away longer than the recovery time ends the episode with an error, as does a bound
+on actions or on the time of a step. With a journal, a restarted planner resumes its episode.
 """
 
 from __future__ import annotations
@@ -15,9 +18,11 @@ import functools
 import logging
 import queue
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import zenoh
@@ -28,6 +33,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
 from planning.solver import solve_task
+from services.planner.journal import Heard, PlannerJournal, Reported, Resume, Sent, Started
 from services.planner.rows import DOMAIN_FILES, Row, problem
 from shared import argtypes, jsonout
 from shared.bus import query_stats, reset_services, wait_alive
@@ -73,6 +79,8 @@ class PlannerConfig:
     step_timeout: float = 30.0  # s for one action's result and observation
     resets: tuple[EpisodeReset, ...] = ()
     stay: bool = False
+    recovery_timeout: float = 60.0  # s a required service may be away (restarting) before the episode fails
+    journal: Path | None = None  # the planner's journal (services.planner.journal); None: keep none
 
 
 @dataclass
@@ -155,52 +163,112 @@ def warm_up(shelf: ShelfSpec, rounds: int = 8) -> None:
         next_command(decode(state, ReasonerState).state, shelf, i + 1)
 
 
-def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0) -> EpisodeReport:
+class Liveness:
+    """The required services during an episode, as their liveliness tokens tell: which are away
+    and since when. A service that comes back (the launcher restarts what crashes) is reported
+    once, so that the planner sends its command again."""
+
+    def __init__(self, wake: Inbox[ReasonerState], stop: threading.Event) -> None:
+        self._changes: queue.Queue[tuple[str, bool]] = queue.Queue()
+        self._wake, self._stop = wake, stop
+        self.away: dict[str, float] = {}  # service -> when it went
+
+    def on_change(self, service: str, up: bool) -> None:
+        """Zenoh's liveliness callback (it must not block)."""
+        if service in REQUIRED:
+            self._changes.put((service, up))
+            self._wake.interrupt()  # wake the planner's wait for a state
+
+    def returned(self) -> list[str]:
+        """The services that came back since the last call (the changes taken in order)."""
+        back = []
+        while not self._changes.empty():
+            service, up = self._changes.get()
+            if not up:
+                self.away.setdefault(service, time.monotonic())
+                log.warning("the %s service went away", service)
+            elif service in self.away:
+                log.info("the %s service is back after %.2f s", service, time.monotonic() - self.away.pop(service))
+                back.append(service)
+        return back
+
+    def check(self, recovery_timeout: float) -> None:
+        """EpisodeFailed if a service has been away longer than ``recovery_timeout`` s, or if the
+        planner is told to stop."""
+        if self._stop.is_set():
+            raise EpisodeFailed("stopped")
+        for service, since in self.away.items():
+            if time.monotonic() - since > recovery_timeout:
+                raise EpisodeFailed(f"the {service} service went away during the episode and did not come back "
+                                    f"within {recovery_timeout:g} s")
+
+
+def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0,
+                journal: PlannerJournal | None = None, resume: Resume | None = None) -> EpisodeReport:
     """Runs one episode; the report says how it went (``error`` when it failed). It first waits
-    up to ``alive_timeout`` s for the services it needs (None: they were seen up already)."""
+    up to ``alive_timeout`` s for the services it needs (None: they were seen up already).
+    ``resume``: the episode was under way when this planner (re)started: it goes on from its
+    last command, with the results heard before; ``journal`` records the episode as it goes."""
     session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
     if rec is not None:
         import rerun as rr
     report = EpisodeReport()
-    lost: queue.Queue[str] = queue.Queue()
     episode = node.child()  # what this episode declares, undeclared when it ends
     states = episode.subscribe(keys.reasoner_state, ReasonerState)
     results = episode.subscribe(keys.result, ArmResult)
     commands = episode.publisher(keys.command)
+    heard: set[int] = set()
+    if resume is not None:
+        for r in resume.heard:
+            _add_result(report, r, heard)
     episode.ready()
     started: float | None = None
-    action_id = 0
     state: ReasonerState | None = None  # the last one: the report keeps it, also when the episode fails
+    liveness = Liveness(states, stop)
+    episode.wake_on_stop(states)
+
+    def send(cmd: ArmCommand) -> None:
+        if journal is not None:
+            journal.write(Sent(cmd))
+        commands.put(cmd)
+
+    def await_state(cmd: ArmCommand) -> ReasonerState:
+        while True:
+            try:
+                return _await_state(states, liveness, cmd.action_id, config.step_timeout, config.recovery_timeout)
+            except _Returned as e:  # a service is back: what it may have missed comes again
+                log.info("%s back: action %d sent again", ", ".join(e.services), cmd.action_id)
+                commands.put(cmd)
+            finally:
+                _take_results(results, report, heard, journal)
+
+    cmd = ArmCommand(0, "observe") if resume is None or resume.last_sent is None else resume.last_sent
     try:
         if alive_timeout is not None:
             wait_alive(session, keys, REQUIRED, alive_timeout)
-
-        def on_lost(service: str) -> None:
-            lost.put(service)
-            states.interrupt()  # wake the wait below
-
-        episode.on_lost(on_lost)
+        episode.on_liveliness(liveness.on_change)
         started = time.monotonic()
-        commands.put(ArmCommand(0, "observe"))
-        state = _await_state(states, lost, action_id, config.step_timeout)
+        send(cmd)
+        state = await_state(cmd)
         while not state.state.done:
             if stop.is_set():
                 raise EpisodeFailed("stopped")
-            if action_id >= config.max_actions:
+            if cmd.action_id >= config.max_actions:
                 raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
+            _all_back(states, liveness, config.recovery_timeout)
             plan: list[str] = []
-            cmd = next_command(state.state, config.shelf, action_id + 1, plan)
-            if cmd is None:
+            nxt = next_command(state.state, config.shelf, cmd.action_id + 1, plan)
+            if nxt is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
-            action_id = cmd.action_id
-            log.info("action %d: %s row %d", action_id, cmd.action, cmd.row)
-            commands.put(cmd)
+            cmd = nxt
+            log.info("action %d: %s row %d", cmd.action_id, cmd.action, cmd.row)
+            send(cmd)
             if rec is not None:
                 show_decision(rec, cmd, plan, state.t)
-            state = _await_state(states, lost, action_id, config.step_timeout)
+            state = await_state(cmd)
         report.done_reported = True
         if rec is not None:
-            at(rec, action_id, state.t)
+            at(rec, cmd.action_id, state.t)
             rec.log("log", rr.TextLog("the reasoner reports the shelf done", level=rr.TextLogLevel.INFO))
     except (EpisodeFailed, TimeoutError) as e:
         report.error = str(e) + _where_it_stopped(session, keys)
@@ -211,7 +279,8 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
         if state is not None:
             report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
             report.objects_known = len(state.state.objects)
-        _collect_results(results, report, expected=action_id + 1 if started is not None else 0)
+        if started is not None:
+            _take_results(results, report, heard, journal, wait_for=cmd.action_id)
         truth = _ground_truth(session, keys)
         if truth is not None:
             report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
@@ -238,40 +307,60 @@ def show_decision(rec: rr.RecordingStream, cmd: ArmCommand, plan: list[str], t: 
                                     media_type=rr.MediaType.MARKDOWN))
 
 
-def episodes(node: Node, config: PlannerConfig) -> Iterator[EpisodeReport]:
+def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None = None,
+             resume: Resume | None = None) -> Iterator[EpisodeReport]:
     """The episodes of ``config``, one report each: without resets one episode in the world
     the arm has; else, per reset, the arm and the reasoner start afresh (a new world, an empty
-    world model) and an episode runs (:func:`run_episode`)."""
-    if not config.resets:
-        yield run_episode(node, config)
-        return
+    world model) and an episode runs (:func:`run_episode`); ``journal`` records them. ``resume``:
+    what the journal held at a restart: the episodes reported already are left out and the one
+    under way is resumed."""
     session, keys, rec = node.session, node.keys, node.rec
-    for n, reset in enumerate(config.resets):
-        if node.stop.is_set():
-            return
-        try:
-            if n == 0:  # later, a service that went away fails the episode or its reset
-                wait_alive(session, keys, REQUIRED, 30.0)
-            reset_services(session, keys, reset, ("arm", "reasoner"))
-        except (RuntimeError, TimeoutError) as e:
-            yield EpisodeReport(error=str(e))
-            return
-        if rec is not None:
-            import rerun as rr
+    resume = resume or Resume()
+    first = True
+    for n, reset in enumerate(config.resets or (None,)):
+        if node.stop.is_set() or n in resume.reported:
+            continue
+        under_way = resume if resume.episode == n else None
+        if reset is not None and under_way is None:
+            try:
+                if first:  # later, a service that went away fails the episode or its reset
+                    wait_alive(session, keys, REQUIRED, 30.0)
+                reset_services(session, keys, reset, ("arm", "reasoner"))
+            except (RuntimeError, TimeoutError) as e:
+                yield EpisodeReport(error=str(e))
+                return
+            if rec is not None:
+                import rerun as rr
 
-            rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
-                                      + ("" if reset.initial is None else f", {reset.initial}")))
-        yield run_episode(node, config, alive_timeout=None)
+                rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
+                                          + ("" if reset.initial is None else f", {reset.initial}")))
+        if journal is not None and under_way is None:
+            journal.write(Started(n))
+        elif under_way is not None:
+            log.info("episode %d resumed at action %d (%d results heard before the restart)", n,
+                     -1 if under_way.last_sent is None else under_way.last_sent.action_id, len(under_way.heard))
+        report = run_episode(node, config, alive_timeout=30.0 if first else None, journal=journal, resume=under_way)
+        first = False
+        yield report
+        if journal is not None:
+            journal.write(Reported(n, report.success))
 
 
 def run(node: Node, config: PlannerConfig) -> int:
     """Runs the episodes and prints each report as a JSON line; with ``config.stay``, then stays
-    up until ``node.stop``. Exit status 0 if every episode succeeded, else 1."""
-    ok = True
+    up until ``node.stop``. Exit status 0 if every episode succeeded, else 1 (with a journal, the
+    episodes reported before a restart count too)."""
     warm_up(config.shelf)
-    for report in episodes(node, config):
-        print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
-        ok &= report.success
+    journal = None if config.journal is None else PlannerJournal(config.journal)
+    resume = None if journal is None else journal.read()
+    ok = resume is None or all(resume.reported.values())
+    try:
+        for report in episodes(node, config, journal, resume):
+            print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
+            ok &= report.success
+    finally:
+        if journal is not None:
+            journal.close()
     if config.stay:
         node.ready()
         node.stop.wait()
@@ -279,22 +368,48 @@ def run(node: Node, config: PlannerConfig) -> int:
     return 0 if ok else 1
 
 
-def _await_state(states: Inbox[ReasonerState], lost: queue.Queue[str], action_id: int,
-                 timeout: float) -> ReasonerState:
-    """The reasoner's state once it has applied action ``action_id`` and the observation after it."""
+class _Returned(Exception):
+    """Services came back while a state was awaited (their names)."""
+
+    def __init__(self, services: list[str]) -> None:
+        super().__init__(", ".join(services))
+        self.services = services
+
+
+def _await_state(states: Inbox[ReasonerState], liveness: Liveness, action_id: int, timeout: float,
+                 recovery_timeout: float) -> ReasonerState:
+    """The reasoner's state once it has applied action ``action_id`` and the observation after it.
+    _Returned when a service that was away comes back (it may have missed the action's messages);
+    EpisodeFailed if one stays away over ``recovery_timeout`` s; TimeoutError after ``timeout`` s
+    without the state while every service is up."""
+    deadline = time.monotonic() + timeout
     while True:
-        if not lost.empty():
-            raise EpisodeFailed(f"the {lost.get()} service went away during the episode")
-        received = states.get(timeout=timeout)
-        if received is None:
-            if not lost.empty():
-                continue  # woken: a service went away
+        if back := liveness.returned():
+            raise _Returned(back)
+        liveness.check(recovery_timeout)
+        if liveness.away:  # the step's time runs from when everything is up again
+            deadline = time.monotonic() + timeout
+        left = deadline - time.monotonic()
+        if left <= 0:
             raise TimeoutError(f"the reasoner did not report action {action_id} and the observation after it "
                                f"within {timeout:g} s")
+        received = states.get(timeout=min(left, 1.0) if liveness.away else left)
+        if received is None:
+            continue  # woken by a liveliness change, or time to look again
         s = received.message
         log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
         if s.applied_action >= action_id and s.observed_after >= action_id:
             return s
+
+
+def _all_back(states: Inbox[ReasonerState], liveness: Liveness, recovery_timeout: float) -> None:
+    """Before a new command: waits until every required service is up (EpisodeFailed if one stays
+    away over ``recovery_timeout`` s); the states that come meanwhile are not needed."""
+    liveness.returned()
+    while liveness.away:
+        liveness.check(recovery_timeout)
+        states.get(timeout=1.0)
+        liveness.returned()
 
 
 def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
@@ -311,22 +426,33 @@ def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
     return " [" + "; ".join(parts) + "]"
 
 
-def _collect_results(results: Inbox[ArmResult], report: EpisodeReport, expected: int, wait: float = 1.0) -> None:
-    """The arm's results into the report: all that came, waiting up to ``wait`` s for the
-    ``expected`` ones (results and the reasoner's states come on different keys, and Zenoh
-    keeps the order of one key only)."""
-    deadline = time.monotonic() + wait
-    got = 0
-    while (received := results.get(timeout=max(0.0, deadline - time.monotonic()) if got < expected else 0)):
-        got += 1
-        r = received.message
-        if r.decision_ms is not None:
-            report.decision_ms.append(round(r.decision_ms, 3))
-        if r.action == "observe":
-            continue
+def _add_result(report: EpisodeReport, r: ArmResult, heard: set[int]) -> bool:
+    """Adds an arm's result to the report unless it is there already (a result sent again)."""
+    if r.action_id in heard:
+        return False
+    heard.add(r.action_id)
+    if r.decision_ms is not None:
+        report.decision_ms.append(round(r.decision_ms, 3))
+    if r.action != "observe":
         ok = not (r.blocked or (isinstance(r.result, PlaceResult) and not r.result.success))
         report.actions.append({"action": r.action, "row": r.row,
                                "result": "success" if ok else ("blocked" if r.blocked else "failed")})
+    return True
+
+
+def _take_results(results: Inbox[ArmResult], report: EpisodeReport, heard: set[int],
+                  journal: PlannerJournal | None, wait_for: int | None = None, wait: float = 1.0) -> None:
+    """The arm's results that came, into the report (and the journal); with ``wait_for``, waiting
+    up to ``wait`` s for that action's (results and the reasoner's states come on different keys,
+    and Zenoh keeps the order of one key only)."""
+    deadline = time.monotonic() + wait
+    while True:
+        pending = wait_for is not None and wait_for not in heard
+        received = results.get(timeout=max(0.0, deadline - time.monotonic()) if pending else 0)
+        if received is None:
+            return
+        if _add_result(report, received.message, heard) and journal is not None:
+            journal.write(Heard(received.message))
 
 
 def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
@@ -353,6 +479,11 @@ def parser() -> argparse.ArgumentParser:
                          "arm started with, no reset); one JSON line per episode")
     ap.add_argument("--seed", type=argtypes.seed, default=0, help="the first episode's seed (with --episodes)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
+    ap.add_argument("--recovery-timeout", type=argtypes.seconds, default=60.0,
+                    help="seconds a required service may be away (restarting) before the episode fails")
+    ap.add_argument("--journal", type=Path, metavar="FILE",
+                    help="record the episodes in FILE and, at start, go on from it: a restarted planner resumes "
+                         "the episode under way and its report keeps what came before; default: no journal")
     return ap
 
 
@@ -366,7 +497,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         resets = () if args.episodes == 1 else tuple(EpisodeReset(i, args.seed + i, args.initial)
                                                      for i in range(args.episodes))
-        return PlannerConfig(shelf, args.max_actions, args.step_timeout, resets, args.stay)
+        if args.journal is not None and not args.journal.parent.is_dir():
+            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
+        return PlannerConfig(shelf, args.max_actions, args.step_timeout, resets, args.stay, args.recovery_timeout,
+                             args.journal)
 
     return serve("planner", ap, argv, configure, run)
 

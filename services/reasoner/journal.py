@@ -15,28 +15,16 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
 
 from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner.replay import WorldModelSnapshot, replay_stream
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, WorldModel
-from shared.messages import ArmResult, Count, Finite, Observation, ShelfSpec, Typed
+from shared.journal import Appender, rewrite
+from shared.messages import ArmResult, Observation, ShelfSpec
 
 log = logging.getLogger("syrepoe.reasoner.journal")
-
-
-class WorldModelSnapshot(Typed, frozen=True, tag="world_model"):
-    """A journal's compacted start: the shelf, the model's facts (Prolog text of
-    ``reasoner:model_facts/1``), the last action applied and observed after, the latest time."""
-
-    shelf: ShelfSpec
-    facts: str
-    applied: int
-    observed: int
-    t: Finite | None = None
-    events: Count = 0  # events applied since the shelf's model was started
 
 
 @dataclass
@@ -59,7 +47,7 @@ class Journal:
         if snapshot_every < 1:
             raise ValueError(f"snapshot_every must be at least 1, got {snapshot_every}")
         self.path, self.snapshot_every = path, snapshot_every
-        self._file: IO[str] | None = None
+        self._file: Appender | None = None
         self._since_snapshot = 0
 
     def start(self, shelf: ShelfSpec) -> None:
@@ -69,8 +57,7 @@ class Journal:
     def append(self, event: ArmResult | Observation) -> None:
         """Journals an applied event (flushed: a crash after this keeps it)."""
         assert self._file is not None, "start() or recover() first"
-        self._file.write(_line(event.to_dict()) + "\n")
-        self._file.flush()
+        self._file.write(_line(event.to_dict()).encode("utf-8"))
         self._since_snapshot += 1
 
     def due(self) -> bool:
@@ -87,8 +74,6 @@ class Journal:
                 shelf: ShelfSpec | None = None) -> Recovered | None:
         """The model the journal holds (None if there is no journal yet), and the journal opened
         to go on. ValueError if it is of another shelf than ``shelf`` or holds no shelf."""
-        from services.reasoner.replay import replay_stream
-
         if not self.path.exists():
             return None
         with self.path.open("rb") as f:
@@ -110,15 +95,11 @@ class Journal:
 
     def _open(self) -> None:
         self.close()
-        self._file = self.path.open("a", encoding="utf-8")
+        self._file = Appender(self.path)
 
     def _rewrite(self, first_line: str) -> None:
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("w", encoding="utf-8") as f:
-            f.write(first_line + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
+        self.close()
+        rewrite(self.path, first_line.encode("utf-8"))
         self._since_snapshot = 0
         self._open()
 

@@ -17,10 +17,31 @@ from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.journal import WorldModelSnapshot
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import ArmResult, MessageError, Observation, ShelfSpec, WorldModelState, event_from_dict
+from shared.messages import (
+    ArmResult,
+    Count,
+    Finite,
+    MessageError,
+    Observation,
+    ShelfSpec,
+    Typed,
+    WorldModelState,
+    event_from_dict,
+)
 from shared.shelves import KnowledgeBaseError, knowledge_base_shelf
+
+
+class WorldModelSnapshot(Typed, frozen=True, tag="world_model"):
+    """A journal's compacted start: the shelf, the model's facts (Prolog text of
+    ``reasoner:model_facts/1``), the last action applied and observed after, the latest time."""
+
+    shelf: ShelfSpec
+    facts: str
+    applied: int
+    observed: int
+    t: Finite | None = None
+    events: Count = 0  # events applied since the shelf's model was started
 
 
 @dataclass

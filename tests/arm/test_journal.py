@@ -68,7 +68,7 @@ def test_a_restarted_arm_has_the_world_it_left(world: WorldName, tmp_path: Path)
     assert whole[1][0].blocked  # the log holds a push stopped by haptics
     assert _same(before + after, whole) and _same(again, whole[2:3])
     assert truth.objects == whole_truth.objects and truth.pushes == whole_truth.pushes
-    start, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
     assert [e.command.action_id for e in executed] == [0, 1, 2, 3, 4]  # each once
 
 
@@ -98,8 +98,8 @@ def test_a_last_line_cut_short_is_dropped(tmp_path: Path) -> None:
         f.write(b'{"type": "executed", "comm')  # the arm died while writing this
     with in_process("arm", run, config) as h:
         _send(h, (ArmCommand(1, "place", 1, X1, D / 2),))
-    start, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
     assert [e.command.action_id for e in executed] == [0, 1]
     (tmp_path / "arm.journal").write_bytes(b"nonsense\n{}\n")
-    with pytest.raises(ValueError, match="arm.journal:1: not a line"):
+    with pytest.raises(ValueError, match=r"arm\.journal:1: not a line"):
         ArmJournal(tmp_path / "arm.journal").read()

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import queue
 import threading
+from pathlib import Path
 
 import zenoh
 
+from services.planner.journal import PlannerJournal
 from services.planner.service import PlannerConfig, next_command, run_episode
 from shared.keys import Keys
 from shared.messages import (
@@ -60,6 +62,7 @@ class StandIns:
     def __init__(self, session: zenoh.Session, keys: Keys, full_after: int) -> None:
         self.session, self.keys, self.full_after = session, keys, full_after
         self.commands: list[ArmCommand] = []
+        self.drop_first: list[ArmCommand] | None = None  # set: the first command is lost and the arm restarts
         self.truth = GroundTruth(((X0, D / 2),), (1, 0), False)
         self._inbox: queue.Queue[ArmCommand | None] = queue.Queue()
         self._kept = [session.liveliness().declare_token(keys.alive(service))  # a dropped token is undeclared
@@ -71,6 +74,11 @@ class StandIns:
 
     def _serve(self) -> None:
         while (cmd := self._inbox.get()) is not None:
+            if self.drop_first is not None and not self.drop_first:
+                self.drop_first.append(cmd)
+                self._kept[0].undeclare()  # the arm crashed with the command ...
+                self._kept[0] = self.session.liveliness().declare_token(self.keys.alive("arm"))  # ... and is back
+                continue
             self.commands.append(cmd)
             result = PlaceResult(float(cmd.action_id), cmd.x, cmd.y) if cmd.action == "place" else None
             self.session.put(self.keys.result, encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, 1.5)))
@@ -104,7 +112,7 @@ def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened()
     assert stats.rejected == {keys.reasoner_state: 1} and "no schema_version" in stats.last_error
 
 
-def test_an_episode_fails_with_the_name_of_a_service_that_went_away() -> None:
+def test_an_episode_fails_with_the_name_of_a_service_that_went_away_for_good() -> None:
     session, keys = local_session(), Keys()
     try:
         others = [session.liveliness().declare_token(keys.alive(s)) for s in ("reasoner", "perception", "haptics")]
@@ -112,8 +120,31 @@ def test_an_episode_fails_with_the_name_of_a_service_that_went_away() -> None:
         # the arm goes away when the first command reaches it
         session.declare_subscriber(keys.command, lambda s: arm.undeclare())
         report = run_episode(Node("planner", session, keys, threading.Event()),
-                             PlannerConfig(REAL, step_timeout=20), alive_timeout=10)
+                             PlannerConfig(REAL, step_timeout=20, recovery_timeout=1.0), alive_timeout=10)
         assert others  # held until here
     finally:
         session.close()
-    assert not report.success and report.error.startswith("the arm service went away during the episode")
+    assert not report.success and report.error.startswith(
+        "the arm service went away during the episode and did not come back within 1 s")
+
+
+def test_a_service_that_comes_back_gets_the_command_again_and_the_episode_goes_on(tmp_path: Path) -> None:
+    # the first command is lost with the arm; the arm comes back (restarted): the command is sent
+    # again and the episode ends as it would have; the journal has it all
+    session, keys = local_session(), Keys()
+    lost: list[ArmCommand] = []
+    try:
+        services = StandIns(session, keys, full_after=1)
+        services.drop_first = lost
+        journal = PlannerJournal(tmp_path / "planner.journal")
+        journal.read()
+        node = Node("planner", session, keys, threading.Event())
+        report = run_episode(node, PlannerConfig(REAL, step_timeout=20), alive_timeout=10, journal=journal)
+        journal.close()
+        services.close()
+    finally:
+        session.close()
+    assert [c.action_id for c in lost] == [0] and [c.action for c in services.commands] == ["observe", "place"]
+    assert report.success and report.actions == [{"action": "place", "row": 1, "result": "success"}]
+    resume = PlannerJournal(tmp_path / "planner.journal").read()
+    assert resume.last_sent == services.commands[-1] and [r.action_id for r in resume.heard] == [0, 1]

@@ -114,21 +114,23 @@ def reply_text(session: zenoh.Session, key: str, payload: bytes) -> str:
     return str(reply.err.payload.to_bytes().decode("utf-8"))
 
 
-def test_service_killed_mid_episode_fails_the_episode_clearly(stack: Stack) -> None:
+def test_a_service_killed_for_good_fails_the_episode_clearly(stack: Stack) -> None:
+    # no launcher here to restart it: the planner waits the recovery time for it, then fails
     _start(stack, SERVICES, "...,...")
     session = open_client(stack.endpoint)
     results: queue.Queue[ArmResult] = queue.Queue()
     try:
         session.declare_subscriber(KEYS.result, lambda s: results.put(decode(s.payload.to_bytes(), ArmResult)))
         wait_alive(session, KEYS, SERVICES, timeout=30)
-        _start(stack, ("planner",), "...,...", {"planner": ["--step-timeout", "60"]})
+        _start(stack, ("planner",), "...,...", {"planner": ["--step-timeout", "60", "--recovery-timeout", "2"]})
         while results.get(timeout=60).action_id < 2:  # the episode is under way
             pass
         stack.processes["perception"].send_signal(signal.SIGKILL)
         out, _ = stack.processes["planner"].communicate(timeout=30)  # well before the 60 s step timeout
         report = json.loads(out.strip().splitlines()[-1])
         assert not report["success"]
-        assert "the perception service went away during the episode" in report["error"]
+        assert "the perception service went away during the episode and did not come back within 2 s" in \
+            report["error"]
         assert stack.processes["planner"].returncode == 1
     finally:
         session.close()

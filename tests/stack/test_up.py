@@ -1,4 +1,5 @@
-"""``syrepoe up``: comes up, runs the episode, stops cleanly on Ctrl-C, stops everything when one dies."""
+"""``syrepoe up``: comes up, runs the episode, stops cleanly on Ctrl-C (a process that dies is
+restarted: tests/stack/test_recovery.py)."""
 
 from __future__ import annotations
 
@@ -41,13 +42,4 @@ def test_up_runs_the_episode_and_stops_cleanly_on_ctrl_c(tmp_path: Path) -> None
     out, err = p.communicate(timeout=30)
     assert p.returncode == 0, err
     assert json.loads(out.strip().splitlines()[-1]) == {"up": False, "stopped": True}
-    assert not any(_alive(pid) for pid in pids.values())
-
-
-def test_up_stops_everything_when_one_service_dies(tmp_path: Path) -> None:
-    p, status = _up(tmp_path)
-    pids: dict[str, int] = status["pids"]  # type: ignore[assignment]
-    os.kill(pids["reasoner"], signal.SIGKILL)
-    _, err = p.communicate(timeout=30)
-    assert p.returncode == 1 and "reasoner exited with -9" in err
     assert not any(_alive(pid) for pid in pids.values())

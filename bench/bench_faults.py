@@ -1,0 +1,191 @@
+"""Benchmark: episodes that survive a crash. Each episode (``syrepoe episode``, the kinematic
+world, a random shelf from the thesis' generator) has one of its six processes killed with
+SIGKILL at a seeded moment: after a seeded number of the arm's results, plus a seeded offset of
+up to 50 ms. The launcher restarts it; the reasoner, the arm and the planner go on from their
+journals. Each episode is checked: success, the world model exactly the ground truth, and
+every action executed once: the arm's journal (the world's own log) holds each action id
+once, in order, and the report's actions are exactly those. Reported: success rate, and the
+recovery time (p50, max) per process: from the kill to the result of the second action after
+the last one whose result had come (the one in flight at the kill may end anyway, so the next
+one is the first the stack decided and carried out whole after the crash).
+
+    .venv/bin/python -m bench.bench_faults [--episodes 100] [--rows 5 --depth 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import queue
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from bench.stats import ROOT, percentile
+from services.arm.journal import ArmJournal
+from shared.bus import open_client
+from shared.keys import Keys
+from shared.messages import ArmResult
+from shared.wire import decode
+from syrepoe.launch import ORDER, free_port
+
+LOGS = ROOT / "out" / "bench-faults"
+
+
+@dataclass
+class FaultRun:
+    """One episode with one kill: what was killed and when, how it ended, and what is wrong (none: all good)."""
+
+    process: str
+    seed: int
+    after_results: int
+    report: dict[str, object]
+    recovery_s: float | None  # from the kill to the first result of an action decided after it
+    problems: list[str]
+
+
+def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: int = 10,
+                  timeout: float = 120.0, up: bool = False, world: str = "kinematic") -> FaultRun:
+    """An episode of ``syrepoe episode --random --seed SEED`` (``up``: of ``syrepoe up``, stopped
+    with Ctrl-C once the planner has reported) whose ``process`` is killed (SIGKILL) at a moment
+    drawn from ``seed``; the run checked as the module docstring says."""
+    rng = random.Random(f"{process}-{seed}")
+    after, offset = rng.randint(1, 2 * rows), rng.uniform(0.0, 0.05)
+    port = free_port()
+    router = f"tcp/127.0.0.1:{port}"
+    cmd = [str(ROOT / ".venv/bin/syrepoe"), "up" if up else "episode", "--rows", str(rows), "--depth", str(depth),
+           "--random", "--seed", str(seed), "--log-dir", str(log_dir), "--port", str(port), "--world", world]
+    if not up:
+        cmd += ["--json", "--no-record", "--timeout", str(timeout)]
+    launcher = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    results: queue.Queue[tuple[float, int]] = queue.Queue()
+    killed_at: float | None = None
+    recovery: float | None = None
+    problems: list[str] = []
+    up_report: list[dict[str, object]] = []
+    session = None
+    try:
+        # an observer beside the stack: a peer, so that the router's death does not blind it
+        session = open_client(router, timeout=60.0, peer_listen="tcp/127.0.0.1:0")
+        session.declare_subscriber(Keys().result, lambda s: results.put(
+            (time.monotonic(), decode(s.payload.to_bytes(), ArmResult).action_id)))
+        seen = 0
+        while seen < after:
+            _, action_id = results.get(timeout=timeout)
+            seen = max(seen, action_id)
+        time.sleep(offset)  # the seeded moment within the next action (a deliberate delay, not a wait)
+        pids = json.loads((log_dir / "pids.json").read_text(encoding="utf-8"))
+        os.kill(pids[process], signal.SIGKILL)
+        killed_at = time.monotonic()
+        last = seen
+        deadline = killed_at + timeout
+        while recovery is None and time.monotonic() < deadline:
+            try:
+                t, action_id = results.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                break
+            if t < killed_at:  # came before the kill
+                last = max(last, action_id)
+            elif action_id >= last + 2:  # the action in flight at the kill may have ended anyway
+                recovery = t - killed_at
+        if up:  # up prints the planner's report as a line of its own: then stop it
+            assert launcher.stdout is not None
+            for line in launcher.stdout:
+                if line.startswith('{"report"'):
+                    up_report.append(json.loads(line)["report"])
+                    break
+            launcher.send_signal(signal.SIGINT)
+    except (queue.Empty, TimeoutError) as e:
+        problems.append(f"no result of action {after} within {timeout:g} s" if isinstance(e, queue.Empty) else str(e))
+    finally:
+        if session is not None:
+            session.close()
+    try:
+        out, err = launcher.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(launcher.pid, signal.SIGKILL)
+        out, err = launcher.communicate()
+        problems.append("the run did not end")
+    reports = up_report if up else [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    report: dict[str, object] = reports[-1] if reports else {}
+    if not reports:
+        problems.append(f"no report (exit {launcher.returncode}): {err.strip().splitlines()[-1:] or ''}")
+    else:
+        problems += check_run(report, log_dir)
+    if killed_at is not None and recovery is None and report.get("done_reported") is not True:
+        problems.append("no action after the kill")
+    return FaultRun(process, seed, after, report, recovery, problems)
+
+
+def check_run(report: dict[str, object], log_dir: Path) -> list[str]:
+    """What is wrong with a run that should have succeeded: its success, its world model against
+    the ground truth, and each action executed exactly once (the arm's journal against the report)."""
+    problems = []
+    if not report.get("success"):
+        problems.append(f"failed: {report.get('error')}")
+    if report.get("world_model") != report.get("ground_truth"):
+        problems.append(f"world model {report.get('world_model')} is not the truth {report.get('ground_truth')}")
+    logged = ArmJournal(log_dir / "arm.journal").read()
+    if logged is None:
+        return [*problems, "no arm journal"]
+    ids = [e.command.action_id for e in logged[1]]
+    if ids != list(range(len(ids))):
+        problems.append(f"the arm executed actions {ids}: not each once, in order")
+    executed = [(e.command.action, e.command.row) for e in logged[1] if e.command.action != "observe"]
+    reported = [(a["action"], a["row"]) for a in report.get("actions", [])]  # type: ignore[union-attr]
+    if executed != reported:
+        problems.append(f"the report's {len(reported)} actions are not the {len(executed)} the arm executed")
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=100, help="episodes, one kill each (the processes in turn)")
+    ap.add_argument("--rows", type=int, default=5)
+    ap.add_argument("--depth", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0, help="the first episode's seed")
+    args = ap.parse_args(argv)
+    runs: list[FaultRun] = []
+    started = time.monotonic()
+    for i in range(args.episodes):
+        process = ORDER[i % len(ORDER)]
+        run = run_with_kill(process, args.seed + i, LOGS / f"{i:03d}-{process}", args.rows, args.depth)
+        runs.append(run)
+        status = "ok" if not run.problems else "; ".join(run.problems)
+        print(f"{i + 1:3d}/{args.episodes} kill {process:<10} after result {run.after_results:2d}: "
+              f"recovery {'-' if run.recovery_s is None else f'{run.recovery_s * 1000:.0f} ms'}: {status}",
+              file=sys.stderr, flush=True)
+    ok = [r for r in runs if not r.problems]
+    print(f"# fault benchmark: {args.episodes} episodes on {args.rows}x{args.depth}, one SIGKILL each; "
+          f"{platform.node()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, "
+          f"{time.monotonic() - started:.0f} s")
+    print(f"success with exact model and every action once: {len(ok)}/{len(runs)} "
+          f"({100 * len(ok) / len(runs):.0f}%)")
+    print("| killed | episodes | ok | recovery p50 (ms) | recovery max (ms) |")
+    print("|---|---|---|---|---|")
+    for process in ORDER:
+        mine = [r for r in runs if r.process == process]
+        times = [r.recovery_s * 1000 for r in mine if r.recovery_s is not None]
+        if not mine:
+            continue
+        print(f"| {process} | {len(mine)} | {sum(not r.problems for r in mine)} | "
+              f"{percentile(times, 0.5):.0f} | {max(times, default=float('nan')):.0f} |" if times else
+              f"| {process} | {len(mine)} | {sum(not r.problems for r in mine)} | - | - |")
+    every = [r.recovery_s * 1000 for r in runs if r.recovery_s is not None]
+    if every:
+        print(f"| all | {len(runs)} | {len(ok)} | {percentile(every, 0.5):.0f} | {max(every):.0f} |")
+    for r in runs:
+        if r.problems:
+            print(f"seed {r.seed} kill {r.process}: {'; '.join(r.problems)}")
+    return 0 if len(ok) == len(runs) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

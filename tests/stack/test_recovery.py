@@ -1,0 +1,63 @@
+"""Recovery: each of the six processes killed with SIGKILL at a seeded moment of an episode; the
+launcher restarts it and the episode still succeeds, with the exact world model and every action
+executed once (checked against the arm's journal, the world's own log). Real processes, real
+Zenoh on loopback; the checks are the fault benchmark's (bench/bench_faults.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.bench_faults import run_with_kill
+from syrepoe.launch import ORDER
+from tests.processes import ROOT, free_port
+
+
+@pytest.mark.parametrize("process", ORDER)
+def test_an_episode_survives_any_one_process_killed(process: str, tmp_path: Path) -> None:
+    run = run_with_kill(process, seed=7, log_dir=tmp_path, rows=5, depth=10, timeout=60)
+    assert run.problems == [], run.problems
+    assert run.recovery_s is not None  # killed mid-episode: actions were decided and carried out after it
+    restarts = run.report["restarts"]
+    assert isinstance(restarts, list) and all(r["exit"] == -signal.SIGKILL for r in restarts)
+    # restarted before the report (the services talk peer to peer: the episode may end without the router)
+    assert [r["process"] for r in restarts] == [process] or (process == "router" and restarts == [])
+
+
+@pytest.mark.parametrize("process", ["arm", "reasoner"])
+def test_work_under_up_survives_a_process_killed(process: str, tmp_path: Path) -> None:
+    run = run_with_kill(process, seed=3, log_dir=tmp_path, rows=5, depth=10, timeout=60, up=True)
+    assert run.problems == [], run.problems
+
+
+def test_a_pybullet_episode_survives_the_arm_killed(tmp_path: Path) -> None:
+    # the simulated physics is rebuilt from the journal, bit for bit: the episode goes on in it
+    run = run_with_kill("arm", seed=2, log_dir=tmp_path, rows=2, depth=3, timeout=120, world="pybullet")
+    assert run.problems == [], run.problems
+
+
+def test_up_gives_up_on_a_process_that_keeps_crashing(tmp_path: Path) -> None:
+    p = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "up", "--port", str(free_port()),
+                          "--log-dir", str(tmp_path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    assert p.stdout is not None
+    try:
+        pid = json.loads(p.stdout.readline())["pids"]["haptics"]
+        for crash in range(1, 7):
+            os.kill(pid, signal.SIGKILL)
+            if crash <= 5:  # restarted, and said so
+                line = json.loads(p.stdout.readline())
+                assert (line["restarted"], line["exit"]) == ("haptics", -9)
+                pid = line["pid"]
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1
+    assert "error: haptics exited with -9 (it crashed 6 times within 60 s)" in err
