@@ -51,10 +51,12 @@ class FaultRun:
 
 
 def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: int = 10,
-                  timeout: float = 120.0, up: bool = False, world: str = "kinematic") -> FaultRun:
+                  timeout: float = 120.0, up: bool = False, world: str = "kinematic",
+                  extra: tuple[str, ...] = ()) -> FaultRun:
     """An episode of ``syrepoe episode --random --seed SEED`` (``up``: of ``syrepoe up``, stopped
     with Ctrl-C once the planner has reported) whose ``process`` is killed (SIGKILL) at a moment
-    drawn from ``seed``; the run checked as the module docstring says."""
+    drawn from ``seed``; the run checked as the module docstring says. ``extra``: more options of
+    the command (say ``--via-router``)."""
     rng = random.Random(f"{process}-{seed}")
     after, offset = rng.randint(1, 2 * rows), rng.uniform(0.0, 0.05)
     port = free_port()
@@ -63,6 +65,7 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
            "--random", "--seed", str(seed), "--log-dir", str(log_dir), "--port", str(port), "--world", world]
     if not up:
         cmd += ["--json", "--no-record", "--timeout", str(timeout)]
+    cmd += extra
     launcher = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)
     results: queue.Queue[tuple[float, int]] = queue.Queue()

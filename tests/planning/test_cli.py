@@ -113,3 +113,33 @@ def test_the_bundled_example_problem_plans() -> None:
     lines = p.stdout.splitlines()
     assert lines[-1] == "; cost = 6 (general cost)"  # per row 2 x missing - 1, plus 1 for the occupied front
     check_plan(DOMAIN_FILES["strips"].read_text(), (ROOT / "examples/rows-2x3.pddl").read_text(), lines[:-1], 6)
+
+
+def test_the_memory_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> None:
+    # the case took 5 GB grounding; a blind breadth-first search of gripper with 40 balls
+    # grows without end: each ends with its phase's code once it reaches the limit
+    (tmp_path / "cube.pddl").write_text(CUBE)
+    (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
+    grounding, t1 = _timed(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--memory-limit", "250",
+                           "--time-limit", "60")
+    assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_MEMORY, grounding.stderr
+    assert "the memory limit of 250 MiB ran out in grounding the task" in grounding.stderr and t1 < 30
+    balls = " ".join(f"b{i}" for i in range(40))
+    (tmp_path / "gripper-40.pddl").write_text(
+        f"(define (problem g40) (:domain gripper) (:objects rooma roomb - room {balls} - ball left right - gripper)"
+        " (:init (at-robby rooma) (free left) (free right) " + " ".join(f"(at b{i} rooma)" for i in range(40)) + ")"
+        " (:goal (and " + " ".join(f"(at b{i} roomb)" for i in range(40)) + ")))")
+    search, _ = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
+                       "--no-decompose", "--memory-limit", "300", "--time-limit", "120")
+    assert search.returncode == returncodes.SEARCH_OUT_OF_MEMORY, search.stderr
+    assert "ran out in the search" in search.stderr
+
+
+def test_a_plan_found_under_a_memory_limit_is_the_same(tmp_path: Path) -> None:
+    args = [str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl")]
+    free, limited = plan(*args), plan(*args, "--memory-limit", "1024", "--statistics")
+    assert limited.returncode == free.returncode == returncodes.SUCCESS, limited.stderr
+    assert limited.stdout == free.stdout and "expanded" in limited.stderr
+    for bad in ("10", "lots"):
+        p = plan(*args, "--memory-limit", bad)
+        assert p.returncode == returncodes.USAGE_ERROR and "--memory-limit" in p.stderr

@@ -30,6 +30,15 @@ def test_an_episode_survives_any_one_process_killed(process: str, tmp_path: Path
     assert [r["process"] for r in restarts] == [process] or (process == "router" and restarts == [])
 
 
+def test_clients_reconnect_when_the_router_is_restarted(tmp_path: Path) -> None:
+    # every message through the router (clients, not peers): its death cuts every link, and the
+    # liveliness tokens go with it; the restarted router is reached again and the episode goes on
+    run = run_with_kill("router", seed=11, log_dir=tmp_path, rows=5, depth=10, timeout=60, extra=("--via-router",))
+    assert run.problems == [], run.problems
+    restarts = run.report["restarts"]
+    assert run.recovery_s is not None and isinstance(restarts, list) and [r["process"] for r in restarts] == ["router"]
+
+
 @pytest.mark.parametrize("process", ["arm", "reasoner"])
 def test_work_under_up_survives_a_process_killed(process: str, tmp_path: Path) -> None:
     run = run_with_kill(process, seed=3, log_dir=tmp_path, rows=5, depth=10, timeout=60, up=True)
