@@ -42,7 +42,7 @@ services:
   reasoner:
     build: .
     image: syrepoe:latest
-    command: ["syrepoe-reasoner", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3"]
+    command: ["syrepoe-reasoner", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3", "--journal", "/tmp/reasoner.journal"]
     depends_on:
       router:
         condition: service_healthy
@@ -55,7 +55,7 @@ services:
   arm:
     build: .
     image: syrepoe:latest
-    command: ["syrepoe-arm", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3", "--seed", "1", "--initial", ".xx,x.."]
+    command: ["syrepoe-arm", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3", "--seed", "1", "--initial", ".xx,x..", "--journal", "/tmp/arm.journal"]
     depends_on:
       router:
         condition: service_healthy
@@ -68,7 +68,7 @@ services:
   planner:
     build: .
     image: syrepoe:latest
-    command: ["syrepoe-planner", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3"]
+    command: ["syrepoe-planner", "--router", "tcp/router:7447", "--robot", "robot1", "--shelf", "shelf1", "--rows", "2", "--depth", "3", "--journal", "/tmp/planner.journal"]
     depends_on:
       router:
         condition: service_healthy

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import yaml
 
-from syrepoe.compose import COMPOSE_ROUTER, compose_yaml
+from syrepoe.compose import COMPOSE_JOURNALS, COMPOSE_ROUTER, compose_yaml
 from syrepoe.launch import ORDER, commands
 from tests.processes import router
 
@@ -21,7 +21,8 @@ def test_compose_file_is_valid_and_generated_from_the_launcher() -> None:
     assert text == compose_yaml(), "compose.yaml is stale: regenerate it with `syrepoe compose > compose.yaml`"
     doc = yaml.safe_load(text)
     assert list(doc["services"]) == list(ORDER)
-    cmds = commands(COMPOSE_ROUTER, "robot1", "shelf1", 2, 3, ".xx,x..", 1, listen="tcp/0.0.0.0:7447")
+    cmds = commands(COMPOSE_ROUTER, "robot1", "shelf1", 2, 3, ".xx,x..", 1, listen="tcp/0.0.0.0:7447",
+                    journal_dir=COMPOSE_JOURNALS)
     for name, svc in doc["services"].items():
         assert svc["command"] == cmds[name]
         assert svc["build"] == "." and svc["image"] == "syrepoe:latest"
