@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterable
+from pathlib import Path
 
 import zenoh
 
@@ -23,6 +24,7 @@ from shared import argtypes
 from shared.helptext import HelpFormatter
 from shared.keys import SERVICES, Keys
 from shared.messages import EpisodeReset, ServiceStats
+from shared.security import Credentials, identity, secure_client, secure_router
 from shared.wire import decode, encode
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
@@ -42,21 +44,32 @@ def _base_config(mode: str) -> zenoh.Config:
     return c
 
 
-def router_config(listen: str) -> zenoh.Config:
-    """A router that listens on ``listen`` only."""
+def router_config(listen: str, robots: Iterable[str] = (), tls_dir: Path | None = None,
+                  passwords: Path | None = None) -> zenoh.Config:
+    """A router that listens on ``listen`` only; with ``tls_dir`` or ``passwords``, one that lets
+    in only authenticated identities of ``robots`` and allows each its row of the access table
+    (:func:`shared.security.secure_router`)."""
     c = _base_config("router")
     c.insert_json5("listen/endpoints", f'["{listen}"]')
+    if tls_dir is not None or passwords is not None:
+        secure_router(c, robots, tls_dir, passwords)
     return c
 
 
-def client_config(router: str, peer_listen: str | None = None) -> zenoh.Config:
+def client_config(router: str, peer_listen: str | None = None,
+                  credentials: Credentials | None = None) -> zenoh.Config:
     """A session that connects to the router at ``router``.
 
     Without ``peer_listen`` it is a client: it listens on nothing and every message goes
     through the router. With it, it is a peer listening on ``peer_listen`` (say
     ``tcp/127.0.0.1:0``): the router's gossip tells the peers of each other and they
-    connect directly, so a message takes one hop instead of two.
+    connect directly, so a message takes one hop instead of two. ``credentials``: how it
+    authenticates (a secure router's access control applies to what it routes: a secure
+    session is a client, every message through the router).
     """
+    if credentials is not None and peer_listen is not None:
+        raise ValueError("a secure session is a client: the router's access control applies only to what it "
+                         "routes (leave out --peer-listen)")
     c = _base_config("client" if peer_listen is None else "peer")
     c.insert_json5("listen/endpoints", "[]" if peer_listen is None else f'["{peer_listen}"]')
     c.insert_json5("connect/endpoints", f'["{router}"]')
@@ -65,21 +78,26 @@ def client_config(router: str, peer_listen: str | None = None) -> zenoh.Config:
         # (a peer's default is to wait inside open for ever, retrying once a second at first)
         c.insert_json5("connect/timeout_ms", "0")
         c.insert_json5("connect/exit_on_failure", "true")
+    if credentials is not None:
+        secure_client(c, credentials)
     return c
 
 
 def open_client(router: str, timeout: float = 10.0, peer_listen: str | None = None,
-                give_up: threading.Event | None = None) -> zenoh.Session:
+                give_up: threading.Event | None = None, credentials: Credentials | None = None) -> zenoh.Session:
     """Opens a session to the router (see :func:`client_config`), retrying while the router is
     not up yet; ConnectionError after ``timeout`` s, or at once when ``give_up`` is set."""
     deadline = time.monotonic() + timeout
     give_up = give_up or threading.Event()
     while True:
         try:
-            return zenoh.open(client_config(router, peer_listen))
+            return zenoh.open(client_config(router, peer_listen, credentials))
         except zenoh.ZError as e:
             if time.monotonic() > deadline:
-                raise ConnectionError(f"cannot reach the Zenoh router at {router} within {timeout:g} s ({e})") from None
+                who = "" if credentials is None else (
+                    f" as {credentials.identity} (a router that refuses the identity, or its CA, looks the same)")
+                raise ConnectionError(f"cannot reach the Zenoh router at {router}{who} within {timeout:g} s "
+                                      f"({str(e).split(' at /')[0]})") from None
             if give_up.wait(0.05):  # polling a TCP connect: there is no event to wait for
                 raise ConnectionError(f"gave up connecting to the Zenoh router at {router}") from None
 
@@ -182,11 +200,13 @@ def stop_on_signals(stop: threading.Event) -> None:
             stop.set()
 
 
-def run_router(listen: str, keys: Keys, stop: threading.Event) -> None:
-    """The Zenoh router of a deployment: routes between the services until ``stop``.
-    ConnectionError (saying why) if it cannot listen on ``listen``."""
+def run_router(listen: str, keys: Keys, stop: threading.Event, robots: Iterable[str] = (),
+               tls_dir: Path | None = None, passwords: Path | None = None) -> None:
+    """The Zenoh router of a deployment: routes between the services until ``stop`` (with
+    ``tls_dir`` / ``passwords``, only between authenticated identities of ``robots``, each as
+    the access table allows). ConnectionError (saying why) if it cannot listen on ``listen``."""
     try:
-        session = zenoh.open(router_config(listen))
+        session = zenoh.open(router_config(listen, robots or (keys.robot,), tls_dir, passwords))
     except zenoh.ZError as e:
         reason = str(e).split(" at /")[0]  # Zenoh appends its source locations
         raise ConnectionError(f"cannot listen on {listen}: {reason}") from None
@@ -206,6 +226,14 @@ def router_parser() -> argparse.ArgumentParser:
     ap.add_argument("--listen", default=DEFAULT_ROUTER, help="endpoint to listen on")
     ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    ap.add_argument("--tls", type=Path, metavar="DIR",
+                    help="mutual TLS with the certificates in DIR (ca.crt, router.crt, router.key: `syrepoe certs "
+                         "DIR`) and access control by certificate common name; listen on a tls/ endpoint")
+    ap.add_argument("--passwords", type=Path, metavar="FILE",
+                    help="user/password authentication (one user:password a line; users are <robot>.<role>) "
+                         "and access control by user name")
+    ap.add_argument("--robots", help="with --tls or --passwords: the robots whose services may connect, "
+                                     "comma-separated (default: --robot)")
     return ap
 
 
@@ -213,11 +241,17 @@ def router_main(argv: list[str] | None = None) -> int:
     """``syrepoe-router``: the Zenoh router process."""
     args = router_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
+    # Zenoh's own log (RUST_LOG): the access control's denials, e.g. with
+    # RUST_LOG=warn,zenoh::net::routing::interceptor::access_control=debug
+    zenoh.init_log_from_env_or("error")
     stop = threading.Event()
     stop_on_signals(stop)
     try:
-        run_router(args.listen, Keys(args.robot, args.shelf), stop)
-    except ConnectionError as e:
+        robots = tuple(args.robots.split(",")) if args.robots else (args.robot,)
+        for robot in robots:
+            Keys(robot, args.shelf)  # ValueError for a name that cannot be in a key
+        run_router(args.listen, Keys(args.robot, args.shelf), stop, robots, args.tls, args.passwords)
+    except (ConnectionError, ValueError) as e:
         log.error("%s", e)
         print(f"syrepoe-router: error: {e}", file=sys.stderr)
         return 1
@@ -235,6 +269,7 @@ def alive_parser() -> argparse.ArgumentParser:
     ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
     ap.add_argument("--timeout", type=argtypes.seconds, default=2.0,
                     help="seconds to wait for the router and the token")
+    ap.add_argument("--tls", type=Path, metavar="DIR", help="connect with the robot's observer certificate in DIR")
     return ap
 
 
@@ -243,8 +278,11 @@ def alive_main(argv: list[str] | None = None) -> int:
     args = alive_parser().parse_args(argv)
     keys = Keys(args.robot, args.shelf)
     try:
-        session = open_client(args.router, timeout=args.timeout)
-    except ConnectionError as e:
+        credentials = None if args.tls is None else Credentials(identity(args.robot, "observer"), args.tls)
+        if credentials is not None:
+            credentials.check()
+        session = open_client(args.router, timeout=args.timeout, credentials=credentials)
+    except (ConnectionError, ValueError) as e:
         print(e, file=sys.stderr)
         return 1
     try:

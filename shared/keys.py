@@ -19,12 +19,17 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | <service>/stats                      | queryable | ServiceStats       | any service -> anyone  |
 | arm/reset, reasoner/reset            | queryable | EpisodeReset (echoed back when done) | planner -> arm, reasoner |
 | alive/<service>                      | liveliness token   |           | each service           |
+
+Who may do what is :data:`ACCESS`, one row per role: the services' nodes refuse a declaration
+their row does not allow (:class:`shared.node.Node`), and the router's access control is made
+from the same rows (:func:`shared.security.access_control`).
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Literal
 
 SERVICES = ("router", "perception", "haptics", "reasoner", "planner", "arm")
 _NAME = re.compile(r"^[a-z0-9_-]+$")
@@ -109,3 +114,78 @@ def _service(name: str) -> str:
     if name not in SERVICES:
         raise ValueError(f"unknown service {name!r}: expected one of {', '.join(SERVICES)}")
     return name
+
+
+Use = Literal["publishes", "subscribes", "serves", "queries"]
+
+
+@dataclass(frozen=True)
+class Access:
+    """What one role may do on its robot's keys, by topic (the key after
+    ``syrepoe/<robot>/<shelf>/``; ``*`` is one segment, ``**`` any): publish, subscribe, serve
+    queries (a queryable), send queries; declare its liveliness token; watch the others'.
+    ``**`` may only end a pattern."""
+
+    publishes: tuple[str, ...] = ()
+    subscribes: tuple[str, ...] = ()
+    serves: tuple[str, ...] = ()
+    queries: tuple[str, ...] = ()
+    token: bool = True
+    watches: bool = True
+
+    def allows(self, use: Use, topic: str) -> bool:
+        """Whether ``topic`` is one this role ``use``\\ s."""
+        return any(_matches(pattern, topic) for pattern in getattr(self, use))
+
+    def zenoh_rules(self, prefix: str, role: str) -> list[tuple[list[str], str, list[str]]]:
+        """The rules of Zenoh's access control for this row on the keys under ``prefix``
+        (``syrepoe/<robot>/*``), as (messages, flow, key expressions), the flow seen from the
+        router: what the role sends in is ingress, what the router passes to it egress."""
+        def full(topics: tuple[str, ...]) -> list[str]:
+            return [f"{prefix}/{t}" for t in topics]
+
+        rules: list[tuple[list[str], str, list[str]]] = []
+        if self.publishes:
+            rules.append((["put"], "ingress", full(self.publishes)))
+        if self.subscribes:
+            rules += [(["declare_subscriber"], "ingress", full(self.subscribes)),
+                      (["put"], "egress", full(self.subscribes))]
+        if self.serves:
+            rules += [(["declare_queryable", "reply"], "ingress", full(self.serves)),
+                      (["query"], "egress", full(self.serves))]
+        if self.queries:
+            rules += [(["query"], "ingress", full(self.queries)), (["reply"], "egress", full(self.queries))]
+        if self.token:
+            rules.append((["liveliness_token"], "ingress", [f"{prefix}/alive/{role}"]))
+        if self.watches:
+            rules += [(["declare_liveliness_subscriber", "liveliness_query"], "ingress", [f"{prefix}/alive/*"]),
+                      (["liveliness_token", "reply"], "egress", [f"{prefix}/alive/*"])]
+        return rules
+
+
+# The one declaration of who may do what (the table at the top says why each key exists).
+ACCESS: dict[str, Access] = {
+    "arm": Access(publishes=("arm/result", "arm/camera", "arm/efforts", "arm/efforts_batch"),
+                  subscribes=("arm/command", "haptics/verdict", "haptics/verdicts"),
+                  serves=("arm/ground_truth", "arm/reset", "arm/stats")),
+    "haptics": Access(publishes=("haptics/verdict", "haptics/verdicts", "haptics/blocked"),
+                      subscribes=("arm/efforts", "arm/efforts_batch"), serves=("haptics/stats",)),
+    "perception": Access(publishes=("perception/observation",), subscribes=("arm/camera",),
+                         serves=("perception/stats",)),
+    "reasoner": Access(publishes=("reasoner/state",), subscribes=("arm/result", "perception/observation"),
+                       serves=("reasoner/state", "reasoner/reset", "reasoner/stats")),
+    "planner": Access(publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"),
+                      serves=("planner/stats",),
+                      queries=("arm/ground_truth", "arm/reset", "reasoner/reset", "*/stats")),
+    # a Rerun bridge, a dashboard: sees everything, commands nothing (no reset either: that is a query)
+    "observer": Access(subscribes=("**",), queries=("reasoner/state", "arm/ground_truth", "*/stats"), token=False),
+}
+
+
+def _matches(pattern: str, topic: str) -> bool:
+    """Zenoh's wildcards on ``/``-separated segments: ``*`` one segment, ``**`` (last) any number."""
+    p, t = pattern.split("/"), topic.split("/")
+    if p[-1] == "**":
+        head = p[:-1]
+        return len(t) >= len(head) and all(a in ("*", b) for a, b in zip(head, t, strict=False))
+    return len(p) == len(t) and all(a in ("*", b) for a, b in zip(p, t, strict=True))

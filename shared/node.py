@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
 
 from shared.bus import answer, publisher
-from shared.keys import Keys
+from shared.keys import ACCESS, Keys, Use
 from shared.messages import Message, ServiceStats
 from shared.wire import WireError, decode, encode
 
@@ -151,6 +151,9 @@ class Node:
                  _waker: _Waker | None = None) -> None:
         self.service, self.session, self.keys, self.stop, self.rec = service, session, keys, stop, rec
         self._declared: list[Any] = []  # undeclared in reverse order on close
+        if service not in ACCESS:
+            raise ValueError(f"no row for {service!r} in shared.keys.ACCESS: a node is one of its roles")
+        self.access = ACCESS[service]
         self.stats = _stats or Stats(service)
         self._waker = _waker or _Waker(stop)
         if _stats is None:
@@ -161,6 +164,13 @@ class Node:
         its own: closing it undeclares only them (say, what one episode of the planner declares)."""
         return Node(self.service, self.session, self.keys, self.stop, self.rec, _stats=self.stats,
                     _waker=self._waker)
+
+    def _allowed(self, use: Use, key: str) -> None:
+        """PermissionError unless ``service``'s row of :data:`~shared.keys.ACCESS` allows ``use`` of
+        ``key``: the router would deny it (in a secure deployment), so the code must not need it."""
+        topic = key.removeprefix(self.keys.prefix + "/")
+        if topic == key or not self.access.allows(use, topic):
+            raise PermissionError(f"{self.service} {use} {key}: not in its row of shared.keys.ACCESS")
 
     def wake_on_stop(self, inbox: Inbox[Any]) -> None:
         """A wait on ``inbox`` ends (returns None) when ``stop`` is set: a SIGTERM ends it at once,
@@ -175,6 +185,7 @@ class Node:
 
     def subscribe(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
+        self._allowed("subscribes", key)
         box = inbox or self.inbox()
         self._declared.append(self.session.declare_subscriber(
             key, lambda s: box.deliver(key, kind, s.payload.to_bytes())))
@@ -182,6 +193,7 @@ class Node:
 
     def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
+        self._allowed("serves", key)
         box = inbox or self.inbox()
         self._declared.append(self.session.declare_queryable(key, lambda q: box.deliver(
             key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
@@ -190,6 +202,7 @@ class Node:
     def serve(self, key: str, reply: Callable[[], bytes]) -> None:
         """Answers queries on ``key`` at once, in Zenoh's thread, with ``reply()`` (which must not
         block: it reads encoded state the worker keeps up to date)."""
+        self._allowed("serves", key)
         self._declared.append(self.session.declare_queryable(key, lambda q: q.reply(key, reply())))
 
     def accept(self, key: str) -> None:
@@ -202,6 +215,7 @@ class Node:
 
     def publisher(self, key: str) -> Publisher:
         """A publisher on ``key`` that blocks rather than drops."""
+        self._allowed("publishes", key)
         pub = Publisher(publisher(self.session, key))
         self._declared.append(pub.zenoh)
         return pub
@@ -212,10 +226,14 @@ class Node:
         def on_token(sample: zenoh.Sample) -> None:
             callback(str(sample.key_expr).rsplit("/", 1)[-1], sample.kind == zenoh.SampleKind.PUT)
 
+        if not self.access.watches:
+            raise PermissionError(f"{self.service} may not watch liveliness tokens (shared.keys.ACCESS)")
         self._declared.append(self.session.liveliness().declare_subscriber(self.keys.alive_all, on_token))
 
     def ready(self) -> None:
         """Declares the liveliness token: the service is ready (declare it after everything else)."""
+        if not self.access.token:
+            raise PermissionError(f"{self.service} has no liveliness token (shared.keys.ACCESS)")
         self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.service)))
         log.info("%s: ready", self.service)
 

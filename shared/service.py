@@ -9,6 +9,7 @@ import logging
 import sys
 import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 from shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
@@ -17,6 +18,7 @@ from shared.keys import Keys
 from shared.messages import ShelfSpec
 from shared.node import Node
 from shared.recording import add_args, open_recording
+from shared.security import Credentials, identity
 from shared.shelves import KnowledgeBaseError, grid_shelf
 
 C = TypeVar("C")
@@ -35,6 +37,12 @@ def service_parser(service: str, description: str | None, shelf: bool = True) ->
     if shelf:
         ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
         ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+    ap.add_argument("--tls", type=Path, metavar="DIR",
+                    help="authenticate with mutual TLS: DIR holds ca.crt and this process's <robot>.<service>.crt "
+                         "and .key (`syrepoe certs DIR`); the router must listen on a tls/ endpoint")
+    ap.add_argument("--password-file", type=Path, metavar="FILE",
+                    help="authenticate with user/password instead: the user is <robot>.<service>, the password "
+                         "the first line of FILE")
     add_args(ap)
     return ap
 
@@ -52,12 +60,13 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         keys = Keys(args.robot, args.shelf)
         shelf = grid_shelf(args.rows, args.depth) if hasattr(args, "rows") else None
         config = configure(args, shelf)
+        credentials = _credentials(args, service)
     except (ValueError, KnowledgeBaseError) as e:
         ap.error(str(e))
     stop = threading.Event()
     stop_on_signals(stop)
     try:
-        session = open_client(args.router, peer_listen=args.peer_listen, give_up=stop)
+        session = open_client(args.router, peer_listen=args.peer_listen, give_up=stop, credentials=credentials)
     except ConnectionError as e:
         if stop.is_set():
             return 0  # told to stop before the router was reached
@@ -71,3 +80,22 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         session.close()
         if rec is not None:
             rec.flush()
+
+
+def _credentials(args: argparse.Namespace, service: str) -> Credentials | None:
+    """The process's credentials from ``--tls`` / ``--password-file`` (None: none); ValueError
+    naming what is missing or wrong."""
+    if args.tls is None and args.password_file is None:
+        return None
+    if args.peer_listen is not None:
+        raise ValueError("--tls and --password-file need every message through the router (its access control "
+                         "applies to what it routes): leave out --peer-listen")
+    password = None
+    if args.password_file is not None:
+        try:
+            password = args.password_file.read_text(encoding="utf-8").splitlines()[0].strip()
+        except (OSError, IndexError, UnicodeDecodeError) as e:
+            raise ValueError(f"--password-file {args.password_file}: no password in it ({e})") from None
+    credentials = Credentials(identity(args.robot, service), args.tls, password)
+    credentials.check()
+    return credentials

@@ -29,11 +29,37 @@ def build_parser() -> argparse.ArgumentParser:
     planner_cli.add_parser(sub)
     launch.add_parser(sub)
     compose.add_parser(sub)
+    certs = sub.add_parser("certs", help="make a local CA and a certificate per process (mutual TLS)",
+                           formatter_class=HelpFormatter,
+                           description="A local CA (kept if DIR has one) and a certificate and key per identity: the "
+                                       "router's, and <robot>.<role> for every role of every robot (the five "
+                                       "services and a read-only observer). Keys are readable by their owner only.")
+    certs.add_argument("dir", type=Path, help="the folder of the certificates (made if missing)")
+    certs.add_argument("--robots", default="robot1", help="the robots, comma-separated (default robot1)")
+    certs.add_argument("--hosts", default="127.0.0.1,localhost",
+                       help="the addresses the router is reached at, comma-separated (its certificate's names)")
+    certs.set_defaults(func=run_certs)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
                           "world model", formatter_class=HelpFormatter)
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")
     demo.set_defaults(func=run_demo)
     return parser
+
+
+def run_certs(args: argparse.Namespace) -> int:
+    """``syrepoe certs DIR``: the certificates of a secure deployment."""
+    from shared.keys import ACCESS, Keys
+    from shared.security import create_certificates, identity
+
+    try:
+        robots = [Keys(r).robot for r in args.robots.split(",")]
+        made = create_certificates(args.dir, [identity(r, role) for r in robots for role in ACCESS],
+                                   args.hosts.split(","))
+    except (ValueError, RuntimeError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    print(f"made {len(made)} files in {args.dir}" if made else f"{args.dir}: every certificate was there already")
+    return 0
 
 
 def run_demo(args: argparse.Namespace) -> int:

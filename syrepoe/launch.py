@@ -42,13 +42,17 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
              listen: str | None = None, vision_only: bool = False,
              recording: tuple[str, Path | None] | None = None, peer_listen: str | None = None,
              world: str = "kinematic", connect: str | None = None,
-             journal_dir: Path | None = None) -> dict[str, list[str]]:
+             journal_dir: Path | None = None, tls: Path | None = None) -> dict[str, list[str]]:
     """The command line of every process of the stack, by name; ``recording``: (id, folder of the parts,
     or None for no parts); ``connect``: a live viewer's gRPC URL the services also stream to;
     ``peer_listen``: the services run as Zenoh peers listening there (one host: ``tcp/127.0.0.1:0``);
     ``journal_dir``: where the reasoner, the arm and the planner keep their journals (a restarted
-    one goes on from it; see :class:`Supervisor`)."""
-    common = ["--router", router, "--robot", robot, "--shelf", shelf]
+    one goes on from it; see :class:`Supervisor`); ``tls``: the certificates of a secure
+    deployment (mutual TLS, the router's access control; ``router`` is then a tls/ endpoint and
+    the services are its clients)."""
+    if tls is not None and peer_listen is not None:
+        raise ValueError("a secure stack has every message go through the router: no peers")
+    common = ["--router", router, "--robot", robot, "--shelf", shelf] + ([] if tls is None else ["--tls", str(tls)])
     if peer_listen is not None:
         common += ["--peer-listen", peer_listen]
     typed = [*common, "--rows", str(rows), "--depth", str(depth)]
@@ -56,7 +60,8 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
     if world != "kinematic":
         arm += ["--world", world]
     cmds = {
-        "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf],
+        "router": ["syrepoe-router", "--listen", listen or router, "--robot", robot, "--shelf", shelf]
+        + ([] if tls is None else ["--tls", str(tls)]),
         "haptics": ["syrepoe-haptics", *common],
         "perception": ["syrepoe-perception", *typed],
         "reasoner": ["syrepoe-reasoner", *typed] + (["--vision-only"] if vision_only else []),
@@ -323,9 +328,27 @@ def run_episode(args: argparse.Namespace) -> int:
             stop_viewer(viewer)
 
 
+def prepare_tls(folder: Path, robot: str = "robot1") -> Path:
+    """``folder`` with the certificates of a secure stack on this host (made if missing: a local
+    CA, the router's and one per role; see :mod:`shared.security`); ValueError saying why not."""
+    from shared.keys import ACCESS
+    from shared.security import create_certificates, identity
+
+    try:
+        create_certificates(folder, [identity(robot, role) for role in ACCESS])
+    except (RuntimeError, OSError) as e:
+        raise ValueError(f"--tls-dir {folder}: cannot make the certificates ({e})") from None
+    return folder
+
+
 def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, connect: str | None) -> int:
     """The episodes of ``syrepoe episode`` on one stack (see :func:`run_episode`)."""
-    router = f"tcp/127.0.0.1:{args.port or free_port()}"
+    try:
+        tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}"
     record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
     parts = log_dir / "rrd-parts"
     if parts.is_dir():  # an earlier run's (a restarted service's part goes beside its first: see part_path)
@@ -340,8 +363,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
                     args.seed, vision_only=args.vision_only,
                     recording=(recording_id, None if record is None else parts) if watched else None,
-                    peer_listen=None if args.via_router else "tcp/127.0.0.1:0", world=args.world, connect=connect,
-                    journal_dir=log_dir)
+                    peer_listen=None if args.via_router or tls else "tcp/127.0.0.1:0", world=args.world,
+                    connect=connect, journal_dir=log_dir, tls=tls)
     cmds["planner"] += ["--max-actions", str(args.max_actions)]
     if args.episodes != 1:
         cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
@@ -484,18 +507,21 @@ def run_up(args: argparse.Namespace) -> int:
     :class:`Supervisor`), and ``up: false`` when it stopped."""
     from shared.bus import open_client, wait_alive
     from shared.keys import Keys
+    from shared.security import Credentials, identity
     from shared.shelves import grid_shelf
 
     try:
         shelf = grid_shelf(args.rows, args.depth)
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
+        tls = None if args.insecure else prepare_tls(Path(args.tls_dir))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    router = f"tcp/127.0.0.1:{args.port}"
+    router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port}"
     cmds = commands(router, "robot1", "shelf1", shelf.rows, shelf.row_capacity, None if args.random else args.initial,
-                    args.seed, world=args.world, journal_dir=log_dir)
+                    args.seed, world=args.world, journal_dir=log_dir, tls=tls)
+    credentials = None if tls is None else Credentials(identity("robot1", "observer"), tls)
     cmds["planner"].append("--stay")
     stop = threading.Event()
     set_on_signals(stop)
@@ -517,7 +543,7 @@ def run_up(args: argparse.Namespace) -> int:
     failed_to_start: str | None = None
     try:
         sup.start()
-        session = open_client(router, give_up=starting)
+        session = open_client(router, give_up=starting, credentials=credentials)
         try:
             wait_alive(session, Keys(), ORDER, timeout=60, give_up=starting)
         finally:
@@ -558,6 +584,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     u.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
     u.add_argument("--port", type=argtypes.port, default=7447, help="the router's port on 127.0.0.1")
     u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
+    u.add_argument("--insecure", action="store_true",
+                   help="no authentication and no access control (default: mutual TLS with a certificate per "
+                        "process, and the router allows each only its own keys)")
+    u.add_argument("--tls-dir", default="out/tls", help="the certificates (made if missing: a local CA and one per "
+                                                        "process; `syrepoe certs` makes them too)")
     u.set_defaults(func=run_up)
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit",
                        formatter_class=HelpFormatter)
@@ -587,6 +618,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     live.add_argument("--spawn", action="store_true",
                       help="start Rerun's web viewer on 127.0.0.1 and stream to it live (open the printed page in "
                            "a browser); on a terminal it stays up after the run until Ctrl-C")
+    p.add_argument("--secure", action="store_true",
+                   help="mutual TLS with a certificate per process and the router's access control (every message "
+                        "through the router; see BENCHMARKS.md for what it costs)")
+    p.add_argument("--tls-dir", default="out/tls", help="with --secure: the certificates (made if missing)")
     p.add_argument("--vision-only", action="store_true",
                    help="baseline: the reasoner ignores the haptic result of pushes (no inference of hidden objects)")
     p.add_argument("--via-router", action="store_true",

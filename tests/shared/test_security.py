@@ -1,0 +1,128 @@
+"""The secure stack: mutual TLS with a certificate per process from a local CA, and the router's
+access control made from shared.keys.ACCESS (deny by default). Real processes, real Zenoh with
+TLS on loopback."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import stat
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from shared.bus import open_client, query_stats, wait_alive
+from shared.keys import ACCESS, Keys
+from shared.messages import ArmCommand, ArmResult
+from shared.security import Credentials, access_control, create_certificates, identity
+from shared.wire import decode, encode
+from syrepoe.launch import commands, stop_processes
+from tests.processes import ROOT, Stack, free_port
+
+KEYS = Keys()
+
+
+@pytest.fixture(scope="module")
+def tls(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("tls")
+    create_certificates(folder, [identity(r, role) for r in ("robot1", "robot2") for role in ACCESS])
+    return folder
+
+
+@pytest.fixture
+def secure(tls: Path) -> Iterator[Stack]:
+    """A secure router (its access-control decisions in its log) and the arm, on loopback."""
+    stack = Stack(f"tls/127.0.0.1:{free_port()}")
+    cmds = commands(stack.endpoint, "robot1", "shelf1", 2, 3, "x..,...", 1, tls=tls)
+    os.environ["RUST_LOG"] = "warn,zenoh::net::routing::interceptor::access_control=debug"
+    try:
+        stack.start_command("router", cmds["router"])
+        stack.start_command("arm", cmds["arm"])
+    finally:
+        del os.environ["RUST_LOG"]
+    try:
+        yield stack
+    finally:
+        stop_processes(stack.processes.values())
+
+
+def _as(stack: Stack, tls: Path, robot: str, role: str) -> zenoh.Session:
+    return open_client(stack.endpoint, timeout=20, credentials=Credentials(identity(robot, role), tls))
+
+
+def test_keys_are_private_and_the_ca_signs_every_identity(tls: Path) -> None:
+    assert stat.S_IMODE(tls.stat().st_mode) == 0o700
+    for key in tls.glob("*.key"):
+        assert stat.S_IMODE(key.stat().st_mode) == 0o600, key
+    crt = subprocess.run(["openssl", "x509", "-in", str(tls / "robot1.arm.crt"), "-noout", "-subject"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "CN = robot1.arm" in crt
+    subprocess.run(["openssl", "verify", "-CAfile", str(tls / "ca.crt"), str(tls / "robot1.planner.crt")],
+                   check=True, capture_output=True)
+
+
+def test_a_session_without_credentials_cannot_connect(secure: Stack, tls: Path) -> None:
+    with _as(secure, tls, "robot1", "observer") as s:  # the router is up and lets its own in
+        wait_alive(s, KEYS, ["arm"], timeout=30)
+    with pytest.raises(ConnectionError):
+        open_client(secure.endpoint, timeout=3)  # no certificate at all
+    other = secure.endpoint.replace("tls/", "tcp/")
+    with pytest.raises(ConnectionError):
+        open_client(other, timeout=3)  # plain TCP on the TLS port
+
+
+def test_only_the_planner_may_command_the_arm(secure: Stack, tls: Path) -> None:
+    command = encode(ArmCommand(1, "place", 0, 0.075, 0.035))
+    with _as(secure, tls, "robot1", "observer") as watcher:
+        results: queue.Queue[ArmResult] = queue.Queue()
+        watcher.declare_subscriber(KEYS.result, lambda s: results.put(decode(s.payload.to_bytes(), ArmResult)))
+        wait_alive(watcher, KEYS, ["arm"], timeout=30)
+        for role in ("perception", "observer"):  # neither may put on the arm's command key
+            with _as(secure, tls, "robot1", role) as intruder:
+                intruder.put(KEYS.command, command)
+                time.sleep(0.5)  # a denied put fails silently: give it the time it would take
+        with _as(secure, tls, "robot2", "planner") as other_robot:  # another robot's planner neither
+            other_robot.put(KEYS.command, command)
+            time.sleep(0.5)
+        assert results.empty()
+        # the observer reads (the arm's counters: it accepted no command) ...
+        stats = query_stats(watcher, KEYS, "arm", timeout=10)
+        assert stats.accepted.get(KEYS.command, 0) == 0 and stats.rejected.get(KEYS.command, 0) == 0
+        with _as(secure, tls, "robot1", "planner") as planner:  # ... and the planner commands
+            planner.put(KEYS.command, command)
+            assert results.get(timeout=20).action_id == 1
+    router_log = secure.output("router")
+    assert "unauthorized" in router_log.lower() or "denied" in router_log.lower(), router_log[-2000:]
+
+
+def test_the_access_control_is_made_from_the_access_table() -> None:
+    acl = access_control(["robot1"])
+    assert acl["default_permission"] == "deny"
+    subjects = {s["id"]: s for s in acl["subjects"]}  # type: ignore[union-attr]
+    assert set(subjects) == {f"robot1.{role}" for role in ACCESS}
+    rules = {r["id"]: r for r in acl["rules"]}  # type: ignore[union-attr]
+    puts = {k for r in rules.values() if r["messages"] == ["put"] and r["flows"] == ["ingress"]
+            for k in r["key_exprs"]}
+    assert "syrepoe/robot1/*/arm/command" in puts
+    planner_puts = [r for r in rules.values() if r["id"].startswith("robot1.planner/") and r["messages"] == ["put"]
+                    and r["flows"] == ["ingress"]]
+    assert [r["key_exprs"] for r in planner_puts] == [["syrepoe/robot1/*/arm/command"]]
+    observer = [r for r in rules.values() if r["id"].startswith("robot1.observer/")]
+    assert not any(r["flows"] == ["ingress"] and ("put" in r["messages"] or "declare_queryable" in r["messages"])
+                   for r in observer)
+
+
+def test_a_secure_episode_stocks_the_shelf(tmp_path: Path, tls: Path) -> None:
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--initial", ".xx,x..", "--seed", "1",
+                        "--secure", "--tls-dir", str(tls), "--json", "--no-record", "--log-dir", str(tmp_path)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0, p.stderr
+    report = json.loads(p.stdout.strip().splitlines()[-1])
+    assert report["success"] and report["world_model"] == report["ground_truth"]
+    assert "tls/127.0.0.1" in (tmp_path / "router.log").read_text()
