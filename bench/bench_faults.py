@@ -32,8 +32,9 @@ from services.arm.journal import ArmJournal
 from shared.bus import open_client
 from shared.keys import Keys
 from shared.messages import ArmResult
+from shared.security import Credentials
 from shared.wire import decode
-from syrepoe.launch import ORDER, free_port
+from syrepoe.launch import ORDER, free_port, prepare_tls
 
 LOGS = ROOT / "out" / "bench-faults"
 
@@ -60,10 +61,13 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
     rng = random.Random(f"{process}-{seed}")
     after, offset = rng.randint(1, 2 * rows), rng.uniform(0.0, 0.05)
     port = free_port()
-    router = f"tcp/127.0.0.1:{port}"
+    tls = log_dir.parent / f"{log_dir.name}-tls" if up else None  # up is secure by default
+    router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{port}"
     cmd = [str(ROOT / ".venv/bin/syrepoe"), "up" if up else "episode", "--rows", str(rows), "--depth", str(depth),
            "--random", "--seed", str(seed), "--log-dir", str(log_dir), "--port", str(port), "--world", world]
-    if not up:
+    if tls is not None:
+        cmd += ["--tls-dir", str(prepare_tls(tls))]  # made here, so that the observer below has its own
+    else:
         cmd += ["--json", "--no-record", "--timeout", str(timeout)]
     cmd += extra
     launcher = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -75,8 +79,10 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
     up_report: list[dict[str, object]] = []
     session = None
     try:
-        # an observer beside the stack: a peer, so that the router's death does not blind it
-        session = open_client(router, timeout=60.0, peer_listen="tcp/127.0.0.1:0")
+        # an observer beside the stack: a peer, so that the router's death does not blind it (a
+        # secure stack has no peers: then a client with the observer's certificate)
+        session = open_client(router, timeout=60.0, peer_listen=None if tls else "tcp/127.0.0.1:0",
+                              credentials=None if tls is None else Credentials("robot1.observer", tls))
         session.declare_subscriber(Keys().result, lambda s: results.put(
             (time.monotonic(), decode(s.payload.to_bytes(), ArmResult).action_id)))
         seen = 0

@@ -145,8 +145,9 @@ class Access:
             return [f"{prefix}/{t}" for t in topics]
 
         rules: list[tuple[list[str], str, list[str]]] = []
-        if self.publishes:
-            rules.append((["put"], "ingress", full(self.publishes)))
+        if self.publishes:  # a declared publisher sends only once it knows of a subscriber: tell it
+            rules += [(["put"], "ingress", full(self.publishes)),
+                      (["declare_subscriber"], "egress", full(self.publishes))]
         if self.subscribes:
             rules += [(["declare_subscriber"], "ingress", full(self.subscribes)),
                       (["put"], "egress", full(self.subscribes))]
@@ -154,9 +155,13 @@ class Access:
             rules += [(["declare_queryable", "reply"], "ingress", full(self.serves)),
                       (["query"], "egress", full(self.serves))]
         if self.queries:
-            rules += [(["query"], "ingress", full(self.queries)), (["reply"], "egress", full(self.queries))]
-        if self.token:
-            rules.append((["liveliness_token"], "ingress", [f"{prefix}/alive/{role}"]))
+            rules += [(["query"], "ingress", full(self.queries)),
+                      (["reply", "declare_queryable"], "egress", full(self.queries))]
+        if self.token:  # and to be told that someone watches it, and asked for it: a watcher's
+            # history query waits for every token holder's reply (denied, it stalls the holder's link)
+            token = [f"{prefix}/alive/{role}"]
+            rules += [(["liveliness_token", "reply"], "ingress", token),
+                      (["declare_liveliness_subscriber", "liveliness_query"], "egress", token)]
         if self.watches:
             rules += [(["declare_liveliness_subscriber", "liveliness_query"], "ingress", [f"{prefix}/alive/*"]),
                       (["liveliness_token", "reply"], "egress", [f"{prefix}/alive/*"])]

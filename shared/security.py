@@ -20,6 +20,7 @@ import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
@@ -81,7 +82,7 @@ def secure_router(config: zenoh.Config, robots: Iterable[str], tls_dir: Path | N
     config.insert_json5("access_control", json.dumps(access_control(robots, by_certificate=tls_dir is not None)))
 
 
-def access_control(robots: Iterable[str], by_certificate: bool = True) -> dict[str, object]:
+def access_control(robots: Iterable[str], by_certificate: bool = True) -> dict[str, Any]:
     """Zenoh's ``access_control`` section for ``robots``: per robot and role a subject (its
     identity as certificate common name or user name) and the rules its :class:`~shared.keys.Access`
     row gives, on that robot's keys only."""

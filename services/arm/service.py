@@ -119,8 +119,7 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             executed.clear()  # the ids start again
             last_frame.clear()
             return
-        if cmd.action in ("place", "push") and not 0 <= cmd.row < config.shelf.rows:
-            raise ValueError(f"{received.key}: row {cmd.row} is not a row of the shelf (0..{config.shelf.rows - 1})")
+        check_command(cmd, config.shelf, received.key)  # ValueError: refused and counted, never executed
         decision_ms = None if last_result is None else (received.arrived - last_result) * 1000.0
         if rec is not None:
             at(rec, cmd.action_id, arm.clock)
@@ -157,6 +156,34 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         if journal is not None:
             journal.close()
     return node.stats
+
+
+def check_command(cmd: ArmCommand, shelf: ShelfSpec, where: str) -> None:
+    """ValueError (saying what is wrong) unless the arm can do ``cmd`` on ``shelf``: a row of the
+    shelf; a push that starts in its row's lane, inside the shelf, and goes back at most one
+    object depth; a sideways push inside the shelf by at most half a row pitch. The message's
+    types bound the numbers; this bounds the geometry (a command from anyone with the key, or a
+    planner gone wrong, must not drive the arm through the shelf)."""
+    d = shelf.object_type.depth
+    if cmd.action == "observe":
+        return
+    if cmd.action in ("place", "push") and not 0 <= cmd.row < shelf.rows:
+        raise ValueError(f"{where}: row {cmd.row} is not a row of the shelf (0..{shelf.rows - 1})")
+    if cmd.action != "place" and not (0.0 <= cmd.x <= shelf.width and 0.0 <= cmd.y <= shelf.depth):
+        raise ValueError(f"{where}: {cmd.action} at ({cmd.x}, {cmd.y}) is outside the shelf "
+                         f"(0..{shelf.width} x 0..{shelf.depth} m)")
+    if cmd.action == "push":
+        if abs(cmd.x - shelf.row_centre(cmd.row)) > shelf.row_pitch / 2:
+            raise ValueError(f"{where}: a push of row {cmd.row} at x = {cmd.x} is outside the row's lane "
+                             f"({shelf.row_centre(cmd.row):.3f} +- {shelf.row_pitch / 2:.3f} m)")
+        if not 0.0 < cmd.distance <= d * 1.001:
+            raise ValueError(f"{where}: a push of {cmd.distance} m: a push goes back by more than 0 and at most one "
+                             f"object depth ({d} m)")
+    if cmd.action == "push_sideways":
+        half = shelf.row_pitch / 2  # the most that brings an object of a lane onto its row's centre
+        if not (0.0 < abs(cmd.dx) <= half * 1.001 and 0.0 <= cmd.x + cmd.dx <= shelf.width):
+            raise ValueError(f"{where}: a sideways push by {cmd.dx} m from x = {cmd.x}: at most half a row pitch "
+                             f"({half:.3f} m), and it must end inside the shelf")
 
 
 def carry_out(arm: ArmBackend, cmd: ArmCommand, haptics: Judge, shelf: ShelfSpec) -> ActionResult | None:

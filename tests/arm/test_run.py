@@ -197,3 +197,29 @@ def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
     assert r.action_id == 2 and results.empty()
     assert s.rejected[h.keys.command] == 2 and s.accepted[h.keys.command] == 1
     assert refused.err is not None and s.last_error.startswith(h.keys.command)
+
+
+@pytest.mark.parametrize(("command", "says"), [
+    (ArmCommand(1, "place", 5), "row 5 is not a row"),
+    (ArmCommand(1, "push", 0, 5.0, D / 2, D), "outside the shelf"),
+    (ArmCommand(1, "push", 0, REAL.row_centre(1), D / 2, D), "outside the row's lane"),
+    (ArmCommand(1, "push", 0, REAL.row_centre(0), D / 2, 10.0), "at most one object depth"),
+    (ArmCommand(1, "push", 0, REAL.row_centre(0), D / 2, 0.0), "at most one object depth"),
+    (ArmCommand(1, "push_sideways", 0, REAL.row_centre(0), D / 2, dx=3.0), "at most half a row pitch"),
+    (ArmCommand(1, "push_sideways", 0, 0.01, D / 2, dx=-0.05), "end inside the shelf"),
+])
+def test_a_command_outside_what_the_arm_can_do_is_refused_and_never_executed(command: ArmCommand,
+                                                                             says: str) -> None:
+    with in_process("arm", run, ArmConfig(REAL, "x..,...", 1)) as h:
+        before = h.ask(h.keys.ground_truth)
+        results = h.collect(h.keys.result, ArmResult)
+        h.put(h.keys.command, command)
+        h.put(h.keys.command, ArmCommand(2, "observe"))
+        after_result = results.get(timeout=20)
+        s = h.stats(h.keys.command, 2)
+        after = h.ask(h.keys.ground_truth)
+    assert after_result.action_id == 2 and results.empty()  # the refused one has no result
+    assert s.rejected[h.keys.command] == 1 and says in s.last_error
+    assert before.ok is not None and after.ok is not None
+    assert decode(after.ok.payload.to_bytes(), GroundTruth).objects == decode(
+        before.ok.payload.to_bytes(), GroundTruth).objects

@@ -10,6 +10,7 @@ import queue
 import stat
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -36,16 +37,19 @@ def tls(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture
-def secure(tls: Path) -> Iterator[Stack]:
-    """A secure router (its access-control decisions in its log) and the arm, on loopback."""
+def secure(tls: Path, tmp_path: Path) -> Iterator[Stack]:
+    """A secure router (its access-control decisions in router.log: a file, as the launcher's,
+    since a pipe nobody reads fills with them and stalls the router) and the arm, on loopback."""
     stack = Stack(f"tls/127.0.0.1:{free_port()}")
     cmds = commands(stack.endpoint, "robot1", "shelf1", 2, 3, "x..,...", 1, tls=tls)
-    os.environ["RUST_LOG"] = "warn,zenoh::net::routing::interceptor::access_control=debug"
-    try:
-        stack.start_command("router", cmds["router"])
-        stack.start_command("arm", cmds["arm"])
-    finally:
-        del os.environ["RUST_LOG"]
+    with (tmp_path / "router.log").open("w") as log:
+        stack.processes["router"] = subprocess.Popen(
+            # robot2 is known too: its planner has a planner's rights, on robot2's keys only
+            [str(Path(sys.executable).parent / cmds["router"][0]), *cmds["router"][1:], "--robots", "robot1,robot2"],
+            stdout=log,
+            stderr=subprocess.STDOUT, text=True,
+            env={**os.environ, "RUST_LOG": "error,zenoh::net::routing::interceptor::access_control=trace"})
+    stack.start_command("arm", cmds["arm"])
     try:
         yield stack
     finally:
@@ -77,36 +81,44 @@ def test_a_session_without_credentials_cannot_connect(secure: Stack, tls: Path) 
         open_client(other, timeout=3)  # plain TCP on the TLS port
 
 
-def test_only_the_planner_may_command_the_arm(secure: Stack, tls: Path) -> None:
-    command = encode(ArmCommand(1, "place", 0, 0.075, 0.035))
+def test_only_the_planner_may_command_the_arm(secure: Stack, tls: Path, tmp_path: Path) -> None:
+    command, intruded = encode(ArmCommand(1, "place", 0, 0.075, 0.035)), encode(ArmCommand(9, "place", 1, 0.225, 0.035))
     with _as(secure, tls, "robot1", "observer") as watcher:
         results: queue.Queue[ArmResult] = queue.Queue()
         watcher.declare_subscriber(KEYS.result, lambda s: results.put(decode(s.payload.to_bytes(), ArmResult)))
         wait_alive(watcher, KEYS, ["arm"], timeout=30)
         for role in ("perception", "observer"):  # neither may put on the arm's command key
             with _as(secure, tls, "robot1", role) as intruder:
-                intruder.put(KEYS.command, command)
-                time.sleep(0.5)  # a denied put fails silently: give it the time it would take
+                intruder.put(KEYS.command, intruded)
         with _as(secure, tls, "robot2", "planner") as other_robot:  # another robot's planner neither
-            other_robot.put(KEYS.command, command)
-            time.sleep(0.5)
-        assert results.empty()
-        # the observer reads (the arm's counters: it accepted no command) ...
-        stats = query_stats(watcher, KEYS, "arm", timeout=10)
-        assert stats.accepted.get(KEYS.command, 0) == 0 and stats.rejected.get(KEYS.command, 0) == 0
-        with _as(secure, tls, "robot1", "planner") as planner:  # ... and the planner commands
+            other_robot.put(KEYS.command, intruded)
+        with _as(secure, tls, "robot1", "planner") as planner:  # the planner commands
             planner.put(KEYS.command, command)
             assert results.get(timeout=20).action_id == 1
-    router_log = secure.output("router")
-    assert "unauthorized" in router_log.lower() or "denied" in router_log.lower(), router_log[-2000:]
+        # the router refused the three (its log says so: a denied put fails silently on the client)
+        intruders = {"robot1.perception", "robot1.observer", "robot2.planner"}
+        deadline = time.monotonic() + 10
+        while (denied := _denied(tmp_path / "router.log", intruders)) != intruders and time.monotonic() < deadline:
+            time.sleep(0.05)  # the router writes its log as it goes: read it again
+        assert denied == intruders
+        # and the observer reads: the arm accepted one command, the planner's
+        stats = query_stats(watcher, KEYS, "arm", timeout=10)
+        assert stats.accepted.get(KEYS.command, 0) == 1 and results.empty()
+
+
+def _denied(log: Path, who: set[str]) -> set[str]:
+    """Those of ``who`` whose put on the arm's command key the router's log shows refused."""
+    lines = [line for line in log.read_text().splitlines()
+             if "unauthorized to Put (ingress) on syrepoe/robot1/shelf1/arm/command" in line]
+    return {w for w in who if any(f"CertCommonName({w})" in line for line in lines)}
 
 
 def test_the_access_control_is_made_from_the_access_table() -> None:
     acl = access_control(["robot1"])
     assert acl["default_permission"] == "deny"
-    subjects = {s["id"]: s for s in acl["subjects"]}  # type: ignore[union-attr]
+    subjects = {s["id"]: s for s in acl["subjects"]}
     assert set(subjects) == {f"robot1.{role}" for role in ACCESS}
-    rules = {r["id"]: r for r in acl["rules"]}  # type: ignore[union-attr]
+    rules = {r["id"]: r for r in acl["rules"]}
     puts = {k for r in rules.values() if r["messages"] == ["put"] and r["flows"] == ["ingress"]
             for k in r["key_exprs"]}
     assert "syrepoe/robot1/*/arm/command" in puts
@@ -126,3 +138,28 @@ def test_a_secure_episode_stocks_the_shelf(tmp_path: Path, tls: Path) -> None:
     report = json.loads(p.stdout.strip().splitlines()[-1])
     assert report["success"] and report["world_model"] == report["ground_truth"]
     assert "tls/127.0.0.1" in (tmp_path / "router.log").read_text()
+
+
+def test_user_and_password_instead_of_tls(tmp_path: Path) -> None:
+    # the documented alternative: a user:password dictionary at the router, the same access control
+    (tmp_path / "passwords").write_text("robot1.planner:s3cret\nrobot1.observer:look\n")
+    stack = Stack(f"tcp/127.0.0.1:{free_port()}")
+    stack.start_command("router", ["syrepoe-router", "--listen", stack.endpoint, "--passwords",
+                                   str(tmp_path / "passwords")])
+    try:
+        with open_client(stack.endpoint, timeout=20,
+                         credentials=Credentials("robot1.observer", password="look")) as observer:
+            got: queue.Queue[bytes] = queue.Queue()
+            observer.declare_subscriber(KEYS.command, lambda s: got.put(s.payload.to_bytes()))
+            with open_client(stack.endpoint, timeout=20,
+                             credentials=Credentials("robot1.planner", password="s3cret")) as planner:
+                publisher = planner.declare_publisher(KEYS.command)
+                matched = threading.Event()  # the observer's subscription has reached the publisher
+                publisher.declare_matching_listener(lambda status: matched.set() if status.matching else None)
+                assert matched.wait(20)
+                publisher.put(b"hello")
+                assert got.get(timeout=10) == b"hello"
+        with pytest.raises(ConnectionError):
+            open_client(stack.endpoint, timeout=3, credentials=Credentials("robot1.planner", password="wrong"))
+    finally:
+        stop_processes(stack.processes.values())
