@@ -146,8 +146,10 @@ class Access:
 
         rules: list[tuple[list[str], str, list[str]]] = []
         if self.publishes:  # a declared publisher sends only once it knows of a subscriber: tell it
+            # of every subscription on its robot's keys (one on a wildcard such as .../** is not
+            # "on" its key; knowing what its own robot listens to is no privilege)
             rules += [(["put"], "ingress", full(self.publishes)),
-                      (["declare_subscriber"], "egress", full(self.publishes))]
+                      (["declare_subscriber"], "egress", [f"{prefix}/**"])]
         if self.subscribes:
             rules += [(["declare_subscriber"], "ingress", full(self.subscribes)),
                       (["put"], "egress", full(self.subscribes))]
@@ -155,8 +157,8 @@ class Access:
             rules += [(["declare_queryable", "reply"], "ingress", full(self.serves)),
                       (["query"], "egress", full(self.serves))]
         if self.queries:
-            rules += [(["query"], "ingress", full(self.queries)),
-                      (["reply", "declare_queryable"], "egress", full(self.queries))]
+            rules += [(["query"], "ingress", full(self.queries)), (["reply"], "egress", full(self.queries)),
+                      (["declare_queryable"], "egress", [f"{prefix}/**"])]
         if self.token:  # and to be told that someone watches it, and asked for it: a watcher's
             # history query waits for every token holder's reply (denied, it stalls the holder's link)
             token = [f"{prefix}/alive/{role}"]

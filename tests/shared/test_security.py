@@ -163,3 +163,24 @@ def test_user_and_password_instead_of_tls(tmp_path: Path) -> None:
             open_client(stack.endpoint, timeout=3, credentials=Credentials("robot1.planner", password="wrong"))
     finally:
         stop_processes(stack.processes.values())
+
+
+def test_no_message_crosses_robots(secure: Stack, tls: Path) -> None:
+    # robot2's identities are known to the router (it admits both robots), yet a robot2 observer
+    # asking for everything sees nothing of robot1: the access control, not the key names, keeps
+    # the robots apart
+    with _as(secure, tls, "robot1", "observer") as mine, _as(secure, tls, "robot2", "observer") as other:
+        seen_mine: queue.Queue[str] = queue.Queue()
+        seen_other: queue.Queue[str] = queue.Queue()
+        mine.declare_subscriber(f"{KEYS.prefix}/**", lambda s: seen_mine.put(str(s.key_expr)))
+        for key in ("syrepoe/**", "syrepoe/robot1/**"):
+            other.declare_subscriber(key, lambda s: seen_other.put(str(s.key_expr)))
+        wait_alive(mine, KEYS, ["arm"], timeout=30)
+        with _as(secure, tls, "robot1", "planner") as planner:
+            for action_id in (1, 2):  # the second's result comes a whole round trip after the first's messages
+                planner.put(KEYS.command, encode(ArmCommand(action_id, "place", 0, 0.075, 0.035)))
+                keys: set[str] = set()
+                while not {KEYS.command, KEYS.camera, KEYS.result} <= keys:
+                    keys.add(seen_mine.get(timeout=20))
+        tokens = [r for r in other.liveliness().get(f"{KEYS.prefix}/alive/*", timeout=2) if r.ok is not None]
+    assert tokens == [] and seen_other.empty()
