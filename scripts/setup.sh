@@ -117,6 +117,10 @@ if ! python3 -c 'import sys; sys.exit(sys.version_info >= (3, 13))'; then
   python3 -c 'import os, sys, sysconfig; sys.exit(not os.path.exists(sysconfig.get_paths()["include"] + "/Python.h"))' \
     || apt_install python3-dev
 fi
+# openssl makes the certificates of a secure stack (syrepoe certs); nftables drops packets in
+# the lossy-network test (network namespaces: root only)
+command -v openssl >/dev/null 2>&1 || apt_install openssl
+if [ "$(id -u)" -eq 0 ]; then command -v nft >/dev/null 2>&1 || apt_install nftables; fi
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
 # Reinstall only when the dependencies or the SWI-Prolog that janus-swi is built against change.

@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
 
 WorldName = Literal["kinematic", "pybullet"]
+GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
 
 
 @dataclass(frozen=True)

@@ -13,10 +13,10 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
 
-from services.arm.worlds.base import ArmConfig, PushMotion
+from services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
 from services.arm.worlds.camera import CameraRenderer, PinholeCamera
 from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
-from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult
+from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
 
 BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm
 
@@ -31,6 +31,7 @@ class KinematicArm:
                                       else generate(config.shelf, self.rng))
         self.camera = CameraRenderer(PinholeCamera.facing(config.shelf))
         self.clock = 0.0
+        self.pushes: list[PushTruth] = []  # what the world knows of each push (the ground truth has them)
 
     def load(self, pressing_for: NDArray[np.float64], moving: int) -> NDArray[np.float64]:
         """The effort model, without noise, for each time pressing against a block (< 0: not
@@ -64,7 +65,7 @@ class KinematicArm:
 
     def ground_truth(self) -> GroundTruth:
         return GroundTruth(tuple(self.world.objects), tuple(self.world.row_counts()), self.world.is_full(),
-                           round(self.clock, 4))
+                           round(self.clock, 4), tuple(self.pushes))
 
     def show(self, rec: rr.RecordingStream) -> None:
         pass  # the world model view shows this world well enough
@@ -115,6 +116,13 @@ class KinematicPush:
     def finish(self, blocked: bool) -> PushResult:
         arm = self.arm
         arm.clock += self.k / arm.config.sample_rate_hz
+        # as PyBullet's: a chain that stops within GRAZING of the push's end may count either way;
+        # contact to stop in simulated time (the arm waits for every verdict: a slow link cannot lengthen it)
+        short = self.cmd.distance - self.limit
+        should_block = True if short > GRAZING else False if short < 0.0005 else None
+        contact = None if not should_block or self.travel <= self.limit else round(
+            1000.0 * (self.travel - self.limit) / arm.config.push_speed, 3)
+        arm.pushes.append(PushTruth(should_block, blocked, contact))
         if self.first is not None:
             arm.world.push(self.cmd.row, self.travel)  # the chain moves as far as it can, at most this far
         # a blocked push reports how far the pusher got (its own odometry, the filter's lag included)

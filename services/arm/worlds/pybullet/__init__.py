@@ -30,8 +30,8 @@ Shelf frame: x from the shelf's left edge (seen from the front), y from the fron
 shelf, z up from the floor. World: the robot's base frame.
 """
 
+from services.arm.worlds.base import GRAZING
 from services.arm.worlds.pybullet.arm import PyBulletArm
-from services.arm.worlds.pybullet.push import GRAZING
 from services.arm.worlds.pybullet.scene import PyBulletSettings
 
 __all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings"]

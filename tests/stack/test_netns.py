@@ -1,0 +1,28 @@
+"""The stack across three network namespaces (router | robot: arm, haptics | server:
+perception, reasoner, planner) with mutual TLS and the access control on: episodes succeed on a
+clean link and with 5% loss and +20 ms each way on the robot's link. Root only (CI runs as root);
+the namespaces are the test's own and are removed at the end. The figures: bench/bench_netns.py."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from bench.bench_netns import ROBOT_LINK, SERVER_LINK, lossy, namespaces, run_condition
+from shared.keys import ACCESS
+from shared.security import create_certificates, identity
+
+
+def test_episodes_succeed_across_namespaces_on_a_clean_and_a_bad_link(tmp_path: Path) -> None:
+    assert os.geteuid() == 0, "network namespaces need root (CI runs as root)"
+    assert shutil.which("nft"), "nftables is missing: scripts/setup.sh installs it"
+    tls = tmp_path / "tls"
+    create_certificates(tls, [identity("robot1", role) for role in ACCESS], hosts=(ROBOT_LINK[0], SERVER_LINK[0]))
+    with namespaces():
+        clean = run_condition("clean", 2, 2, 3, tls, tmp_path / "clean", None)
+        lossy(5)
+        bad = run_condition("bad", 2, 2, 3, tls, tmp_path / "bad", 0.020)
+    assert clean.success == bad.success == 2, (clean, bad)
+    assert bad.p50 > clean.p50 + 20  # the delay is real: a decision crosses the link
+    assert not any(Path(f"/run/netns/{ns}").exists() for ns in ("syr-router", "syr-robot", "syr-server"))
