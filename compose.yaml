@@ -6,7 +6,7 @@ services:
     build: .
     image: syrepoe:latest
     command: ["syrepoe-router", "--listen", "tcp/0.0.0.0:7447", "--robot", "robot1", "--shelf", "shelf1"]
-    ports: ["7447:7447"]
+    ports: ["127.0.0.1:${SYREPOE_PORT:-7447}:7447"]
     healthcheck:
       test: ["CMD", "syrepoe-alive", "router", "--router", "tcp/router:7447"]
       interval: 5s

@@ -28,7 +28,8 @@ def compose_yaml(rows: int = 2, depth: int = 3, initial: str | None = ".xx,x..",
         lines += [f"  {name}:", "    build: .", "    image: syrepoe:latest",
                   "    command: [" + ", ".join(json.dumps(a) for a in argv) + "]"]
         if name == "router":
-            lines += ["    ports: [\"7447:7447\"]"]
+            # on the host's loopback only (the stack in compose is not secure yet), the port configurable
+            lines += ["    ports: [\"127.0.0.1:${SYREPOE_PORT:-7447}:7447\"]"]
         else:
             lines += ["    depends_on:", "      router:", "        condition: service_healthy"]
         probe = ["syrepoe-alive", name, "--router", COMPOSE_ROUTER]

@@ -70,6 +70,15 @@ def _cube_problem(n: int) -> str:
     return f"(define (problem c) (:domain cube) (:objects {objs}) (:init {init}) (:goal (p o0 o1 o2)))"
 
 
+def _gripper_problem(n: int) -> str:
+    """Gripper with ``n`` balls to carry from room a to room b (a blind search of it grows without end)."""
+    balls = " ".join(f"b{i}" for i in range(n))
+    return (f"(define (problem g{n}) (:domain gripper) (:objects rooma roomb - room {balls} - ball left right - "
+            "gripper) (:init (at-robby rooma) (free left) (free right) "
+            + " ".join(f"(at b{i} rooma)" for i in range(n)) + ") (:goal (and "
+            + " ".join(f"(at b{i} roomb)" for i in range(n)) + ")))")
+
+
 def _timed(*args: str) -> tuple[subprocess.CompletedProcess[str], float]:
     start = time.monotonic()
     p = plan(*args)
@@ -84,11 +93,7 @@ def test_the_time_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> 
     grounding, t1 = _timed(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--time-limit", "2")
     assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_TIME, grounding.stderr
     assert "ran out in grounding the task" in grounding.stderr and t1 < 2 + 1 + 1  # + the interpreter's start
-    balls = " ".join(f"b{i}" for i in range(40))
-    (tmp_path / "gripper-40.pddl").write_text(
-        f"(define (problem g40) (:domain gripper) (:objects rooma roomb - room {balls} - ball left right - gripper)"
-        " (:init (at-robby rooma) (free left) (free right) " + " ".join(f"(at b{i} rooma)" for i in range(40)) + ")"
-        " (:goal (and " + " ".join(f"(at b{i} roomb)" for i in range(40)) + ")))")
+    (tmp_path / "gripper-40.pddl").write_text(_gripper_problem(40))
     search, t2 = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
                         "--no-decompose", "--time-limit", "2")
     assert search.returncode == returncodes.SEARCH_OUT_OF_TIME, search.stderr
@@ -124,11 +129,7 @@ def test_the_memory_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -
                            "--time-limit", "60")
     assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_MEMORY, grounding.stderr
     assert "the memory limit of 250 MiB ran out in grounding the task" in grounding.stderr and t1 < 30
-    balls = " ".join(f"b{i}" for i in range(40))
-    (tmp_path / "gripper-40.pddl").write_text(
-        f"(define (problem g40) (:domain gripper) (:objects rooma roomb - room {balls} - ball left right - gripper)"
-        " (:init (at-robby rooma) (free left) (free right) " + " ".join(f"(at b{i} rooma)" for i in range(40)) + ")"
-        " (:goal (and " + " ".join(f"(at b{i} roomb)" for i in range(40)) + ")))")
+    (tmp_path / "gripper-40.pddl").write_text(_gripper_problem(40))
     search, _ = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
                        "--no-decompose", "--memory-limit", "300", "--time-limit", "120")
     assert search.returncode == returncodes.SEARCH_OUT_OF_MEMORY, search.stderr
