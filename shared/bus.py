@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import zenoh
@@ -167,29 +167,47 @@ def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float
 
 
 PARENT_ENV = "SYREPOE_PARENT_PID"  # set by the launcher: the process whose death stops this one
+STOP_GRACE = 15.0  # s from a stop to the process's exit at the latest (a hung close must not orphan it)
 
 
-def set_on_signals(event: threading.Event, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
-    """``signals`` set ``event``. The handler only writes a byte to a pipe, and a thread sets the
-    event: a handler that set it itself could interrupt the main thread inside ``event.set()`` or
-    ``wait()`` and deadlock on the event's lock when a second signal follows (a router hung so,
-    SIGTERMed twice)."""
+def set_on_signals(event: threading.Event, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM),
+                   on_signal: Callable[[int], None] | None = None) -> None:
+    """``signals`` set ``event``, from a thread of its own that Python's wakeup fd wakes: the C
+    handler writes the signal's number to it on whichever thread the kernel picked. A Python
+    handler runs only when the main thread runs bytecode, which it does not while it blocks in a
+    wait (a router waiting for its stop missed its parent-death signal so, now and then, when the
+    kernel gave the signal to one of Zenoh's threads); and a handler that set the event itself
+    could deadlock on the event's lock when a second signal came. ``on_signal(signum)`` is called
+    (in that thread) before the event is set. Call from the main thread."""
     read_end, write_end = os.pipe()
+    os.set_blocking(write_end, False)  # the wakeup fd must not block the C handler
 
     def relay() -> None:
-        os.read(read_end, 1)
+        signum = os.read(read_end, 1)[0]
+        if on_signal is not None:
+            on_signal(signum)
         event.set()
 
     threading.Thread(target=relay, name="signals", daemon=True).start()
     for sig in signals:
-        signal.signal(sig, lambda *_: os.write(write_end, b"\0"))
+        signal.signal(sig, lambda *_: None)  # the wakeup fd does the work; this keeps the default (exit) away
+    signal.set_wakeup_fd(write_end, warn_on_full_buffer=False)
 
 
 def stop_on_signals(stop: threading.Event) -> None:
-    """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly). Started by the launcher
-    (``SYREPOE_PARENT_PID`` set), the process also gets SIGTERM when the launcher dies, even
-    by SIGKILL (Linux's parent-death signal), and stops at once if the launcher is gone already."""
+    """SIGINT and SIGTERM set ``stop`` (services then shut down cleanly; one that has not exited
+    :data:`STOP_GRACE` s later exits anyway: a Zenoh session's close hung once). Started by the
+    launcher (``SYREPOE_PARENT_PID`` set), the process also gets SIGTERM when the launcher dies,
+    even by SIGKILL (Linux's parent-death signal), and stops at once if the launcher is gone already."""
     set_on_signals(stop)
+
+    def exit_if_stuck() -> None:  # a process told to stop is gone within STOP_GRACE s, whatever hangs
+        stop.wait()
+        if not threading.Event().wait(STOP_GRACE):
+            print(f"stopping took over {STOP_GRACE:g} s: exiting now", file=sys.stderr, flush=True)
+            os._exit(128 + signal.SIGTERM)
+
+    threading.Thread(target=exit_if_stuck, name="stop-watchdog", daemon=True).start()
     parent = os.environ.get(PARENT_ENV)
     if parent and sys.platform == "linux":
         import ctypes

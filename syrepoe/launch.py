@@ -241,16 +241,8 @@ def _spawn(argv: list[str], log_dir: Path, name: str, append: bool = False,
                             env={**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())})
 
 
-def _exit_on_sigterm() -> None:
-    import signal
-
-    def stop(signum: int, _frame: object) -> None:
-        raise SystemExit(128 + signum)
-
-    signal.signal(signal.SIGTERM, stop)
-
-
-def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float) -> str | None:
+def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float,
+                           stop: threading.Event | None = None) -> str | None:
     """What the planner prints (a JSON line per episode), across its restarts, with a progress bar
     on a terminal's standard error for more than one episode; None if it did not end within
     ``timeout`` s. It ends early when the supervisor gives up on a process (see :func:`_run_episodes`)."""
@@ -280,7 +272,7 @@ def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float) -> st
                         bar.update(1)
                         bar.set_postfix_str(f"{ok} succeeded")
                 code = planner.wait()
-                if expired.is_set() or sup.gave_up is not None or reports >= episodes:
+                if expired.is_set() or sup.gave_up is not None or reports >= episodes or (stop and stop.is_set()):
                     break
                 if not sup.restart("planner", code):  # it crashed: it goes on from its journal
                     break
@@ -371,7 +363,15 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         if not args.random:
             cmds["planner"] += ["--initial", args.initial]
     start = time.monotonic()
-    _exit_on_sigterm()  # so that the services are stopped below, not left running
+    signalled = threading.Event()  # Ctrl-C or SIGTERM: the run ends, every process stopped below
+    caught: list[int] = []
+
+    def on_signal(signum: int) -> None:
+        caught.append(signum)
+        with contextlib.suppress(KeyError):
+            sup.procs["planner"].kill()  # the wait for its reports ends
+
+    set_on_signals(signalled, on_signal=on_signal)
 
     def give_up() -> None:  # the run cannot go on without it: end it now, with the reason
         with contextlib.suppress(KeyError):
@@ -384,24 +384,20 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     out: str | None = None
     try:
         sup.start()
-        out = _reports_with_progress(sup, args.episodes, args.timeout * args.episodes)
+        out = _reports_with_progress(sup, args.episodes, args.timeout * args.episodes, signalled)
         sup.ended.set()
-        if sup.gave_up is not None:
+        if caught:
+            interrupted = "Ctrl-C" if caught[0] == signal.SIGINT else "SIGTERM"
+        elif sup.gave_up is not None:
             name, code, why = sup.gave_up
             print(f"error: {name} exited with {code} before the episodes ended"
                   + ("" if code == 2 else f" ({why})") + f": {_last_line(log_dir, name)}",
                   file=sys.stderr)
             return 2 if code == 2 else 1
-        if out is None:
+        elif out is None:
             print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
                   file=sys.stderr)
             return 1
-    except KeyboardInterrupt:
-        interrupted = "Ctrl-C"
-    except SystemExit as e:  # from _exit_on_sigterm
-        if e.code != 128 + signal.SIGTERM:
-            raise
-        interrupted = "SIGTERM"
     finally:
         sup.stop()
     if interrupted is not None:

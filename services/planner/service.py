@@ -51,7 +51,7 @@ from shared.messages import (
     ShelfSpec,
     WorldModelState,
 )
-from shared.node import Inbox, Node
+from shared.node import Inbox, Node, Publisher
 from shared.recording import at
 from shared.service import serve, service_parser
 from shared.wire import WireError, decode, encode
@@ -256,6 +256,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
             if cmd.action_id >= config.max_actions:
                 raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
             _all_back(states, liveness, config.recovery_timeout)
+            _result_of(cmd, results, commands, report, heard, journal)
             plan: list[str] = []
             nxt = next_command(state.state, config.shelf, cmd.action_id + 1, plan)
             if nxt is None:
@@ -400,6 +401,19 @@ def _await_state(states: Inbox[ReasonerState], liveness: Liveness, action_id: in
         log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
         if s.applied_action >= action_id and s.observed_after >= action_id:
             return s
+
+
+def _result_of(cmd: ArmCommand, results: Inbox[ArmResult], commands: Publisher, report: EpisodeReport,
+               heard: set[int], journal: PlannerJournal | None) -> None:
+    """Makes sure the report has ``cmd``'s result before the next command: a result can reach the
+    reasoner and not the planner (an arm killed while it sent it to one peer and not yet to the
+    other). Waits a moment for it (results and states come on different keys); if it still has
+    not come, sends ``cmd`` again: the arm answers a repeated id with its stored result."""
+    _take_results(results, report, heard, journal, wait_for=cmd.action_id, wait=0.2)
+    if cmd.action_id not in heard:
+        log.warning("no result of action %d heard: asking the arm again", cmd.action_id)
+        commands.put(cmd)
+        _take_results(results, report, heard, journal, wait_for=cmd.action_id, wait=5.0)
 
 
 def _all_back(states: Inbox[ReasonerState], liveness: Liveness, recovery_timeout: float) -> None:
