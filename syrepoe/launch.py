@@ -531,9 +531,18 @@ def run_up(args: argparse.Namespace) -> int:
         print(json.dumps({"restarted": r.process, "exit": r.exit, "at": r.at, "pid": sup.procs[r.process].pid}),
               flush=True)
 
+    said_up = False  # the "up" line comes first: a report that comes before it waits
+    waiting: list[str] = []
+    lock = threading.Lock()
+
     def reported(_name: str, line: str) -> None:  # the planner's report of the episode: said on stdout too
         with contextlib.suppress(json.JSONDecodeError):
-            print(json.dumps({"report": json.loads(line)}), flush=True)
+            text = json.dumps({"report": json.loads(line)})
+            with lock:
+                if said_up:
+                    print(text, flush=True)
+                else:
+                    waiting.append(text)
 
     sup = Supervisor(cmds, log_dir, watched=ORDER, on_give_up=give_up, on_restart=restarted, on_output=reported)
     failed_to_start: str | None = None
@@ -544,8 +553,12 @@ def run_up(args: argparse.Namespace) -> int:
             wait_alive(session, Keys(), ORDER, timeout=60, give_up=starting)
         finally:
             session.close()
-        print(json.dumps({"up": True, "router": router, "logs": str(log_dir),
-                          "pids": {n: p.pid for n, p in sup.procs.items()}}), flush=True)
+        with lock:
+            print(json.dumps({"up": True, "router": router, "logs": str(log_dir),
+                              "pids": {n: p.pid for n, p in sup.procs.items()}}), flush=True)
+            said_up = True
+            for text in waiting:
+                print(text, flush=True)
         stop.wait()
     except (TimeoutError, ConnectionError) as e:
         if sup.gave_up is None:  # else a process failed while the others came up: that is the reason

@@ -60,8 +60,9 @@ def test_up_gives_up_on_a_process_that_keeps_crashing(tmp_path: Path) -> None:
         pid = json.loads(p.stdout.readline())["pids"]["haptics"]
         for crash in range(1, 7):
             os.kill(pid, signal.SIGKILL)
-            if crash <= 5:  # restarted, and said so
-                line = json.loads(p.stdout.readline())
+            if crash <= 5:  # restarted, and said so (the episode's report may come between)
+                while "restarted" not in (line := json.loads(p.stdout.readline())):
+                    assert "report" in line, line
                 assert (line["restarted"], line["exit"]) == ("haptics", -9)
                 pid = line["pid"]
         _, err = p.communicate(timeout=60)
