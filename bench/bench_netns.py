@@ -29,8 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.stats import ROOT, percentile
-from shared.keys import ACCESS
-from shared.security import create_certificates, identity
+from shared.security import create_certificates
 from syrepoe.launch import BIN, commands, stop_processes
 
 NS = ("syr-router", "syr-robot", "syr-server")
@@ -171,8 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     logs = ROOT / "out" / "bench-netns"
     tls = logs / "tls"
-    create_certificates(tls, [identity("robot1", role) for role in ACCESS],
-                        hosts=(ROBOT_LINK[0], SERVER_LINK[0], "127.0.0.1"))
+    create_certificates(tls, ["robot1"], hosts=(ROBOT_LINK[0], SERVER_LINK[0], "127.0.0.1"))
     rows = []
     with namespaces():
         rows.append(run_condition("clean", args.episodes, args.rows, args.depth, tls, logs / "clean", None))

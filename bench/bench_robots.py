@@ -22,8 +22,7 @@ import time
 from pathlib import Path
 
 from bench.stats import ROOT, percentile
-from shared.keys import ACCESS
-from shared.security import create_certificates, identity
+from shared.security import create_certificates
 from syrepoe.launch import BIN, commands, free_port, stop_processes
 
 SERVICES = ("haptics", "perception", "reasoner", "arm", "planner")
@@ -82,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [int(n) for n in args.robots.split(",")]
     logs = ROOT / "out" / "bench-robots"
     tls = logs / "tls"
-    create_certificates(tls, [identity(f"robot{k}", role) for k in range(1, max(sizes) + 1) for role in ACCESS])
+    create_certificates(tls, [f"robot{k}" for k in range(1, max(sizes) + 1)])
     print(f"# many robots, one secure router: {args.episodes} episodes per robot on {args.rows}x{args.depth}, "
           f"{platform.node()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
     print("| robots | episodes | success | decision p50 (ms) | decision p99 (ms) | episodes/s (fleet) |")

@@ -97,9 +97,14 @@ def open_client(router: str, timeout: float = 10.0, peer_listen: str | None = No
                 who = "" if credentials is None else (
                     f" as {credentials.identity} (a router that refuses the identity, or its CA, looks the same)")
                 raise ConnectionError(f"cannot reach the Zenoh router at {router}{who} within {timeout:g} s "
-                                      f"({str(e).split(' at /')[0]})") from None
+                                      f"({_reason(e)})") from None
             if give_up.wait(0.05):  # polling a TCP connect: there is no event to wait for
                 raise ConnectionError(f"gave up connecting to the Zenoh router at {router}") from None
+
+
+def _reason(e: zenoh.ZError) -> str:
+    """A Zenoh error's message without the source locations Zenoh appends (`` at /root/...``)."""
+    return str(e).split(" at /")[0]
 
 
 def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], timeout: float,
@@ -226,8 +231,7 @@ def run_router(listen: str, keys: Keys, stop: threading.Event, robots: Iterable[
     try:
         session = zenoh.open(router_config(listen, robots or (keys.robot,), tls_dir, passwords))
     except zenoh.ZError as e:
-        reason = str(e).split(" at /")[0]  # Zenoh appends its source locations
-        raise ConnectionError(f"cannot listen on {listen}: {reason}") from None
+        raise ConnectionError(f"cannot listen on {listen}: {_reason(e)}") from None
     token = session.liveliness().declare_token(keys.alive("router"))
     log.info("router listening on %s", listen)
     try:
@@ -259,8 +263,8 @@ def router_main(argv: list[str] | None = None) -> int:
     """``syrepoe-router``: the Zenoh router process."""
     args = router_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s router %(levelname)s %(message)s")
-    # Zenoh's own log (RUST_LOG): the access control's denials, e.g. with
-    # RUST_LOG=warn,zenoh::net::routing::interceptor::access_control=debug
+    # Zenoh's own log (RUST_LOG): the access control's denials are at trace level, e.g.
+    # RUST_LOG=error,zenoh::net::routing::interceptor::access_control=trace
     zenoh.init_log_from_env_or("error")
     stop = threading.Event()
     stop_on_signals(stop)

@@ -105,11 +105,12 @@ def access_control(robots: Iterable[str], by_certificate: bool = True) -> dict[s
             "policies": policies}
 
 
-def create_certificates(folder: Path, identities: Iterable[str], hosts: Iterable[str] = ("127.0.0.1", "localhost"),
+def create_certificates(folder: Path, robots: Iterable[str], hosts: Iterable[str] = ("127.0.0.1", "localhost"),
                         days: int = 825) -> list[Path]:
-    """A local CA (if ``folder`` has none) and a certificate and key per identity, the router's
-    among them with ``hosts`` as its subject alternative names (the addresses clients dial).
-    Keys are readable by their owner only; existing certificates are kept. The files made."""
+    """A local CA (if ``folder`` has none), the router's certificate with ``hosts`` as its subject
+    alternative names (the addresses clients dial), and one per identity of ``robots`` (every
+    role of :data:`~shared.keys.ACCESS`). Keys are readable by their owner only; existing
+    certificates are kept. The files made."""
     folder.mkdir(parents=True, exist_ok=True)
     os.chmod(folder, 0o700)
     made: list[Path] = []
@@ -119,7 +120,7 @@ def create_certificates(folder: Path, identities: Iterable[str], hosts: Iterable
                  "-keyout", str(ca_key), "-out", str(ca_crt), "-days", str(days), "-subj", "/CN=syrepoe local CA")
         os.chmod(ca_key, 0o600)
         made += [ca_key, ca_crt]
-    for who in [ROUTER, *identities]:
+    for who in [ROUTER, *(identity(robot, role) for robot in robots for role in ACCESS)]:
         key, crt = folder / f"{who}.key", folder / f"{who}.crt"
         if crt.exists():
             continue

@@ -48,13 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run_certs(args: argparse.Namespace) -> int:
     """``syrepoe certs DIR``: the certificates of a secure deployment."""
-    from shared.keys import ACCESS, Keys
-    from shared.security import create_certificates, identity
+    from shared.keys import Keys
+    from shared.security import create_certificates
 
     try:
         robots = [Keys(r).robot for r in args.robots.split(",")]
-        made = create_certificates(args.dir, [identity(r, role) for r in robots for role in ACCESS],
-                                   args.hosts.split(","))
+        made = create_certificates(args.dir, robots, args.hosts.split(","))
     except (ValueError, RuntimeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import logging
 import os
 import re
 import signal
@@ -30,7 +29,6 @@ from shared.helptext import HelpFormatter
 from shared.messages import ShelfSpec
 
 BIN = Path(sys.executable).parent
-log = logging.getLogger("syrepoe.launch")
 ORDER = ("router", "haptics", "perception", "reasoner", "arm", "planner")
 
 
@@ -323,11 +321,10 @@ def run_episode(args: argparse.Namespace) -> int:
 def prepare_tls(folder: Path, robot: str = "robot1") -> Path:
     """``folder`` with the certificates of a secure stack on this host (made if missing: a local
     CA, the router's and one per role; see :mod:`shared.security`); ValueError saying why not."""
-    from shared.keys import ACCESS
-    from shared.security import create_certificates, identity
+    from shared.security import create_certificates
 
     try:
-        create_certificates(folder, [identity(robot, role) for role in ACCESS])
+        create_certificates(folder, [robot])
     except (RuntimeError, OSError) as e:
         raise ValueError(f"--tls-dir {folder}: cannot make the certificates ({e})") from None
     return folder

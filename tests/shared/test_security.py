@@ -32,7 +32,7 @@ KEYS = Keys()
 @pytest.fixture(scope="module")
 def tls(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("tls")
-    create_certificates(folder, [identity(r, role) for r in ("robot1", "robot2") for role in ACCESS])
+    create_certificates(folder, ["robot1", "robot2"])
     return folder
 
 

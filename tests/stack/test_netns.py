@@ -10,15 +10,14 @@ import shutil
 from pathlib import Path
 
 from bench.bench_netns import ROBOT_LINK, SERVER_LINK, lossy, namespaces, run_condition
-from shared.keys import ACCESS
-from shared.security import create_certificates, identity
+from shared.security import create_certificates
 
 
 def test_episodes_succeed_across_namespaces_on_a_clean_and_a_bad_link(tmp_path: Path) -> None:
     assert os.geteuid() == 0, "network namespaces need root (CI runs as root)"
     assert shutil.which("nft"), "nftables is missing: scripts/setup.sh installs it"
     tls = tmp_path / "tls"
-    create_certificates(tls, [identity("robot1", role) for role in ACCESS], hosts=(ROBOT_LINK[0], SERVER_LINK[0]))
+    create_certificates(tls, ["robot1"], hosts=(ROBOT_LINK[0], SERVER_LINK[0]))
     with namespaces():
         clean = run_condition("clean", 2, 2, 3, tls, tmp_path / "clean", None)
         lossy(5)

@@ -6,13 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from bench.bench_robots import fleet
-from shared.keys import ACCESS
-from shared.security import create_certificates, identity
+from shared.security import create_certificates
 
 
 def test_two_robots_stock_their_shelves_through_one_router(tmp_path: Path) -> None:
     tls = tmp_path / "tls"
-    create_certificates(tls, [identity(robot, role) for robot in ("robot1", "robot2") for role in ACCESS])
+    create_certificates(tls, ["robot1", "robot2"])
     reports, _ = fleet(2, 2, 2, 3, tmp_path / "logs", tls, timeout=180)
     assert len(reports) == 4 and all(r["success"] for r in reports), [r["error"] for r in reports]
     assert all(r["world_model"] == r["ground_truth"] for r in reports)
