@@ -4,6 +4,11 @@
 #      source into a private prefix on Debian 12),
 #   2. the Python virtual environment at .venv/ with the pinned dependencies.
 # A second run on a set-up machine does no network work and takes a few seconds.
+# Options (the container image uses them; see Dockerfile):
+#   --runtime    only what running the stack needs: no test and lint tools (the [dev] extra),
+#                no nftables
+#   --deps-only  SWI-Prolog and the dependencies, not the project itself: a layer that a change
+#                of the source does not invalidate
 set -euo pipefail
 
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -40,6 +45,16 @@ apt_install() {
 }
 
 # The machine's own Debian mirror (first URI of its main Debian entry), so no host is hard-coded.
+runtime=0 deps_only=0
+for arg in "$@"; do
+  case "$arg" in
+    --runtime) runtime=1 ;;
+    --deps-only) deps_only=1 ;;
+    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) die "unknown option $arg (known: --runtime, --deps-only)" ;;
+  esac
+done
+
 debian_mirror() {
   local uri=""
   if [ -f /etc/apt/sources.list.d/debian.sources ]; then
@@ -55,7 +70,10 @@ debian_mirror() {
 build_swipl_from_source() {
   log "building SWI-Prolog $swipl_version from Debian 13's source into $swipl_prefix (about 2 min)"
   apt_install ca-certificates cmake ninja-build gcc g++ make libgmp-dev libssl-dev zlib1g-dev \
-    libreadline-dev libyaml-dev uuid-dev libpcre2-dev libarchive-dev libedit-dev dpkg-dev
+    libreadline-dev libyaml-dev uuid-dev libpcre2-dev libarchive-dev libedit-dev dpkg-dev \
+    libjs-jquery python3-dev
+  # libjs-jquery: the +dfsg source leaves out jquery.js (cmake fails in packages/http without it);
+  # python3-dev: without Python.h, SWI-Prolog builds without janus
   local work; work="$(mktemp -d)"
   mkdir -p "$work/lists/partial"
   printf 'deb-src %s trixie main\n' "$(debian_mirror)" >"$work/trixie-src.list"
@@ -120,17 +138,39 @@ fi
 # openssl makes the certificates of a secure stack (syrepoe certs); nftables drops packets in
 # the lossy-network test (network namespaces: root only)
 command -v openssl >/dev/null 2>&1 || apt_install openssl
-if [ "$(id -u)" -eq 0 ]; then command -v nft >/dev/null 2>&1 || apt_install nftables; fi
+if [ "$(id -u)" -eq 0 ] && [ "$runtime" -eq 0 ]; then command -v nft >/dev/null 2>&1 || apt_install nftables; fi
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
+extras="[dev]"; [ "$runtime" -eq 1 ] && extras=""
+pip=("$venv/bin/python" -m pip install -q --disable-pip-version-check -c "$repo/constraints.txt")
+# The build backend, pinned, in the venv: the project installs without build isolation (no
+# download at that step, which a container image rebuilds at every change of the source).
+"$venv/bin/python" -c 'import sys, setuptools; sys.exit(int(setuptools.__version__.split(".")[0]) < 68)' 2>/dev/null \
+  || "${pip[@]}" setuptools || die "pip could not install setuptools"
 # Reinstall only when the dependencies or the SWI-Prolog that janus-swi is built against change.
+stamp="$(cat "$repo/pyproject.toml" "$repo/constraints.txt" | sha256sum | cut -d' ' -f1) $swipl_bin $extras"
+if [ "$deps_only" -eq 1 ]; then
+  if [ "$(cat "$venv/.syrepoe-deps" 2>/dev/null)" != "$stamp" ]; then
+    log "installing the Python dependencies (pinned in constraints.txt), not the project"
+    # the dependencies as pyproject.toml lists them (with the extra's), without the project's source
+    "$venv/bin/python" - "$repo/pyproject.toml" "${extras:+dev}" >"$venv/.syrepoe-requirements" <<'PY' \
+      || die "cannot read the dependencies from $repo/pyproject.toml"
+import sys, tomllib
+project = tomllib.load(open(sys.argv[1], "rb"))["project"]
+print("\n".join(project["dependencies"] + (project["optional-dependencies"][sys.argv[2]] if sys.argv[2] else [])))
+PY
+    PATH="$swipl_dir:$PATH" "${pip[@]}" -r "$venv/.syrepoe-requirements" \
+      || die "pip install failed (janus-swi builds against $swipl_bin)"
+    printf '%s\n' "$stamp" >"$venv/.syrepoe-deps"
+  fi
+  log "ready: the dependencies in $venv (the project is not installed: run without --deps-only)"
+  exit 0
+fi
 # editable_mode=compat puts the checkout on sys.path with a .pth file: no import hook to load at
 # every start, which keeps `syrepoe plan` quick.
-stamp="$(cat "$repo/pyproject.toml" "$repo/constraints.txt" | sha256sum | cut -d' ' -f1) $swipl_bin"
 if [ "$(cat "$venv/.syrepoe-setup" 2>/dev/null)" != "$stamp" ]; then
   log "installing the Python dependencies (pinned in constraints.txt)"
-  PATH="$swipl_dir:$PATH" "$venv/bin/python" -m pip install -q --disable-pip-version-check \
-      -c "$repo/constraints.txt" --config-settings editable_mode=compat -e "$repo[dev]" \
+  PATH="$swipl_dir:$PATH" "${pip[@]}" --no-build-isolation --config-settings editable_mode=compat -e "$repo$extras" \
     || die "pip install failed (janus-swi builds against $swipl_bin)"
   printf '%s\n' "$stamp" >"$venv/.syrepoe-setup"
 fi

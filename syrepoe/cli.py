@@ -39,6 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
     certs.add_argument("--hosts", default="127.0.0.1,localhost",
                        help="the addresses the router is reached at, comma-separated (its certificate's names)")
     certs.set_defaults(func=run_certs)
+    merge = sub.add_parser("merge", help="merge the services' parts of a recording (compose's volume) into one .rrd",
+                           formatter_class=HelpFormatter)
+    merge.add_argument("parts", type=Path, help="the folder of the parts (<service>.rrd, <service>.<n>.rrd)")
+    merge.add_argument("--out", type=Path, required=True, help="the merged recording")
+    merge.add_argument("--recording-id", default="compose", help="the parts' recording id (for the blueprint)")
+    merge.add_argument("--scene", action="store_true", help="the blueprint with the PyBullet world's 3-D scene")
+    merge.set_defaults(func=run_merge)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
                           "world model", formatter_class=HelpFormatter)
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")
@@ -58,6 +65,25 @@ def run_certs(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 1
     print(f"made {len(made)} files in {args.dir}" if made else f"{args.dir}: every certificate was there already")
+    return 0
+
+
+def run_merge(args: argparse.Namespace) -> int:
+    """``syrepoe merge PARTS --out FILE``: one recording from the services' parts."""
+    import subprocess
+
+    from shared.recording import merge
+
+    parts = sorted(p for p in args.parts.glob("*.rrd") if p.resolve() != args.out.resolve())
+    if not parts:
+        print(f"error: {args.parts}: no parts (*.rrd) to merge", file=sys.stderr)
+        return 1
+    try:
+        merge(parts, args.recording_id, args.out, scene=args.scene)
+    except (OSError, subprocess.SubprocessError) as e:
+        print(f"error: merging {len(parts)} parts of {args.parts} failed: {e}", file=sys.stderr)
+        return 1
+    print(f"{args.out}: {len(parts)} parts merged ({args.out.stat().st_size} bytes)")
     return 0
 
 

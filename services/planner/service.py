@@ -491,8 +491,13 @@ def parser() -> argparse.ArgumentParser:
                     help="run this many episodes on the running stack, seeds --seed, --seed + 1, ...; each "
                          "starts with a reset of the arm's world and the reasoner (default 1: the world the "
                          "arm started with, no reset); one JSON line per episode")
-    ap.add_argument("--seed", type=argtypes.seed, default=0, help="the first episode's seed (with --episodes)")
-    ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes; default: the generator)")
+    ap.add_argument("--fresh-world", action="store_true",
+                    help="start every episode, a single one too, with a reset: a new world from --seed (or "
+                         "--initial) and an empty world model (compose's planner job: each run a new episode)")
+    ap.add_argument("--seed", type=argtypes.seed, default=0,
+                    help="the first episode's seed (with --episodes or --fresh-world)")
+    ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes or --fresh-world; default: "
+                                      "the generator)")
     ap.add_argument("--recovery-timeout", type=argtypes.seconds, default=60.0,
                     help="seconds a required service may be away (restarting) before the episode fails")
     ap.add_argument("--journal", type=Path, metavar="FILE",
@@ -509,8 +514,8 @@ def main(argv: list[str] | None = None) -> int:
         assert shelf is not None  # the parser has the shelf options
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-        resets = () if args.episodes == 1 else tuple(EpisodeReset(i, args.seed + i, args.initial)
-                                                     for i in range(args.episodes))
+        fresh = args.episodes > 1 or args.fresh_world
+        resets = tuple(EpisodeReset(i, args.seed + i, args.initial) for i in range(args.episodes)) if fresh else ()
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         return PlannerConfig(shelf, args.max_actions, args.step_timeout, resets, args.stay, args.recovery_timeout,

@@ -1,5 +1,6 @@
-"""compose.yaml and the launcher agree (Docker does not run on these machines: the file is
-checked, not run), and the liveliness probe its health checks use works."""
+"""compose.yaml and the launcher agree, and the liveliness probe its health checks use works.
+compose.yaml is brought up for real by scripts/compose-check.sh (an image build takes minutes:
+not in the suite)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import yaml
 
-from syrepoe.compose import COMPOSE_JOURNALS, COMPOSE_ROUTER, compose_yaml
+from syrepoe.compose import CERTS, COMPOSE_JOURNALS, COMPOSE_ROUTER, RECORDINGS, compose_yaml, env
 from syrepoe.launch import ORDER, commands
 from tests.processes import router
 
@@ -21,17 +22,33 @@ def test_compose_file_is_valid_and_generated_from_the_launcher() -> None:
     assert text == compose_yaml(), "compose.yaml is stale: regenerate it with `syrepoe compose > compose.yaml`"
     doc = yaml.safe_load(text)
     assert list(doc["services"]) == list(ORDER)
-    cmds = commands(COMPOSE_ROUTER, "robot1", "shelf1", 2, 3, ".xx,x..", 1, listen="tcp/0.0.0.0:7447",
-                    journal_dir=COMPOSE_JOURNALS)
+    cmds = commands(COMPOSE_ROUTER, "robot1", "shelf1", 2, 3, ".xx,x..", 1, listen="tls/0.0.0.0:7447",
+                    journal_dir=COMPOSE_JOURNALS, tls=CERTS, recording=(env("SYREPOE_RECORDING_ID"), RECORDINGS))
     for name, svc in doc["services"].items():
-        assert svc["command"] == cmds[name]
         assert svc["build"] == "." and svc["image"] == "syrepoe:latest"
-        assert svc["healthcheck"]["test"][:3] == ["CMD", "syrepoe-alive", name]
-        if name != "router":
+        assert f"{env('SYREPOE_TLS')}:{CERTS}:ro" in svc["volumes"]  # secure: every process has its certificate
+        if name == "planner":  # a job, each run a new episode in a fresh world; nothing restarts it
+            assert svc["restart"] == "no" and "healthcheck" not in svc
+            assert "--journal" not in svc["command"]
+            assert svc["command"][:len(cmds[name]) - 2] == [a for a in cmds[name] if "journal" not in a]
+            assert svc["command"][-5:] == ["--fresh-world", "--seed", env("SYREPOE_SEED"), "--episodes",
+                                           env("SYREPOE_EPISODES")]
+            assert set(svc["depends_on"]) == set(ORDER) - {"planner"}
+            continue
+        assert svc["command"] == cmds[name]
+        assert svc["restart"] == "on-failure"
+        assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", name, "--router", COMPOSE_ROUTER,
+                                              "--tls", str(CERTS)]
+        if name == "router":
+            assert svc["ports"] == [f"127.0.0.1:{env('SYREPOE_PORT')}:7447"]  # loopback only, configurable
+        else:
             assert svc["depends_on"]["router"]["condition"] == "service_healthy"
+            assert f"{env('SYREPOE_RECORDINGS')}:{RECORDINGS}" in svc["volumes"]
     for argv in cmds.values():  # every command is an installed console script
         assert (Path(sys.executable).parent / argv[0]).exists(), argv[0]
-    assert "scripts/setup.sh" in (ROOT / "Dockerfile").read_text()
+    dockerfile = (ROOT / "Dockerfile").read_text()
+    # the dependency layer comes before the source: a change of the source does not rebuild it
+    assert dockerfile.index("setup.sh --runtime --deps-only") < dockerfile.index("COPY shared")
 
 
 def test_liveliness_probe() -> None:
@@ -43,3 +60,27 @@ def test_liveliness_probe() -> None:
         down = subprocess.run([str(alive), "haptics", "--router", stack.endpoint, "--timeout", "1"],
                               capture_output=True, text=True, check=False)
         assert down.returncode == 1 and "no liveliness token from haptics" in down.stderr
+
+
+def test_the_planner_job_run_again_gets_a_fresh_world() -> None:
+    """compose's planner job: each run resets the arm's world and the reasoner's model from its seed,
+    so a second run is a new episode with actions (before: a report of success with no action on the
+    finished world of the first)."""
+    import json
+
+    with router() as stack:
+        for name, argv in commands(stack.endpoint, "robot1", "shelf1", 2, 3, ".xx,x..", 1).items():
+            if name not in ("router", "planner"):
+                stack.start_command(name, argv)
+        planner = commands(stack.endpoint, "robot1", "shelf1", 2, 3, None, 1)["planner"]
+        reports = []
+        for seed in (5, 6):
+            run = subprocess.run([str(Path(sys.executable).parent / planner[0]), *planner[1:], "--fresh-world",
+                                  "--seed", str(seed)], capture_output=True, text=True, timeout=120, check=False)
+            assert run.returncode == 0, run.stdout + run.stderr
+            reports.append(json.loads(run.stdout.strip().splitlines()[-1]))
+        for r in reports:
+            assert r["success"] and r["actions"], r
+            assert r["world_model"] == r["ground_truth"]
+        first, second = ((r["ground_truth"], r["actions"]) for r in reports)
+        assert first != second  # two seeds, two worlds

@@ -82,3 +82,35 @@ def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path)
     assert {"/scene/panda", "/scene/objects", "/scene/shelf", "/scene/target", "/camera/image"} <= paths
     # the reasoner's model in the scene, in the shelf's frame that the arm places
     assert {"/scene/shelf_frame", "/scene/shelf_frame/world_model"} <= paths
+
+
+def test_syrepoe_merge_makes_one_recording_of_the_parts(tmp_path: Path) -> None:
+    """compose leaves one part per service (and per restart) on its volume: `syrepoe merge` joins them."""
+    import subprocess
+    import sys
+
+    import rerun as rr
+
+    from shared.recording import APP_ID
+
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    for service in ("arm", "arm.1", "planner"):
+        rec = rr.RecordingStream(APP_ID, recording_id="compose")
+        rec.save(str(parts / f"{service}.rrd"))
+        rec.log(f"/{service.split('.')[0]}/note", rr.TextLog(f"from {service}"))
+        rec.flush()
+        rec.disconnect()
+    syrepoe = [str(Path(sys.executable).parent / "syrepoe"), "merge"]
+    out = tmp_path / "compose.rrd"
+    run = subprocess.run([*syrepoe, str(parts), "--out", str(out)], capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and "3 parts merged" in run.stdout, run.stderr
+    reader = RrdReader(out)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    texts = [t for ch in reader.stream().to_chunks() if str(ch.entity_path).endswith("/note")
+             for t in ch.to_record_batch().column("TextLog:text").to_pylist()]
+    assert sorted(x[0] for x in texts) == ["from arm", "from arm.1", "from planner"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    run = subprocess.run([*syrepoe, str(empty), "--out", str(out)], capture_output=True, text=True, check=False)
+    assert run.returncode == 1 and "no parts (*.rrd) to merge" in run.stderr
