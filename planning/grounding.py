@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
 
-from planning.pddl import Action, Atom, Domain, Problem
+from planning.pddl import Action, Atom, Domain, Problem, either_parts
 
 Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
 
@@ -70,8 +70,12 @@ def ground(domain: Domain, problem: Problem) -> Task:
     """Grounds ``problem``; the result's actions are the relaxed-reachable ones."""
     fluent = {a.predicate for act in domain.actions for a in (*act.add, *act.delete)}
     below = _subtypes(domain)
+    for act in domain.actions:  # an (either t1 t2) parameter takes the objects of each
+        for _, t in act.parameters:
+            if t not in below:
+                below[t] = set().union(*(below[part] for part in either_parts(t)))
     objects_of: dict[str, list[str]] = {t: sorted(o for o, ot in problem.objects.items() if ot in below[t])
-                                        for t in domain.types}
+                                        for t in below}
     obj_type = problem.objects
     static: dict[str, set[tuple[str, ...]]] = {}
     index: dict[tuple[str, int, str], list[tuple[str, ...]]] = {}
@@ -84,7 +88,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
 
     candidates: list[tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]]] = []
     for act in domain.actions:
-        compiled = _Compiled(act, fluent, static)
+        compiled = _Compiled(act, fluent, static, problem.values)
         for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
             ground_act = compiled.instantiate(binding)
             if ground_act is not None:
@@ -262,9 +266,11 @@ def _fact_maker(a: Atom) -> Callable[[dict[str, str]], Fact]:
 class _Compiled:
     """An action schema with its atoms compiled to fact makers, sorted by kind."""
 
-    def __init__(self, act: Action, fluent: set[str], static: dict[str, set[tuple[str, ...]]]) -> None:
+    def __init__(self, act: Action, fluent: set[str], static: dict[str, set[tuple[str, ...]]],
+                 values: dict[tuple[str, ...], int]) -> None:
         self.act = act
         self.static = static
+        self.values = values
         self.equalities = [(lit.atom.args[0], lit.atom.args[1], lit.positive) for lit in act.precondition
                            if lit.atom.predicate == "="]
         self.static_checks = [(_fact_maker(lit.atom), lit.positive) for lit in act.precondition
@@ -285,6 +291,9 @@ class _Compiled:
             f = make(b)
             if (f[1:] in self.static.get(f[0], ())) != positive:
                 return None
+        cost = self.act.cost if not self.act.cost_terms else self.act.cost_of(b, self.values)
+        if cost is None:  # a cost term without a value: Fast Downward drops the action too
+            return None
         name = f"({' '.join((self.act.name, *(b[v] for v in self.params)))})"
-        return (name, self.act.cost, [m(b) for m in self.pre], [m(b) for m in self.pre_neg],
+        return (name, cost, [m(b) for m in self.pre], [m(b) for m in self.pre_neg],
                 [m(b) for m in self.add], [m(b) for m in self.delete])

@@ -1,8 +1,10 @@
 """A reader for the STRIPS fragment of PDDL: domains and problems.
 
-Supported requirements: :strips, :typing, :negative-preconditions, :equality and
-:action-costs (``(increase (total-cost) N)`` with a constant N). Anything else is
-refused by name. Syntax errors carry the line and column of the offending token.
+Supported requirements: :strips, :typing (with ``(either t1 t2 ...)`` types of variables),
+:negative-preconditions, :equality and :action-costs as the planning competitions use it:
+``(increase (total-cost) N)`` with a whole number N or a term of a static function, such as
+``(road-length ?l1 ?l2)``, whose values the problem's :init gives. Anything else is refused by
+name. Syntax errors carry the line and column of the offending token.
 """
 
 from __future__ import annotations
@@ -108,11 +110,27 @@ class Literal:
 @dataclass(frozen=True)
 class Action:
     name: str
-    parameters: tuple[tuple[str, str], ...]  # (variable, type)
+    parameters: tuple[tuple[str, str], ...]  # (variable, type); a type may be "(either t1 t2)"
     precondition: tuple[Literal, ...]
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
-    cost: int
+    cost: int  # the constant part of the cost
+    cost_terms: tuple[Atom, ...] = ()  # static function terms added to it, e.g. (road-length ?l1 ?l2)
+
+    def cost_of(self, binding: dict[str, str], values: dict[tuple[str, ...], int]) -> int | None:
+        """The ground cost for ``binding``; None if a function term has no value (FD: not applicable)."""
+        total = self.cost
+        for t in self.cost_terms:
+            v = values.get((t.predicate, *(binding.get(x, x) for x in t.args)))
+            if v is None:
+                return None
+            total += v
+        return total
+
+
+def either_parts(t: str) -> tuple[str, ...]:
+    """The types of ``(either t1 t2 ...)``, or (t,) for a plain type."""
+    return tuple(t[len("(either "):-1].split()) if t.startswith("(either ") else (t,)
 
 
 @dataclass
@@ -124,6 +142,24 @@ class Domain:
     predicates: dict[str, tuple[str, ...]]  # name -> parameter types
     actions: list[Action]
     uses_action_costs: bool = False
+    functions: dict[str, tuple[str, ...]] = field(default_factory=dict)  # static functions (costs): name -> types
+
+    def is_type(self, t: str) -> bool:
+        """A declared type, or an (either ...) of declared types."""
+        return all(part in self.types for part in either_parts(t))
+
+    def fits(self, object_type: str, t: str) -> bool:
+        """An object of ``object_type`` may bind a variable of type ``t``."""
+        for want in either_parts(t):
+            seen, u = set(), object_type
+            while u not in seen:
+                if u == want:
+                    return True
+                seen.add(u)
+                u = self.types.get(u, "object")
+            if want == "object":
+                return True
+        return False
 
 
 @dataclass
@@ -135,6 +171,7 @@ class Problem:
     goal: tuple[Literal, ...]
     metric: bool = False
     unsupported_init: list[str] = field(default_factory=list)
+    values: dict[tuple[str, ...], int] = field(default_factory=dict)  # (function, arg, ...) -> its value
 
 
 # --- interpretation ---------------------------------------------------------------------------
@@ -171,10 +208,12 @@ class _Reader:
                     raise self.err(it, "'-' must be followed by a type")
                 t = items[i + 1]
                 if isinstance(t, list):
-                    if self.head(t) == "either":
-                        raise self.err(t, "(either ...) types are not supported", UnsupportedFeature)
-                    raise self.err(t, "expected a type name")
-                out.extend((p, t.text) for p in pending)
+                    if self.head(t) != "either" or len(t) < 2 or not all(isinstance(x, Token) for x in t[1:]):
+                        raise self.err(t, "expected a type name or (either TYPE ...)")
+                    name = "(either " + " ".join(x.text for x in t[1:] if isinstance(x, Token)) + ")"
+                else:
+                    name = t.text
+                out.extend((p, name) for p in pending)
                 pending = []
                 i += 2
                 continue
@@ -286,13 +325,22 @@ def parse_domain(text: str, source: str = "domain.pddl") -> Domain:
                 pname = r.name(pl[0] if pl else p, "a predicate name")
                 d.predicates[pname] = tuple(t for _, t in r.typed_list(pl[1:], variables=True))
         elif key == ":functions":
-            for f in s[1:]:
-                if isinstance(f, Token) and f.text in ("-", "number"):
-                    continue
+            items = s[1:]
+            for k, f in enumerate(items):
+                if isinstance(f, Token):
+                    if f.text == "-" and k + 1 < len(items) and isinstance(items[k + 1], Token) \
+                            and items[k + 1].text == "number":  # type: ignore[union-attr]
+                        continue
+                    if f.text == "number" and k > 0 and isinstance(items[k - 1], Token) \
+                            and items[k - 1].text == "-":  # type: ignore[union-attr]
+                        continue
+                    raise r.err(f, "expected a function declaration such as (road-length ?a ?b - place) - number")
                 fl = r.lst(f, "a function declaration")
-                if [x.text for x in fl if isinstance(x, Token)] != ["total-cost"] or len(fl) != 1:
-                    raise r.err(f, "only the (total-cost) function of :action-costs is supported", UnsupportedFeature)
-            d.uses_action_costs = True
+                fname = r.name(fl[0] if fl else f, "a function name")
+                if fname == "total-cost":
+                    d.uses_action_costs = True
+                    continue
+                d.functions[fname] = tuple(t for _, t in r.typed_list(fl[1:], variables=True))
         elif key == ":action":
             d.actions.append(_action(r, s, d))
         elif key in (":derived", ":durative-action", ":constraints"):
@@ -314,7 +362,7 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
         i += 2
     params = tuple(r.typed_list(r.lst(fields.get(":parameters", []), "a parameter list"), variables=True))
     for _, t in params:
-        if t not in d.types:
+        if not d.is_type(t):
             raise r.err(fields[":parameters"], f"action {name}: unknown type {t!r}")
     variables = {v for v, _ in params}
     pre_nodes = r.conjunction(fields.get(":precondition", []), "a precondition")
@@ -324,6 +372,7 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
     add: list[Atom] = []
     delete: list[Atom] = []
     cost = 0 if d.uses_action_costs else 1
+    cost_terms: list[Atom] = []  # several (increase (total-cost) ...) effects add up
     for e in r.conjunction(fields.get(":effect", []), "an effect"):
         el = r.lst(e, "an effect")
         h = r.head(el)
@@ -331,10 +380,26 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
             target = el[1] if len(el) == 3 else None
             amount = el[2] if len(el) == 3 else None
             if not (isinstance(target, list) and len(target) == 1 and isinstance(target[0], Token)
-                    and target[0].text == "total-cost" and isinstance(amount, Token) and amount.text.isdigit()):
-                raise r.err(e, "only (increase (total-cost) N) with a whole number N is supported",
+                    and target[0].text == "total-cost"):
+                raise r.err(e, "only (increase (total-cost) ...) is supported (numeric fluents are not)",
                             UnsupportedFeature)
-            cost = int(amount.text)
+            if not d.uses_action_costs:
+                raise r.err(e, f"action {name}: (total-cost) is not declared in the domain's :functions")
+            if isinstance(amount, Token) and amount.text.isdigit():
+                cost += int(amount.text)
+            elif isinstance(amount, list) and amount and isinstance(amount[0], Token) \
+                    and amount[0].text in d.functions:
+                term = r.atom(amount, "a function term")
+                if len(term.args) != len(d.functions[term.predicate]):
+                    raise r.err(amount, f"action {name}: {term} has {len(term.args)} arguments, {term.predicate} "
+                                        f"takes {len(d.functions[term.predicate])}")
+                for arg in term.args:
+                    if arg.startswith("?") and arg not in variables:
+                        raise r.err(amount, f"action {name}: {arg} is not a parameter")
+                cost_terms.append(term)
+            else:
+                raise r.err(e, "the cost must be a whole number or a term of a declared function, such as "
+                               "(road-length ?from ?to)", UnsupportedFeature)
         elif h == "not":
             delete.append(r.atom(el[1] if len(el) == 2 else e, "an atom to delete"))
             _check_atom(r, e, delete[-1], d, variables, name, allow_equality=False)
@@ -343,7 +408,7 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
         else:
             add.append(r.atom(e))
             _check_atom(r, e, add[-1], d, variables, name, allow_equality=False)
-    return Action(name, params, pre, tuple(add), tuple(delete), cost)
+    return Action(name, params, pre, tuple(add), tuple(delete), cost, tuple(cost_terms))
 
 
 def _check_atom(r: _Reader, where: SExpr | None, a: Atom, d: Domain, variables: set[str], action: str,
@@ -377,6 +442,9 @@ def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Pr
                 raise r.err(s[1], f"problem is for domain {p.domain_name!r}, the domain given is {domain.name!r}")
         elif key == ":objects":
             for o, t in r.typed_list(s[1:], variables=False):
+                if t.startswith("(either "):
+                    raise r.err(s, f"object {o}: objects of an (either ...) type are not supported",
+                                UnsupportedFeature)
                 if t not in domain.types:
                     raise r.err(s, f"object {o}: unknown type {t!r}")
                 p.objects[o] = t
@@ -387,7 +455,24 @@ def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Pr
                     fn = fl[1] if len(fl) == 3 else None
                     if isinstance(fn, list) and [x.text for x in fn if isinstance(x, Token)] == ["total-cost"]:
                         continue  # (= (total-cost) 0)
-                    raise r.err(f, "numeric initial values are not supported", UnsupportedFeature)
+                    if not (isinstance(fn, list) and fn and isinstance(fn[0], Token)
+                            and fn[0].text in domain.functions):
+                        raise r.err(f, "numeric initial values of undeclared functions are not supported",
+                                    UnsupportedFeature)
+                    term = r.atom(fn, "a function term")
+                    value = fl[2]
+                    if len(term.args) != len(domain.functions[term.predicate]):
+                        raise r.err(f, f"{term} has {len(term.args)} arguments, {term.predicate} takes "
+                                       f"{len(domain.functions[term.predicate])}")
+                    if not isinstance(value, Token) or not value.text.isdigit():
+                        raise r.err(value, f"the value of {term} must be a whole number >= 0 (an action cost), got "
+                                           f"{value.text if isinstance(value, Token) else '(...)'}",
+                                    UnsupportedFeature)
+                    for arg in term.args:
+                        if arg not in p.objects:
+                            raise r.err(f, f"{arg!r} is not an object of the problem")
+                    p.values[(term.predicate, *term.args)] = int(value.text)
+                    continue
                 a = r.atom(f, "an initial fact")
                 if a.predicate not in domain.predicates:
                     raise r.err(f, f"undeclared predicate {a.predicate!r}")

@@ -35,10 +35,7 @@ def validate(domain: Domain, problem: Problem, plan: list[str]) -> Validation:
         for (var, typ), value in zip(act.parameters, words[1:], strict=True):
             if value not in problem.objects:
                 return Validation(False, cost, f"step {step}: unknown object {value!r}")
-            t = problem.objects[value]
-            while t != typ and t != "object":
-                t = domain.types.get(t, "object")
-            if t != typ:
+            if not domain.fits(problem.objects[value], typ):
                 return Validation(False, cost, f"step {step}: {value} is not of type {typ}")
             binding[var] = value
 
@@ -51,9 +48,12 @@ def validate(domain: Domain, problem: Problem, plan: list[str]) -> Validation:
             if holds != lit.positive:
                 return Validation(False, cost, f"step {step}: {line.strip()}: precondition "
                                                f"{'' if lit.positive else 'not '}{a} does not hold")
+        step_cost = act.cost_of(binding, problem.values)
+        if step_cost is None:
+            return Validation(False, cost, f"step {step}: {line.strip()}: its cost term has no value in the problem")
         state -= {g(a) for a in act.delete}
         state |= {g(a) for a in act.add}
-        cost += act.cost
+        cost += step_cost
     for lit in problem.goal:
         if (lit.atom in state) != lit.positive:
             return Validation(False, cost, f"goal {'' if lit.positive else 'not '}{lit.atom} does not hold at the end")
