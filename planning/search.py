@@ -6,10 +6,14 @@ from __future__ import annotations
 import heapq
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from planning import heuristics
 from planning.grounding import Task
+from planning.successors import SuccessorGenerator
+
+Successors = Callable[[int], list[tuple[int, int]]]
 
 ALGORITHMS = ("astar", "gbfs", "lazy-gbfs", "bfs")
 
@@ -32,14 +36,6 @@ class SearchResult:
     seconds: float = 0.0
 
 
-def _successors(task: Task, state: int) -> list[tuple[int, int]]:
-    out = []
-    for i, a in enumerate(task.actions):
-        if state & a.pre == a.pre and not state & a.pre_neg:
-            out.append((i, (state & ~a.delete) | a.add))
-    return out
-
-
 def _path(parents: dict[int, tuple[int, int]], state: int) -> list[int]:
     plan = []
     while state in parents:
@@ -58,16 +54,17 @@ def search(task: Task, algorithm: str = "astar", heuristic: str = "hmax",
     if not task.goal_reachable:
         return SearchResult(None, 0.0, optimal=False, unsolvable=True, seconds=time.perf_counter() - start)
     h = heuristics.make(heuristic, task)
+    succ = SuccessorGenerator(task).successors
     if algorithm == "bfs":
-        r = _bfs(task, deadline)
+        r = _bfs(task, succ, deadline)
         r.optimal = r.plan is not None and task.unit_cost()
     elif algorithm == "astar":
-        r = _astar(task, h, deadline)
+        r = _astar(task, succ, h, deadline)
         r.optimal = r.plan is not None and heuristic in heuristics.ADMISSIBLE
     elif algorithm == "gbfs":
-        r = _gbfs(task, h, deadline)
+        r = _gbfs(task, succ, h, deadline)
     else:
-        r = _lazy_gbfs(task, h, deadline)
+        r = _lazy_gbfs(task, succ, h, deadline)
     r.seconds = time.perf_counter() - start
     return r
 
@@ -81,7 +78,7 @@ def _cost(task: Task, plan: list[int]) -> float:
     return float(sum(task.actions[i].cost for i in plan))
 
 
-def _bfs(task: Task, deadline: float | None) -> SearchResult:
+def _bfs(task: Task, succ: Successors, deadline: float | None) -> SearchResult:
     parents: dict[int, tuple[int, int]] = {}
     seen = {task.init}
     queue = deque([task.init])
@@ -93,7 +90,7 @@ def _bfs(task: Task, deadline: float | None) -> SearchResult:
             return SearchResult(plan, _cost(task, plan), False, False, expanded, generated)
         expanded += 1
         _check(deadline, expanded)
-        for ai, nxt in _successors(task, state):
+        for ai, nxt in succ(state):
             generated += 1
             if nxt not in seen:
                 seen.add(nxt)
@@ -102,7 +99,7 @@ def _bfs(task: Task, deadline: float | None) -> SearchResult:
     return SearchResult(None, 0.0, False, True, expanded, generated)
 
 
-def _astar(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+def _astar(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
     h0 = h(task.init)
     if h0 is None:
         return SearchResult(None, 0.0, False, True, 0, 0, 1)
@@ -126,7 +123,7 @@ def _astar(task: Task, h: heuristics.Heuristic, deadline: float | None) -> Searc
         expanded += 1
         _check(deadline, expanded)
         gs = g[state]
-        for ai, nxt in _successors(task, state):
+        for ai, nxt in succ(state):
             generated += 1
             ng = gs + task.actions[ai].cost
             if ng >= g.get(nxt, float("inf")):
@@ -151,7 +148,7 @@ def _astar(task: Task, h: heuristics.Heuristic, deadline: float | None) -> Searc
     return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
 
 
-def _gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+def _gbfs(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
     h0 = h(task.init)
     if h0 is None:
         return SearchResult(None, 0.0, False, True, 0, 0, 1)
@@ -168,7 +165,7 @@ def _gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> Search
             return SearchResult(plan, _cost(task, plan), False, False, expanded, generated, evaluated)
         expanded += 1
         _check(deadline, expanded)
-        for ai, nxt in _successors(task, state):
+        for ai, nxt in succ(state):
             generated += 1
             if nxt in seen:
                 continue
@@ -183,7 +180,7 @@ def _gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> Search
     return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
 
 
-def _lazy_gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
+def _lazy_gbfs(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: float | None) -> SearchResult:
     # Successors are queued with their parent's value and evaluated only when taken.
     parents: dict[int, tuple[int, int]] = {}
     closed: set[int] = set()
@@ -211,7 +208,7 @@ def _lazy_gbfs(task: Task, h: heuristics.Heuristic, deadline: float | None) -> S
             continue
         expanded += 1
         _check(deadline, expanded)
-        for ai2, nxt in _successors(task, state):
+        for ai2, nxt in succ(state):
             generated += 1
             if nxt not in closed:
                 counter += 1
