@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from bench import plots
 from planning.pddl import parse_domain, parse_problem
-from planning.solver import solve
+from planning.solver import ROWS_HEURISTIC, solve
 from planning.validate import validate
 from services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
 
@@ -85,7 +85,7 @@ def _timed(cmd: list[str], limit: float, cwd: Path) -> float | str:
 def run_in_process(domain: Path, prob: Path, work: Path, limit: float) -> Outcome:
     d, p = domain.read_text(), prob.read_text()
     t0 = time.perf_counter()
-    r = solve(d, p, time_limit=limit)
+    r = solve(d, p, heuristic=ROWS_HEURISTIC, time_limit=limit)  # as the planner service plans rows
     elapsed = time.perf_counter() - t0
     if r.plan is None or not r.optimal:
         return FAILED, None
@@ -94,7 +94,8 @@ def run_in_process(domain: Path, prob: Path, work: Path, limit: float) -> Outcom
 
 def run_cli(domain: Path, prob: Path, work: Path, limit: float) -> Outcome:
     out = work / "syrepoe.plan"
-    t = _timed([str(ROOT / ".venv/bin/syrepoe"), "plan", str(domain), str(prob), "--plan-file", str(out)], limit, work)
+    t = _timed([str(ROOT / ".venv/bin/syrepoe"), "plan", str(domain), str(prob), "--heuristic", ROWS_HEURISTIC,
+                "--plan-file", str(out)], limit, work)
     return (t, _plan_cost(domain, prob, _read_plan(out))) if isinstance(t, float) else (t, None)
 
 

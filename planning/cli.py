@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from planning.solver import PlanResult
 
 SEARCHES = ("astar", "gbfs", "lazy-gbfs", "bfs")
-HEURISTICS = ("blind", "hmax", "hadd", "hff")
+HEURISTICS = ("lmcut", "hmax", "blind", "hadd", "hff")
 PHASES = {"translate": "grounding the task", "search": "the search"}  # where a limit ran out, in its message
 
 
@@ -78,8 +78,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--search", choices=SEARCHES, default="astar",
                    help="astar (default; optimal with an admissible heuristic), gbfs (eager greedy best-first), "
                         "lazy-gbfs, bfs (breadth-first)")
-    p.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
-                   help="hmax (default, admissible), blind (admissible), hadd, hff")
+    p.add_argument("--heuristic", choices=HEURISTICS, default="lmcut",
+                   help="lmcut (default, admissible: LM-cut), hmax (admissible), blind (admissible), hadd, hff")
     p.add_argument("--plan-file", type=Path, help="also write the plan to this file")
     p.add_argument("--no-decompose", action="store_true",
                    help="search the whole task at once instead of its independent sub-tasks")

@@ -1,4 +1,4 @@
-"""Heuristics on a ground task: blind, h^max, h^add and h^FF (delete relaxation).
+"""Heuristics on a ground task: blind, h^max, h^add, h^FF and LM-cut (delete relaxation).
 
 Each ``make_*`` returns a function from a state to an estimate, or ``None`` for a
 state from which the relaxed task, and so the task, has no solution (a dead end).
@@ -10,11 +10,11 @@ from __future__ import annotations
 import heapq
 from collections.abc import Callable
 
-from planning.grounding import Task
+from planning.grounding import Task, bits
 
 Heuristic = Callable[[int], float | None]
-ADMISSIBLE = frozenset({"blind", "hmax"})
-NAMES = ("blind", "hmax", "hadd", "hff")
+ADMISSIBLE = frozenset({"blind", "hmax", "lmcut"})
+NAMES = ("blind", "hmax", "lmcut", "hadd", "hff")
 
 
 def make_blind(task: Task) -> Heuristic:
@@ -144,9 +144,105 @@ def make_hff(task: Task) -> Heuristic:
     return h
 
 
+def make_lmcut(task: Task) -> Heuristic:
+    """LM-cut (Helmert and Domshlak 2009), admissible and much closer to h* than h^max: while the
+    relaxed goal costs something, h^max's precondition choice (each action's costliest
+    precondition) gives a justification graph; the actions that cross from the part reachable
+    from the state into the goal zone (whence the goal is reached for free) are a landmark, a cut:
+    every plan uses one of them. Their cheapest cost is added to h and taken off each of them."""
+    n, m = len(task.facts), len(task.actions)
+    init, goal = n, n + 1  # artificial facts: the state's own fact and the goal's
+    pre = [list(a.pre_facts) or [init] for a in task.actions] + [list(task.goal_facts) or [init]]
+    add = [list(a.add_facts) for a in task.actions] + [[goal]]
+    base = [a.cost for a in task.actions] + [0]  # action m: the goal's, from the goal facts to `goal`
+    pre_of: list[list[int]] = [[] for _ in range(n + 2)]
+    achievers: list[list[int]] = [[] for _ in range(n + 2)]
+    for a in range(m + 1):
+        for f in pre[a]:
+            pre_of[f].append(a)
+        for f in add[a]:
+            achievers[f].append(a)
+    n_pre = [len(p) for p in pre]
+    inf = float("inf")
+
+    def hmax(sources: list[int], cost: list[int]) -> tuple[list[float], list[int]]:
+        """h^max of every fact from ``sources``, and each reached action's precondition choice
+        (-1: not reached). The precondition that fires an action is popped last: its costliest."""
+        value = [inf] * (n + 2)
+        choice = [-1] * (m + 1)
+        remaining = list(n_pre)
+        heap = []
+        for f in sources:
+            value[f] = 0
+            heap.append((0, f))
+        while heap:
+            c, f = heapq.heappop(heap)
+            if c > value[f]:
+                continue
+            for a in pre_of[f]:
+                remaining[a] -= 1
+                if remaining[a] == 0:
+                    choice[a] = f
+                    v = c + cost[a]
+                    for e in add[a]:
+                        if v < value[e]:
+                            value[e] = v
+                            heapq.heappush(heap, (v, e))
+        return value, choice
+
+    def h(state: int) -> float | None:
+        if task.is_goal(state):
+            return 0
+        cost = list(base)
+        sources = [init, *bits(state)]
+        total = 0
+        while True:
+            value, choice = hmax(sources, cost)
+            if value[goal] == inf:
+                return None
+            if value[goal] == 0:
+                return float(total)
+            # the goal zone: facts from which the goal is reached over zero-cost edges
+            zone = bytearray(n + 2)
+            zone[goal] = 1
+            stack = [goal]
+            while stack:
+                g = stack.pop()
+                for a in achievers[g]:
+                    p = choice[a]
+                    if p >= 0 and cost[a] == 0 and not zone[p]:
+                        zone[p] = 1
+                        stack.append(p)
+            # from the state, the edges up to the zone: the ones that enter it are the cut
+            by_choice: dict[int, list[int]] = {}
+            for a in range(m + 1):
+                if choice[a] >= 0:
+                    by_choice.setdefault(choice[a], []).append(a)
+            reached = bytearray(n + 2)
+            for f in sources:
+                reached[f] = 1
+            stack = list(sources)
+            cut: set[int] = set()
+            while stack:
+                f = stack.pop()
+                for a in by_choice.get(f, ()):
+                    for e in add[a]:
+                        if zone[e]:
+                            cut.add(a)
+                        elif not reached[e]:
+                            reached[e] = 1
+                            stack.append(e)
+            least = min(cost[a] for a in cut)
+            total += least
+            for a in cut:
+                cost[a] -= least
+
+    return h
+
+
 def make(name: str, task: Task) -> Heuristic:
     """The heuristic called ``name`` (one of NAMES) for ``task``."""
-    makers = {"blind": make_blind, "hmax": make_hmax, "hadd": make_hadd, "hff": make_hff}
+    makers = {"blind": make_blind, "hmax": make_hmax, "lmcut": make_lmcut, "hadd": make_hadd, "hff": make_hff}
     if name not in makers:
         raise ValueError(f"unknown heuristic {name!r}: expected one of {', '.join(NAMES)}")
     return makers[name](task)

@@ -45,7 +45,7 @@ def _path(parents: dict[int, tuple[int, int]], state: int) -> list[int]:
     return plan
 
 
-def search(task: Task, algorithm: str = "astar", heuristic: str = "hmax",
+def search(task: Task, algorithm: str = "astar", heuristic: str = "lmcut",
            deadline: float | None = None) -> SearchResult:
     """Runs ``algorithm`` with ``heuristic``; ``deadline`` is a time.monotonic() value."""
     start = time.perf_counter()

@@ -11,7 +11,9 @@ from planning.pddl import parse_domain, parse_problem
 from planning.search import SearchResult, search
 
 DEFAULT_SEARCH = "astar"
-DEFAULT_HEURISTIC = "hmax"  # admissible: the default search proves its plan optimal
+DEFAULT_HEURISTIC = "lmcut"  # admissible: the default search proves its plan optimal
+# The row abstraction's sub-tasks are tiny: there h^max costs less than LM-cut, for the same plans
+ROWS_HEURISTIC = "hmax"
 
 
 @dataclass

@@ -6,6 +6,8 @@ A state walks down only the branches whose facts it holds: with the children's f
 in one bit mask per node, ``mask & state`` picks them without a test per child. Chains of
 nodes with one child and no action of their own are merged into one step that requires
 all of their facts at once (one mask test). Negative preconditions are tested at the end.
+A task of a few actions (the row abstraction's sub-tasks) is scanned: there, building the tree
+costs more than it saves.
 """
 
 from __future__ import annotations
@@ -31,11 +33,17 @@ class _Trie:
         self.next: dict[int, _Trie] = {}  # the next precondition fact -> the sub-trie
 
 
+SCAN_BELOW = 32  # actions: fewer are scanned
+
+
 class SuccessorGenerator:
     """The applicable actions of ``task`` in a state (:meth:`applicable`), and the successors."""
 
     def __init__(self, task: Task) -> None:
         self.task = task
+        self._scan = len(task.actions) < SCAN_BELOW
+        if self._scan:
+            return
         trie = _Trie()
         for i, a in enumerate(task.actions):
             node = trie
@@ -64,6 +72,8 @@ class SuccessorGenerator:
 
     def applicable(self, state: int) -> list[int]:
         """The indices of the actions that apply in ``state``, in no particular order."""
+        if self._scan:
+            return [i for i, a in enumerate(self.task.actions) if state & a.pre == a.pre and not state & a.pre_neg]
         out: list[int] = []
         stack = [self._root]
         while stack:
@@ -88,7 +98,7 @@ class SuccessorGenerator:
         tie-breaking depends on the order: it is the one of a scan of every action)."""
         actions = self.task.actions
         out = []
-        for i in sorted(self.applicable(state)):
+        for i in (self.applicable(state) if self._scan else sorted(self.applicable(state))):
             a = actions[i]
             out.append((i, (state & ~a.delete) | a.add))
         return out

@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 
 from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
-from planning.solver import solve_task
+from planning.solver import ROWS_HEURISTIC, solve_task
 from services.planner.journal import Heard, PlannerJournal, Reported, Resume, Sent, Started
 from services.planner.rows import DOMAIN_FILES, Row, problem
 from shared import argtypes, jsonout
@@ -133,7 +133,7 @@ def _plan(problem_text: str) -> tuple[str, ...]:
     """The plan for a row problem. The search is deterministic, so a problem seen before
     (rows recur within an episode and across episodes) is answered from the cache."""
     task = ground(DOMAIN, parse_problem(problem_text, DOMAIN, "rows problem"))
-    return tuple(solve_task(task).plan or ())
+    return tuple(solve_task(task, heuristic=ROWS_HEURISTIC).plan or ())
 
 
 def _row_plan(row: Row, index: int) -> tuple[str, ...]:

@@ -11,7 +11,7 @@ from tests.planning.conftest import check_plan, load
 
 PROBLEMS = [("blocksworld", "blocksworld-sussman.pddl", 6), ("blocksworld", "blocksworld-4.pddl", 8),
             ("gripper", "gripper-4.pddl", 11), ("logistics", "logistics-2.pddl", 13)]
-COMBINATIONS = [(s, h) for s in ALGORITHMS for h in ("blind", "hmax", "hadd", "hff")
+COMBINATIONS = [(s, h) for s in ALGORITHMS for h in ("blind", "hmax", "lmcut", "hadd", "hff")
                 if not (s == "bfs" and h != "blind")]
 
 
@@ -23,7 +23,7 @@ def test_plans_are_valid(domain: str, problem: str, optimum: int, search: str, h
     assert r.plan is not None and not r.unsolvable
     check_plan(d, p, r.plan, r.cost)
     assert r.cost >= optimum
-    assert r.optimal == ((search == "astar" and heuristic in ("blind", "hmax")) or search == "bfs")
+    assert r.optimal == ((search == "astar" and heuristic in ("blind", "hmax", "lmcut")) or search == "bfs")
     if r.optimal:
         assert r.cost == optimum
     assert r.expanded > 0 and r.generated >= r.expanded
@@ -93,3 +93,34 @@ def test_time_limit() -> None:
     d, p = load("logistics", "logistics-2.pddl")
     with pytest.raises(SearchTimeout):
         solve(d, p, "bfs", "blind", time_limit=1e-9)
+
+
+@pytest.mark.parametrize(("domain", "problem", "optimum"), PROBLEMS)
+def test_lmcut_lies_between_hmax_and_the_true_cost(domain: str, problem: str, optimum: int) -> None:
+    """Admissible and at least h^max, on the states of a random walk (each state's true cost by
+    A* with the blind heuristic from it)."""
+    import dataclasses
+    import random
+
+    from planning import heuristics
+    from planning.grounding import ground
+    from planning.pddl import parse_domain, parse_problem
+    from planning.search import search
+    from planning.successors import SuccessorGenerator
+
+    d, p = load(domain, problem)
+    dom = parse_domain(d)
+    task = ground(dom, parse_problem(p, dom))
+    lmcut, hmax = heuristics.make("lmcut", task), heuristics.make("hmax", task)
+    h0 = lmcut(task.init)
+    assert h0 is not None and h0 <= optimum
+    gen, rng, state = SuccessorGenerator(task), random.Random(3), task.init
+    tighter = 0
+    for _ in range(12):
+        true = search(dataclasses.replace(task, init=state), "astar", "blind").cost
+        h_lm, h_max = lmcut(state), hmax(state)
+        assert h_lm is not None and h_max is not None
+        assert h_max <= h_lm <= true, (state, h_max, h_lm, true)
+        tighter += h_lm > h_max
+        state = rng.choice(gen.successors(state))[1]
+    assert tighter > 0  # it is worth its cost: closer to the truth than h^max somewhere

@@ -31,9 +31,12 @@ NEGATIVE_PROBLEM = """(define (problem p) (:domain lights) (:objects a b c)
   (:init (lamp a) (lamp b) (lamp c)) (:goal (and (on a) (on b))))"""
 
 
+@pytest.mark.parametrize("scan_below", [0, 1000])  # the tree on every task; the scan on every task
 @pytest.mark.parametrize("case", [("blocksworld", "blocksworld-4.pddl"), ("gripper", "gripper-4.pddl"),
                                   ("logistics", "logistics-2.pddl"), "roads", "negative"])
-def test_the_applicable_actions_are_the_ones_a_scan_finds(case: object) -> None:
+def test_the_applicable_actions_are_the_ones_a_scan_finds(case: object, scan_below: int,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("planning.successors.SCAN_BELOW", scan_below)
     if case == "roads":
         task = _task(ROADS, ROADS_PROBLEM)
     elif case == "negative":
