@@ -38,7 +38,7 @@ from planning import returncodes
 if TYPE_CHECKING:
     from planning.solver import PlanResult
 
-SEARCHES = ("astar", "gbfs", "lazy-gbfs", "bfs")
+SEARCHES = ("astar", "gbfs", "lazy-gbfs", "lama", "bfs")
 HEURISTICS = ("lmcut", "hmax", "blind", "hadd", "hff")
 PHASES = {"translate": "grounding the task", "search": "the search"}  # where a limit ran out, in its message
 
@@ -77,7 +77,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("problem", type=Path, help="problem file")
     p.add_argument("--search", choices=SEARCHES, default="astar",
                    help="astar (default; optimal with an admissible heuristic), gbfs (eager greedy best-first), "
-                        "lazy-gbfs, bfs (breadth-first)")
+                        "lazy-gbfs, lama (LAMA's first search: lazy greedy on h^FF and the landmark count with "
+                        "preferred operators; --heuristic does not apply), bfs (breadth-first)")
     p.add_argument("--heuristic", choices=HEURISTICS, default="lmcut",
                    help="lmcut (default, admissible: LM-cut), hmax (admissible), blind (admissible), hadd, hff")
     p.add_argument("--plan-file", type=Path, help="also write the plan to this file")

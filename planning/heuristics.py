@@ -27,11 +27,12 @@ def make_blind(task: Task) -> Heuristic:
     return h
 
 
-class _Relaxed:
+class Relaxed:
     """Shared structure of the delete-relaxation heuristics."""
 
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Task, unit: bool = False) -> None:
         self.task = task
+        self.action_cost = [1 if unit else a.cost for a in task.actions]  # unit: every action costs 1
         n = len(task.facts)
         self.pre_of: list[list[int]] = [[] for _ in range(n)]
         self.no_pre: list[int] = []
@@ -60,10 +61,11 @@ class _Relaxed:
             s >>= 1
             i += 1
         actions = task.actions
+        action_cost = self.action_cost
 
         def fire(ai: int, c: float) -> None:
             a = actions[ai]
-            total = c + a.cost
+            total = c + action_cost[ai]
             for f in a.add_facts:
                 if total < cost[f]:
                     cost[f] = total
@@ -92,7 +94,7 @@ class _Relaxed:
 
 
 def _goal_cost(task: Task, additive: bool) -> Heuristic:
-    r = _Relaxed(task)
+    r = Relaxed(task)
 
     def h(state: int) -> float | None:
         if task.is_goal(state):
@@ -117,7 +119,7 @@ def make_hadd(task: Task) -> Heuristic:
 
 def make_hff(task: Task) -> Heuristic:
     """h^FF: the cost of a relaxed plan extracted from h^add's best supporters."""
-    r = _Relaxed(task)
+    r = Relaxed(task)
     actions = task.actions
 
     def h(state: int) -> float | None:

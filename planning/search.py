@@ -1,5 +1,6 @@
-"""Search on a ground task: breadth-first, A*, and greedy best-first (eager and lazy),
-with duplicate detection and statistics, as Fast Downward offers them."""
+"""Search on a ground task: breadth-first, A*, greedy best-first (eager and lazy), and LAMA's
+kind of lazy greedy search (``lama``), with duplicate detection and statistics, as Fast
+Downward offers them."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from planning.successors import SuccessorGenerator
 
 Successors = Callable[[int], list[tuple[int, int]]]
 
-ALGORITHMS = ("astar", "gbfs", "lazy-gbfs", "bfs")
+ALGORITHMS = ("astar", "gbfs", "lazy-gbfs", "lama", "bfs")
 
 
 class SearchTimeout(Exception):
@@ -63,6 +64,8 @@ def search(task: Task, algorithm: str = "astar", heuristic: str = "lmcut",
         r.optimal = r.plan is not None and heuristic in heuristics.ADMISSIBLE
     elif algorithm == "gbfs":
         r = _gbfs(task, succ, h, deadline)
+    elif algorithm == "lama":
+        r = _lama(task, succ, deadline)
     else:
         r = _lazy_gbfs(task, succ, h, deadline)
     r.seconds = time.perf_counter() - start
@@ -214,3 +217,68 @@ def _lazy_gbfs(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: 
                 counter += 1
                 heapq.heappush(open_list, (hv, counter, state, ai2))
     return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
+
+
+def _lama(task: Task, succ: Successors, deadline: float | None) -> SearchResult:
+    """LAMA's first search (Fast Downward's ``lama-first``): lazy greedy best-first on h^FF and the
+    landmark count, both with unit costs, alternating between four queues (each heuristic's,
+    and each one's preferred successors only: the actions of h^FF's relaxed plan), the preferred
+    queues boosted by 1000 turns whenever a heuristic reaches a new best value. Successors are
+    queued with their parent's values and evaluated when taken; no state is expanded twice."""
+    from planning.landmarks import LandmarkCount, PreferredFF
+
+    ff, count = PreferredFF(task), LandmarkCount(task)
+    queues: list[list[tuple[float, int, int, int]]] = [[], [], [], []]  # ff, ff preferred, lm, lm preferred
+    priority = [0, 0, 0, 0]
+    best = [float("inf"), float("inf")]
+    parents: dict[int, tuple[int, int]] = {}
+    accepted: dict[int, int] = {}
+    closed: set[int] = set()
+    counter = 0
+    heapq.heappush(queues[0], (0.0, 0, -1, -1))  # (parent's value, tie, parent, action): the initial state
+    expanded = generated = evaluated = 0
+    while True:
+        live = [q for q in range(4) if queues[q]]
+        if not live:
+            return SearchResult(None, 0.0, False, True, expanded, generated, evaluated)
+        q = min(live, key=lambda i: priority[i])
+        priority[q] += 1
+        _, _, parent, ai = heapq.heappop(queues[q])
+        if parent < 0:
+            state = task.init
+        else:
+            a = task.actions[ai]
+            state = (parent & ~a.delete) | a.add
+        if state in closed:
+            continue
+        closed.add(state)
+        if parent >= 0:
+            parents[state] = (parent, ai)
+        reached = accepted[state] = count.accept(state, accepted.get(parent, 0))
+        if task.is_goal(state):
+            plan = _path(parents, state)
+            return SearchResult(plan, _cost(task, plan), False, False, expanded, generated, evaluated)
+        ev = ff(state)
+        evaluated += 1
+        if ev.value is None:  # a dead end of the relaxation: of the task too
+            continue
+        h_lm = float(count.value(state, reached))
+        progress = False
+        for i, v in enumerate((ev.value, h_lm)):
+            if v < best[i]:
+                best[i], progress = v, True
+        if progress:
+            priority[1] -= 1000
+            priority[3] -= 1000
+        expanded += 1
+        _check(deadline, expanded)
+        for ai2, nxt in succ(state):
+            generated += 1
+            if nxt in closed:
+                continue
+            counter += 1
+            heapq.heappush(queues[0], (ev.value, counter, state, ai2))
+            heapq.heappush(queues[2], (h_lm, counter, state, ai2))
+            if ai2 in ev.preferred:
+                heapq.heappush(queues[1], (ev.value, counter, state, ai2))
+                heapq.heappush(queues[3], (h_lm, counter, state, ai2))

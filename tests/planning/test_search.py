@@ -12,7 +12,7 @@ from tests.planning.conftest import check_plan, load
 PROBLEMS = [("blocksworld", "blocksworld-sussman.pddl", 6), ("blocksworld", "blocksworld-4.pddl", 8),
             ("gripper", "gripper-4.pddl", 11), ("logistics", "logistics-2.pddl", 13)]
 COMBINATIONS = [(s, h) for s in ALGORITHMS for h in ("blind", "hmax", "lmcut", "hadd", "hff")
-                if not (s == "bfs" and h != "blind")]
+                if not (s == "bfs" and h != "blind") and not (s == "lama" and h != "hff")]  # lama: its own
 
 
 @pytest.mark.parametrize(("domain", "problem", "optimum"), PROBLEMS)
