@@ -100,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--configs", default=",".join(CONFIGS), help="comma-separated, of: " + ", ".join(CONFIGS))
     ap.add_argument("--jobs", type=int, default=1, help="runs at once (one core each: at most the cores)")
     ap.add_argument("--domains", help="comma-separated names (default: the whole fixed set)")
+    ap.add_argument("--report", action="store_true", help="only print the tables of the results there are")
     args = ap.parse_args(argv)
     configs = args.configs.split(",")
     if unknown := [c for c in configs if c not in CONFIGS]:
@@ -111,8 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             r = json.loads(line)
             if r["time_limit"] == args.time_limit:
                 done[(r["domain"], r["instance"], r["config"])] = r
-    todo = [(name, n, c) for name in names for n in range(1, args.instances + 1) for c in configs
-            if (name, n, c) not in done]
+    todo = [] if args.report else [(name, n, c) for name in names for n in range(1, args.instances + 1)
+                                   for c in configs if (name, n, c) not in done]
     for name in names:
         try:
             parse_domain(domain_of(args.ipc / name, 1).read_text())

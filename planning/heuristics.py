@@ -192,18 +192,46 @@ def make_lmcut(task: Task) -> Heuristic:
                             heapq.heappush(heap, (v, e))
         return value, choice
 
+    def lower(cut: set[int], cost: list[int], value: list[float], choice: list[int]) -> None:
+        """h^max again after the cut's costs went down (Fast Downward's incremental exploration):
+        values only fall, from the cut's effects on; an action is looked at again only when its
+        costliest precondition fell, and then takes its new costliest."""
+        heap = []
+        for a in cut:
+            v = value[choice[a]] + cost[a]
+            for e in add[a]:
+                if v < value[e]:
+                    value[e] = v
+                    heap.append((v, e))
+        heapq.heapify(heap)
+        while heap:
+            c, f = heapq.heappop(heap)
+            if c > value[f]:
+                continue
+            for a in pre_of[f]:
+                if choice[a] != f:
+                    continue  # its costliest precondition is another, which did not fall
+                best, top = f, c
+                for p in pre[a]:  # ties as the full exploration breaks them: the later fact
+                    if value[p] > top or (value[p] == top and p > best):
+                        best, top = p, value[p]
+                choice[a] = best
+                v = top + cost[a]
+                for e in add[a]:
+                    if v < value[e]:
+                        value[e] = v
+                        heapq.heappush(heap, (v, e))
+
     def h(state: int) -> float | None:
         if task.is_goal(state):
             return 0
         cost = list(base)
         sources = [init, *bits(state)]
+        value, choice = hmax(sources, cost)
+        if value[goal] == inf:
+            return None
         total = 0
-        while True:
-            value, choice = hmax(sources, cost)
-            if value[goal] == inf:
-                return None
-            if value[goal] == 0:
-                return float(total)
+        while value[goal] > 0:
             # the goal zone: facts from which the goal is reached over zero-cost edges
             zone = bytearray(n + 2)
             zone[goal] = 1
@@ -215,11 +243,7 @@ def make_lmcut(task: Task) -> Heuristic:
                     if p >= 0 and cost[a] == 0 and not zone[p]:
                         zone[p] = 1
                         stack.append(p)
-            # from the state, the edges up to the zone: the ones that enter it are the cut
-            by_choice: dict[int, list[int]] = {}
-            for a in range(m + 1):
-                if choice[a] >= 0:
-                    by_choice.setdefault(choice[a], []).append(a)
+            # from the state, along the precondition choices up to the zone: what enters it is the cut
             reached = bytearray(n + 2)
             for f in sources:
                 reached[f] = 1
@@ -227,7 +251,9 @@ def make_lmcut(task: Task) -> Heuristic:
             cut: set[int] = set()
             while stack:
                 f = stack.pop()
-                for a in by_choice.get(f, ()):
+                for a in pre_of[f]:
+                    if choice[a] != f:
+                        continue
                     for e in add[a]:
                         if zone[e]:
                             cut.add(a)
@@ -238,6 +264,8 @@ def make_lmcut(task: Task) -> Heuristic:
             total += least
             for a in cut:
                 cost[a] -= least
+            lower(cut, cost, value, choice)
+        return float(total)
 
     return h
 

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from planning import returncodes
 from services.planner.rows import DOMAIN_FILES, Row, problem
 from tests.planning.conftest import PDDL, check_plan
@@ -98,6 +100,19 @@ def test_the_time_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> 
                         "--no-decompose", "--time-limit", "2")
     assert search.returncode == returncodes.SEARCH_OUT_OF_TIME, search.stderr
     assert "ran out in the search" in search.stderr and t2 < 2 + 1 + 1
+
+
+@pytest.mark.parametrize(("search", "heuristic"), [("gbfs", "hff"), ("astar", "lmcut"), ("lama", "hff")])
+def test_the_time_limit_holds_inside_one_expansion(tmp_path: Path, search: str, heuristic: str) -> None:
+    """The overshoot the competition benchmark found (57 s for --time-limit 10: the clock was read
+    every 256 expansions, and one expansion evaluated h^FF on hundreds of successors): on gripper
+    with 250 balls one eager expansion evaluates h^FF on 502 successors of a 2,004-action task, about
+    a second of work (256 of them: minutes). The limit ends it within a second all the same."""
+    (tmp_path / "gripper-250.pddl").write_text(_gripper_problem(250))
+    run, t = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-250.pddl"), "--search", search,
+                    "--heuristic", heuristic, "--no-decompose", "--time-limit", "2")
+    assert run.returncode == returncodes.SEARCH_OUT_OF_TIME, run.stderr
+    assert t < 2 + 1 + 1  # + the interpreter's start
 
 
 def test_a_binary_file_and_a_missing_plan_folder_are_one_line_errors(tmp_path: Path) -> None:
