@@ -21,6 +21,7 @@ import argparse
 import importlib.util
 import json
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -53,7 +54,7 @@ def _fd_driver() -> Path:
 def command(config: str, domain: Path, problem: Path, plan: Path, limit: int, memory: int) -> list[str]:
     """The command line of one run."""
     syrepoe = [str(ROOT / ".venv/bin/syrepoe"), "plan", str(domain), str(problem), "--plan-file", str(plan),
-               "--time-limit", str(limit), "--memory-limit", str(memory)]
+               "--time-limit", str(limit), "--memory-limit", str(memory), "--statistics"]
     fd = [sys.executable, str(_fd_driver()), "--plan-file", str(plan), "--overall-time-limit", f"{limit}s",
           "--overall-memory-limit", f"{memory}M"]
     return {
@@ -65,8 +66,12 @@ def command(config: str, domain: Path, problem: Path, plan: Path, limit: int, me
     }[config]
 
 
+EXPANDED = (re.compile(r"expanded (\d+),"), re.compile(r"Expanded (\d+) state"))  # syrepoe's, Fast Downward's
+
+
 def run_one(config: str, domain: Path, problem: Path, limit: int, memory: int) -> dict[str, object]:
-    """One run: exit code, wall seconds, and the plan's validated cost (None: no valid plan)."""
+    """One run: exit code, wall seconds, the plan's validated cost (None: no valid plan) and the
+    states the search expanded (as the planner reports them; None when it ran out)."""
     with tempfile.TemporaryDirectory() as tmp:
         plan = Path(tmp) / "plan"
         t0 = time.perf_counter()
@@ -74,8 +79,10 @@ def run_one(config: str, domain: Path, problem: Path, limit: int, memory: int) -
             p = subprocess.run(command(config, domain, problem, plan, limit, memory), cwd=tmp, capture_output=True,
                                text=True, timeout=limit + 30, check=False)
             code = p.returncode
+            found = [m for pattern in EXPANDED for m in pattern.findall(p.stdout + p.stderr)]
+            expanded = int(found[-1]) if found else None
         except subprocess.TimeoutExpired:
-            code = -9  # the limit did not hold: killed 30 s after it
+            code, expanded = -9, None  # the limit did not hold: killed 30 s after it
         seconds = time.perf_counter() - t0
         cost: int | None = None
         valid = None
@@ -86,7 +93,8 @@ def run_one(config: str, domain: Path, problem: Path, limit: int, memory: int) -
             d = parse_domain(domain.read_text(), str(domain))
             v = validate(d, parse_problem(problem.read_text(), d, str(problem)), lines)
             valid, cost = v.valid, v.cost if v.valid else None
-    return {"config": config, "code": code, "seconds": round(seconds, 3), "cost": cost, "valid": valid}
+    return {"config": config, "code": code, "seconds": round(seconds, 3), "cost": cost, "valid": valid,
+            "expanded": expanded}
 
 
 def main(argv: list[str] | None = None) -> int:
