@@ -24,7 +24,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from shared import argtypes, jsonout
-from shared.bus import PARENT_ENV, set_on_signals
 from shared.helptext import HelpFormatter
 from shared.messages import ShelfSpec
 
@@ -229,6 +228,8 @@ def free_port() -> int:
 
 def _spawn(argv: list[str], log_dir: Path, name: str, append: bool = False,
            capture: bool = False) -> subprocess.Popen[str]:
+    from shared.bus import PARENT_ENV  # shared.bus loads Zenoh: not at `syrepoe plan`'s start
+
     exe = BIN / argv[0]
     log = open(log_dir / f"{name}.log", "a" if append else "w", encoding="utf-8")  # a restart's log follows
     # the child stops when this process dies, even by SIGKILL (see shared.bus.stop_on_signals):
@@ -368,6 +369,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         with contextlib.suppress(KeyError):
             sup.procs["planner"].kill()  # the wait for its reports ends
 
+    from shared.bus import set_on_signals
+
     set_on_signals(signalled, on_signal=on_signal)
 
     def give_up() -> None:  # the run cannot go on without it: end it now, with the reason
@@ -498,7 +501,7 @@ def run_up(args: argparse.Namespace) -> int:
     every process is alive, ``report`` with the planner's report of the episode, ``restarted``
     when a crashed process was started again (one that keeps crashing stops the stack: see
     :class:`Supervisor`), and ``up: false`` when it stopped."""
-    from shared.bus import open_client, wait_alive
+    from shared.bus import open_client, set_on_signals, wait_alive
     from shared.keys import Keys
     from shared.security import Credentials, identity
     from shared.shelves import grid_shelf
