@@ -137,13 +137,19 @@ class ShelfSpec(Typed, frozen=True, tag="shelf"):
     def row_pitch(self) -> float:
         return self.object_type.width + self.inter_row_distance
 
+    @staticmethod
+    def geometry(width: float, depth: float, object_type: ObjectType, inter_row_distance: float) -> tuple[int, int]:
+        """(rows, objects per row) that a shelf of this size holds: what its capacity must be made of."""
+        return (max(1, math.floor(width / (object_type.width + inter_row_distance) + 1e-9)),
+                math.floor(depth / object_type.depth + 1e-9))
+
     @property
     def rows(self) -> int:
-        return max(1, math.floor(self.width / self.row_pitch + 1e-9))
+        return self.geometry(self.width, self.depth, self.object_type, self.inter_row_distance)[0]
 
     @property
     def row_capacity(self) -> int:
-        return math.floor(self.depth / self.object_type.depth + 1e-9)
+        return self.geometry(self.width, self.depth, self.object_type, self.inter_row_distance)[1]
 
     def row_centre(self, row: int) -> float:
         return (row + 0.5) * self.row_pitch

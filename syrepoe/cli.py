@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     # so that a quick command such as `syrepoe plan` starts fast.
     from planning import cli as planner_cli
     from services.reasoner import cli as reasoner_cli
-    from syrepoe import compose, launch
+    from syrepoe import compose, launch, store
 
     parser = argparse.ArgumentParser(prog="syrepoe", formatter_class=HelpFormatter,
                                      description="SyRePOE: symbolic reasoning about unseen objects "
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     planner_cli.add_parser(sub)
     launch.add_parser(sub)
     compose.add_parser(sub)
+    store.add_parser(sub)
     certs = sub.add_parser("certs", help="make a local CA and a certificate per process (mutual TLS)",
                            formatter_class=HelpFormatter,
                            description="A local CA (kept if DIR has one) and a certificate and key per identity: the "

@@ -39,7 +39,7 @@ def test_connect_streams_the_run_to_a_live_viewer(tmp_path: Path) -> None:
     finally:
         os.killpg(server.pid, signal.SIGINT)
         try:
-            server.wait(20)
+            server.wait(60)  # it writes its .rrd first: slower on a loaded machine (seen: > 20 s once)
         except subprocess.TimeoutExpired:
             os.killpg(server.pid, signal.SIGKILL)  # leave nothing running, then fail
             server.wait()
