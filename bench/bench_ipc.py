@@ -165,6 +165,15 @@ def report(done: dict[tuple[str, int, str], dict[str, object]], names: list[str]
             cells.append(str(k))
         print(f"| {name} | " + " | ".join(cells) + " |")
     print("| **total** | " + " | ".join(f"**{totals[c]}**" for c in configs) + " |\n")
+    print("Median seconds per domain over the instances every configuration solved (n: how many):\n")
+    print("| domain | n | " + " | ".join(configs) + " |")
+    print("|---" * (len(configs) + 2) + "|")
+    for name in names:
+        common = [n for n in range(1, args.instances + 1) if all(solved(done.get((name, n, c))) for c in configs)]
+        cells = [f"{statistics.median(float(done[(name, n, c)]['seconds']) for n in common):.2f}"  # type: ignore[arg-type]
+                 if common else "-" for c in configs]
+        print(f"| {name} | {len(common)} | " + " | ".join(cells) + " |")
+    print()
     invalid = [k for k, r in done.items() if r["code"] == 0 and r["valid"] is False]
     print(f"Invalid plans: {len(invalid)} {invalid[:5]}")
     overshoot = [(k, r["seconds"]) for k, r in done.items() if float(r["seconds"]) > args.time_limit + 1  # type: ignore[arg-type]
