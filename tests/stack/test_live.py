@@ -21,9 +21,15 @@ from tests.processes import ROOT
 def test_connect_streams_the_run_to_a_live_viewer(tmp_path: Path) -> None:
     port, saved = free_port(), tmp_path / "live.rrd"
     env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
-    server = subprocess.Popen([str(BIN / "rerun"), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port),
-                               "--save", str(saved)], env=env, text=True, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, start_new_session=True)
+    # a job started in the background (`cmd &`) inherits SIGINT ignored, and an ignored signal stays
+    # ignored across exec: the server would never stop. A handled one is the default after exec.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        server = subprocess.Popen([str(BIN / "rerun"), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port),
+                                   "--save", str(saved)], env=env, text=True, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     try:
         assert server.stdout is not None
         for line in server.stdout:  # it says when it listens
@@ -39,7 +45,7 @@ def test_connect_streams_the_run_to_a_live_viewer(tmp_path: Path) -> None:
     finally:
         os.killpg(server.pid, signal.SIGINT)
         try:
-            server.wait(60)  # it writes its .rrd first: slower on a loaded machine (seen: > 20 s once)
+            server.wait(20)
         except subprocess.TimeoutExpired:
             os.killpg(server.pid, signal.SIGKILL)  # leave nothing running, then fail
             server.wait()
