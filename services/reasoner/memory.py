@@ -20,15 +20,12 @@ from rdflib import Dataset, Literal, URIRef
 from rdflib.namespace import XSD
 from rdflib.query import ResultRow
 
-from services.reasoner import DEFAULT_POSE_MARGIN
+from services.reasoner import DEFAULT_POSE_MARGIN, QUERIES, QUERY_PARAMETERS
 from services.reasoner.snapshot import export_graph, import_graph
 from services.reasoner.world_model import WorldModel
 from shared.ontology import SYR
 
 WORLD = "https://w3id.org/syrepoe/world/"
-QUERY_DIR = Path(__file__).with_name("queries")
-QUERIES = {p.stem: p for p in sorted(QUERY_DIR.glob("*.rq"))}  # name -> file
-PARAMETERS = {"older_than": ("before",)}  # the numbers a query needs from its caller
 SAVED_AT = SYR.savedAt  # the graph's own triple: <graph> syr:savedAt t
 
 
@@ -88,7 +85,7 @@ class WorldModelStore:
         are not projected)."""
         if name not in QUERIES:
             raise StoreError(f"unknown query {name!r}: the queries are {', '.join(QUERIES)}")
-        wanted = PARAMETERS.get(name, ())
+        wanted = QUERY_PARAMETERS.get(name, ())
         if set(numbers) != set(wanted):
             raise StoreError(f"query {name} takes {', '.join(wanted) or 'no parameter'}, got "
                              f"{', '.join(numbers) or 'none'}")

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from services.reasoner.memory import QUERIES, StoreError, WorldModelStore
+from services.reasoner import QUERIES
+from services.reasoner.memory import StoreError, WorldModelStore
 from services.reasoner.replay import replay
 from services.reasoner.world_model import WorldModel
 from shared.messages import PlaceResult
@@ -83,3 +84,23 @@ def test_errors_say_what_is_wrong(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("not a folder")
     with pytest.raises(StoreError, match="cannot open the world-model database"):
         WorldModelStore(tmp_path / "file")
+
+
+def test_the_queries_from_the_command_line(tmp_path: Path) -> None:
+    import json
+
+    store = WorldModelStore(tmp_path / "db")
+    sim = knowledge_base_shelf("simulated_shelf")
+    one = WorldModel(sim)
+    one.apply_action(PlaceResult(t=3.0, x=sim.row_centre(0), y=sim.object_type.depth / 2))
+    store.save(one, t=4.0)
+    store.close()
+    syrepoe = [str(Path(sys.executable).parent / "syrepoe"), "store", "query", str(tmp_path / "db")]
+    run = subprocess.run([*syrepoe, "not_full"], capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    assert [json.loads(line) for line in run.stdout.splitlines()] == [
+        {"shelf": "simulated_shelf", "capacity": 10, "known": 1}]
+    run = subprocess.run([*syrepoe, "older_than", "--before", "5"], capture_output=True, text=True, check=False)
+    assert [json.loads(line)["object"] for line in run.stdout.splitlines()] == ["object_1"]
+    run = subprocess.run([*syrepoe, "older_than"], capture_output=True, text=True, check=False)
+    assert run.returncode == 2 and "needs --before" in run.stderr
