@@ -79,7 +79,9 @@ def ground(domain: Domain, problem: Problem) -> Task:
     obj_type = problem.objects
     static: dict[str, set[tuple[str, ...]]] = {}
     index: dict[tuple[str, int, str], list[tuple[str, ...]]] = {}
-    for a in problem.init:
+    # in a fixed order: the index's row order becomes the ground actions' order, which the searches'
+    # tie-breaking follows (a set's order changes with Python's string hashing, from run to run)
+    for a in sorted(problem.init, key=lambda atom: (atom.predicate, atom.args)):
         if a.predicate not in fluent:
             static.setdefault(a.predicate, set()).add(a.args)
             for i, v in enumerate(a.args):

@@ -92,6 +92,28 @@ class Relaxed:
                     fire(ai, acc[ai])
         return cost, supporter
 
+    def relaxed_plan(self, state: int) -> set[int] | None:
+        """The actions of a relaxed plan from ``state`` (h^add's best supporters, back from the goal
+        facts), or None if the relaxed task has no plan (a dead end)."""
+        cost, supporter = self.costs(state, additive=True)
+        if any(cost[g] == float("inf") for g in self.task.goal_facts):
+            return None
+        actions = self.task.actions
+        used: set[int] = set()
+        stack = [g for g in self.task.goal_facts if cost[g] > 0]
+        marked = set(stack)
+        while stack:
+            f = stack.pop()
+            ai = supporter[f]
+            if ai < 0 or ai in used:
+                continue
+            used.add(ai)
+            for p in actions[ai].pre_facts:
+                if p not in marked and cost[p] > 0:
+                    marked.add(p)
+                    stack.append(p)
+        return used
+
 
 def _goal_cost(task: Task, additive: bool) -> Heuristic:
     r = Relaxed(task)
@@ -125,23 +147,8 @@ def make_hff(task: Task) -> Heuristic:
     def h(state: int) -> float | None:
         if task.is_goal(state):
             return 0
-        cost, supporter = r.costs(state, additive=True)
-        if any(cost[g] == float("inf") for g in task.goal_facts):
-            return None
-        used: set[int] = set()
-        stack = [g for g in task.goal_facts if cost[g] > 0]
-        marked = set(stack)
-        while stack:
-            f = stack.pop()
-            ai = supporter[f]
-            if ai < 0 or ai in used:
-                continue
-            used.add(ai)
-            for p in actions[ai].pre_facts:
-                if p not in marked and cost[p] > 0:
-                    marked.add(p)
-                    stack.append(p)
-        return float(sum(actions[ai].cost for ai in used))
+        used = r.relaxed_plan(state)
+        return None if used is None else float(sum(actions[ai].cost for ai in used))
 
     return h
 

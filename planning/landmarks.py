@@ -94,23 +94,10 @@ class PreferredFF:
         task = self.task
         if task.is_goal(state):
             return Evaluation(0.0, frozenset())
-        cost, supporter = self._relaxed.costs(state, additive=True)
-        if any(cost[g] == float("inf") for g in task.goal_facts):
+        used = self._relaxed.relaxed_plan(state)
+        if used is None:
             return Evaluation(None, frozenset())
-        used: set[int] = set()
-        stack = [g for g in task.goal_facts if cost[g] > 0]
-        marked = set(stack)
         actions = task.actions
-        while stack:
-            f = stack.pop()
-            ai = supporter[f]
-            if ai < 0 or ai in used:
-                continue
-            used.add(ai)
-            for p in actions[ai].pre_facts:
-                if p not in marked and cost[p] > 0:
-                    marked.add(p)
-                    stack.append(p)
         preferred = frozenset(ai for ai in used if state & actions[ai].pre == actions[ai].pre
                               and not state & actions[ai].pre_neg)
         return Evaluation(float(len(used)), preferred)

@@ -77,6 +77,14 @@ def _check(deadline: float | None, expanded: int) -> None:
         raise SearchTimeout
 
 
+def _reached(task: Task, parent: int, ai: int) -> int:
+    """A lazy search's entry (parent, action) as the state it reaches; parent < 0: the initial state."""
+    if parent < 0:
+        return task.init
+    a = task.actions[ai]
+    return (parent & ~a.delete) | a.add
+
+
 def _cost(task: Task, plan: list[int]) -> float:
     return float(sum(task.actions[i].cost for i in plan))
 
@@ -192,11 +200,7 @@ def _lazy_gbfs(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: 
     expanded = generated = evaluated = 0
     while open_list:
         _, _, parent, ai = heapq.heappop(open_list)
-        if parent < 0:
-            state = task.init
-        else:
-            a = task.actions[ai]
-            state = (parent & ~a.delete) | a.add
+        state = _reached(task, parent, ai)
         if state in closed:
             continue
         closed.add(state)
@@ -244,11 +248,7 @@ def _lama(task: Task, succ: Successors, deadline: float | None) -> SearchResult:
         q = min(live, key=lambda i: priority[i])
         priority[q] += 1
         _, _, parent, ai = heapq.heappop(queues[q])
-        if parent < 0:
-            state = task.init
-        else:
-            a = task.actions[ai]
-            state = (parent & ~a.delete) | a.add
+        state = _reached(task, parent, ai)
         if state in closed:
             continue
         closed.add(state)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +12,8 @@ from planning.pddl import parse_domain, parse_problem
 from planning.successors import SuccessorGenerator
 from tests.planning.conftest import load
 from tests.planning.test_competition_pddl import ROADS, ROADS_PROBLEM
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _scan(task: Task, state: int) -> list[int]:
@@ -58,3 +61,20 @@ def test_the_applicable_actions_are_the_ones_a_scan_finds(case: object, scan_bel
     if some is not None:
         a = task.actions[some]
         assert dict(gen.successors(task.init))[some] == (task.init & ~a.delete) | a.add
+
+
+def test_grounding_gives_the_same_actions_in_the_same_order_in_every_process() -> None:
+    """The searches break ties by action order: it must not follow Python's string hashing, which
+    changes from process to process (the initial facts are a set)."""
+    import subprocess
+    import sys
+
+    from tests.planning.conftest import PDDL
+
+    code = ("import sys; from planning.pddl import parse_domain, parse_problem; from planning.grounding import ground; "
+            f"d = parse_domain(open({str(PDDL / 'logistics-domain.pddl')!r}).read()); "
+            f"t = ground(d, parse_problem(open({str(PDDL / 'logistics-2.pddl')!r}).read(), d)); "
+            "print('|'.join(a.name for a in t.actions)); print('|'.join(t.facts))")
+    outs = {subprocess.run([sys.executable, "-c", code], env={"PYTHONHASHSEED": str(seed), "PATH": ""},
+                           capture_output=True, text=True, check=True, cwd=ROOT).stdout for seed in (1, 2, 3, 4)}
+    assert len(outs) == 1
