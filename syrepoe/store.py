@@ -49,7 +49,8 @@ def run_query(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``store`` and its sub-commands."""
-    store = sub.add_parser("store", help="a store: its knowledge base from a planogram", formatter_class=HelpFormatter)
+    store = sub.add_parser("store", help="a store: its knowledge base from a planogram, its stored world models",
+                           formatter_class=HelpFormatter)
     commands = store.add_subparsers(dest="store_command", required=True)
     imp = commands.add_parser("import", help="write the knowledge base (Turtle) of a planogram (CSV)",
                               formatter_class=argparse.RawDescriptionHelpFormatter,
