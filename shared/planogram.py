@@ -29,8 +29,6 @@ if TYPE_CHECKING:
 SHAPES_FILE = ONTOLOGY_DIR / "shapes.ttl"
 COLUMNS = ("shelf", "aisle", "x", "y", "z", "theta", "width", "depth", "height", "rows", "objects_per_row",
            "inter_row_distance", "product", "gtin", "product_width", "product_depth", "product_height")
-KB = "https://w3id.org/syrepoe/kb#"
-SYR = "https://w3id.org/syrepoe/ontology#"
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")  # a shelf name: a key expression chunk and an IRI name
 
 
@@ -167,53 +165,30 @@ def read_planogram(path: Path) -> list[PlanogramShelf]:
 
 
 def knowledge_base(shelves: list[PlanogramShelf], label: str = "a store") -> Graph:
-    """The knowledge base of ``shelves``: the ontology's individuals."""
-    from rdflib import OWL, RDF, RDFS, XSD, Graph, Literal, Namespace, URIRef
+    """The knowledge base of ``shelves``: the ontology's individuals (as a snapshot writes a shelf,
+    :func:`shared.ontology.shelf_graph`), with the planogram's aisle, shelf height and product."""
+    from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
 
-    kb, syr = Namespace(KB), Namespace(SYR)
+    from shared.ontology import KB, SYR, exact_double, shelf_graph
+
     g = Graph()
-    g.bind("", kb)
-    g.bind("syr", syr)
+    g.bind("", KB)
+    g.bind("syr", SYR)
     g.bind("owl", OWL)
-    ontology = URIRef(KB.rstrip("#"))
+    ontology = URIRef(str(KB).rstrip("#"))
     g.add((ontology, RDF.type, OWL.Ontology))
     g.add((ontology, RDFS.label, Literal(f"SyRePOE knowledge base: {label}")))
-    g.add((ontology, OWL.imports, URIRef(SYR.rstrip("#"))))
-
-    def number(v: float) -> Literal:
-        return Literal(repr(float(v)), datatype=XSD.double)
-
-    seen: set[str] = set()
+    g.add((ontology, OWL.imports, URIRef(str(SYR).rstrip("#"))))
     for s in shelves:
-        t = s.spec.object_type
-        product = kb[t.name]
-        if t.name not in seen:
-            seen.add(t.name)
-            g.add((product, RDF.type, OWL.NamedIndividual))
-            g.add((product, RDF.type, syr.ObjectType))
+        shelf = shelf_graph(g, s.spec, currently_worked=False)
+        product = KB[s.spec.object_type.name]
+        if (product, SYR.hasGTIN, None) not in g:  # a product on several shelves: named by its first line
             g.add((product, RDFS.label, Literal(s.product)))
-            g.add((product, syr.hasGTIN, Literal(s.gtin)))
-            for prop, v in (("hasWidth", t.width), ("hasDepth", t.depth), ("hasHeight", t.height)):
-                g.add((product, syr[prop], number(v)))
-        shelf, pose = kb[s.spec.name], kb[f"{s.spec.name}_pose"]
-        g.add((shelf, RDF.type, OWL.NamedIndividual))
-        g.add((shelf, RDF.type, syr.Shelf))
+            g.add((product, SYR.hasGTIN, Literal(s.gtin)))
         g.add((shelf, RDFS.label, Literal(f"{s.spec.name} (aisle {s.aisle}: {s.spec.rows} rows x "
                                           f"{s.spec.row_capacity} {s.product})")))
-        g.add((shelf, syr.containsType, product))
-        g.add((shelf, syr.inAisle, Literal(s.aisle)))
-        for prop, v in (("hasWidth", s.spec.width), ("hasDepth", s.spec.depth), ("hasHeight", s.height),
-                        ("hasInterRowDistance", s.spec.inter_row_distance)):
-            g.add((shelf, syr[prop], number(v)))
-        g.add((shelf, syr.hasCapacity, Literal(s.spec.capacity, datatype=XSD.nonNegativeInteger)))
-        g.add((shelf, syr.isCurrentlyWorked, Literal(False)))
-        g.add((shelf, syr.hasPose, pose))
-        g.add((pose, RDF.type, OWL.NamedIndividual))
-        g.add((pose, RDF.type, syr.Pose))
-        assert s.spec.location is not None
-        for prop, v in zip(("hasXCoordinate", "hasYCoordinate", "hasZCoordinate", "hasThetaCoordinate"),
-                           s.spec.location, strict=True):
-            g.add((pose, syr[prop], number(v)))
+        g.add((shelf, SYR.inAisle, Literal(s.aisle)))
+        g.add((shelf, SYR.hasHeight, exact_double(s.height)))
     return g
 
 
@@ -222,8 +197,10 @@ def check_shapes(kb: Graph, lines: dict[str, int] | None = None, source: str = "
     what is wrong, with the planogram's line of each shelf where ``lines`` (shelf name -> line)
     knows it."""
     import pyshacl
-    from rdflib import Graph, Namespace
+    from rdflib import Graph
     from rdflib.namespace import SH
+
+    from shared.ontology import KB
 
     shapes = Graph().parse(SHAPES_FILE)
     data = Graph().parse(ONTOLOGY_FILE)
@@ -234,12 +211,11 @@ def check_shapes(kb: Graph, lines: dict[str, int] | None = None, source: str = "
         return
     assert isinstance(report, Graph)
     problems = []
-    kb_ns = Namespace(KB)
     for result in report.subjects(SH.resultMessage, None):
         focus = report.value(result, SH.focusNode)
         message = report.value(result, SH.resultMessage)
         path = report.value(result, SH.resultPath)
-        name = str(focus).removeprefix(str(kb_ns))
+        name = str(focus).removeprefix(str(KB))
         line = (lines or {}).get(name.removesuffix("_pose"))
         where = f"line {line}" if line is not None else name
         problems.append(f"{where}: {name}{'' if path is None else ' ' + str(path).rsplit('#', 1)[-1]}: {message}")

@@ -9,62 +9,17 @@ the same world model.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from rdflib import Graph, Literal, URIRef
-from rdflib.namespace import OWL, RDF, XSD
+from rdflib.namespace import OWL, RDF
 
 from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.world_model import StoredObject, WorldModel
-from shared.messages import DETECTION_METHODS, Detection, ObjectState, ShelfSpec
-from shared.ontology import KB, SYR, WM
+from shared.messages import DETECTION_METHODS, Detection, ObjectState
+from shared.ontology import KB, SYR, WM, exact_double, shelf_graph
 from shared.shelves import KnowledgeBaseError, load_graph, local_name, shelf_from_graph
 
 SNAPSHOT_IRI = URIRef("https://w3id.org/syrepoe/world")
-
-
-class _ExactDouble(Literal):
-    """An xsd:double that Turtle writes as its exact lexical form.
-
-    rdflib 7.6 writes doubles in the short form f"{v:e}" (six significant digits),
-    which does not read back as the same float; a snapshot must restore the model
-    exactly, so these are written quoted: "0.17400000000000002"^^xsd:double.
-    """
-
-    def _literal_n3(self, use_plain: bool = False, qname_callback: Any = None) -> str:
-        return super()._literal_n3(False, qname_callback)
-
-
-def _double(v: float) -> Literal:
-    # repr is the shortest text that reads back as the same float.
-    return _ExactDouble(repr(float(v)), datatype=XSD.double)
-
-
-def shelf_graph(g: Graph, shelf: ShelfSpec, currently_worked: bool) -> URIRef:
-    """Adds the shelf and object type individuals to ``g``; returns the shelf's IRI."""
-    s, t = KB[shelf.name], KB[shelf.object_type.name]
-    ot = shelf.object_type
-    g.add((t, RDF.type, OWL.NamedIndividual))
-    g.add((t, RDF.type, SYR.ObjectType))
-    for prop, v in ((SYR.hasWidth, ot.width), (SYR.hasDepth, ot.depth), (SYR.hasHeight, ot.height)):
-        g.add((t, prop, _double(v)))
-    g.add((s, RDF.type, OWL.NamedIndividual))
-    g.add((s, RDF.type, SYR.Shelf))
-    g.add((s, SYR.containsType, t))
-    g.add((s, SYR.hasWidth, _double(shelf.width)))
-    g.add((s, SYR.hasDepth, _double(shelf.depth)))
-    g.add((s, SYR.hasCapacity, Literal(shelf.capacity, datatype=XSD.nonNegativeInteger)))
-    g.add((s, SYR.hasInterRowDistance, _double(shelf.inter_row_distance)))
-    g.add((s, SYR.isCurrentlyWorked, Literal(currently_worked)))
-    if shelf.location is not None:
-        pose = KB[f"{shelf.name}_pose"]
-        g.add((s, SYR.hasPose, pose))
-        g.add((pose, RDF.type, OWL.NamedIndividual))
-        g.add((pose, RDF.type, SYR.Pose))
-        for prop, v in zip((SYR.hasXCoordinate, SYR.hasYCoordinate, SYR.hasZCoordinate, SYR.hasThetaCoordinate),
-                           shelf.location, strict=True):
-            g.add((pose, prop, _double(v)))
-    return s
 
 
 def export_graph(model: WorldModel) -> Graph:
@@ -89,10 +44,10 @@ def export_graph(model: WorldModel) -> Graph:
         g.add((o, SYR.hasType, object_type))
         g.add((o, SYR.hasPose, pose))
         g.add((pose, RDF.type, SYR.Pose))
-        g.add((pose, SYR.hasXCoordinate, _double(st.x)))
-        g.add((pose, SYR.hasYCoordinate, _double(st.y)))
-        g.add((pose, SYR.hasZCoordinate, _double(z)))
-        g.add((pose, SYR.hasThetaCoordinate, _double(0.0)))
+        g.add((pose, SYR.hasXCoordinate, exact_double(st.x)))
+        g.add((pose, SYR.hasYCoordinate, exact_double(st.y)))
+        g.add((pose, SYR.hasZCoordinate, exact_double(z)))
+        g.add((pose, SYR.hasThetaCoordinate, exact_double(0.0)))
         g.add((o, SYR.hasManipulability, manip))
         g.add((manip, RDF.type, SYR.Manipulability))
         if st.manipulable is not None:
@@ -106,7 +61,7 @@ def export_graph(model: WorldModel) -> Graph:
             g.add((det, SYR.hasDetectionMethod, SYR[d.method]))
             g.add((det, SYR.hasTimePoint, tp))
             g.add((tp, RDF.type, SYR.TimePoint))
-            g.add((tp, SYR.hasUnixTime, _double(d.t)))
+            g.add((tp, SYR.hasUnixTime, exact_double(d.t)))
     return g
 
 

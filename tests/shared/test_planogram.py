@@ -122,3 +122,11 @@ def test_the_command_writes_nothing_when_the_planogram_is_wrong(tmp_path: Path) 
                          text=True, check=False)
     assert bad.returncode == 1 and bad.stderr.startswith("error: ") and "planogram.csv:3, column rows" in bad.stderr
     assert not out.exists()
+
+
+def test_numbers_read_back_exactly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # rdflib writes doubles with six significant digits unless told otherwise (shared.ontology.exact_double)
+    monkeypatch.setenv("SYREPOE_NO_CACHE", "1")
+    out = tmp_path / "store.ttl"
+    import_planogram(_edited(tmp_path, 2, "x", "0.123456789012"), out)
+    assert knowledge_base_shelves(out)["real_shelf"].location == (0.123456789012, -0.15, 0.3, 0.0)
