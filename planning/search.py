@@ -77,12 +77,20 @@ def _check(deadline: float | None, expanded: int) -> None:
         raise SearchTimeout
 
 
-def _reached(task: Task, parent: int, ai: int) -> int:
-    """A lazy search's entry (parent, action) as the state it reaches; parent < 0: the initial state."""
+def _visit(task: Task, parent: int, ai: int, closed: set[int], parents: dict[int, tuple[int, int]]) -> int | None:
+    """A lazy search's entry (parent, action; parent < 0: the initial state) taken: the state it
+    reaches, now closed and with its parent recorded; None if it was closed already."""
     if parent < 0:
-        return task.init
-    a = task.actions[ai]
-    return (parent & ~a.delete) | a.add
+        state = task.init
+    else:
+        a = task.actions[ai]
+        state = (parent & ~a.delete) | a.add
+    if state in closed:
+        return None
+    closed.add(state)
+    if parent >= 0:
+        parents[state] = (parent, ai)
+    return state
 
 
 def _cost(task: Task, plan: list[int]) -> float:
@@ -200,12 +208,9 @@ def _lazy_gbfs(task: Task, succ: Successors, h: heuristics.Heuristic, deadline: 
     expanded = generated = evaluated = 0
     while open_list:
         _, _, parent, ai = heapq.heappop(open_list)
-        state = _reached(task, parent, ai)
-        if state in closed:
+        state = _visit(task, parent, ai, closed, parents)
+        if state is None:
             continue
-        closed.add(state)
-        if parent >= 0:
-            parents[state] = (parent, ai)
         if task.is_goal(state):
             plan = _path(parents, state)
             return SearchResult(plan, _cost(task, plan), False, False, expanded, generated, evaluated)
@@ -248,12 +253,9 @@ def _lama(task: Task, succ: Successors, deadline: float | None) -> SearchResult:
         q = min(live, key=lambda i: priority[i])
         priority[q] += 1
         _, _, parent, ai = heapq.heappop(queues[q])
-        state = _reached(task, parent, ai)
-        if state in closed:
+        state = _visit(task, parent, ai, closed, parents)
+        if state is None:
             continue
-        closed.add(state)
-        if parent >= 0:
-            parents[state] = (parent, ai)
         reached = accepted[state] = count.accept(state, accepted.get(parent, 0))
         if task.is_goal(state):
             plan = _path(parents, state)
