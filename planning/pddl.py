@@ -389,14 +389,8 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
                 cost += int(amount.text)
             elif isinstance(amount, list) and amount and isinstance(amount[0], Token) \
                     and amount[0].text in d.functions:
-                term = r.atom(amount, "a function term")
-                if len(term.args) != len(d.functions[term.predicate]):
-                    raise r.err(amount, f"action {name}: {term} has {len(term.args)} arguments, {term.predicate} "
-                                        f"takes {len(d.functions[term.predicate])}")
-                for arg in term.args:
-                    if arg.startswith("?") and arg not in variables:
-                        raise r.err(amount, f"action {name}: {arg} is not a parameter")
-                cost_terms.append(term)
+                cost_terms.append(r.atom(amount, "a function term"))
+                _check_atom(r, amount, cost_terms[-1], d, variables, name, allow_equality=False, declared=d.functions)
             else:
                 raise r.err(e, "the cost must be a whole number or a term of a declared function, such as "
                                "(road-length ?from ?to)", UnsupportedFeature)
@@ -412,15 +406,18 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
 
 
 def _check_atom(r: _Reader, where: SExpr | None, a: Atom, d: Domain, variables: set[str], action: str,
-                allow_equality: bool) -> None:
+                allow_equality: bool, declared: dict[str, tuple[str, ...]] | None = None) -> None:
+    """An atom (or, with ``declared`` the domain's functions, a function term) of an action: declared,
+    with its arity, over the action's parameters and the domain's constants."""
+    declared = d.predicates if declared is None else declared
     if a.predicate == "=" and allow_equality:
         if len(a.args) != 2:
             raise r.err(where, f"action {action}: (= a b) takes two terms")
-    elif a.predicate not in d.predicates:
+    elif a.predicate not in declared:
         raise r.err(where, f"action {action}: undeclared predicate {a.predicate!r}")
-    elif len(a.args) != len(d.predicates[a.predicate]):
+    elif len(a.args) != len(declared[a.predicate]):
         raise r.err(where, f"action {action}: {a} has {len(a.args)} arguments, "
-                           f"{a.predicate} takes {len(d.predicates[a.predicate])}")
+                           f"{a.predicate} takes {len(declared[a.predicate])}")
     for arg in a.args:
         if arg.startswith("?") and arg not in variables:
             raise r.err(where, f"action {action}: {arg} is not a parameter")
