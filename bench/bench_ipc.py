@@ -35,13 +35,7 @@ from planning.pddl import PddlError, parse_domain, parse_problem
 from planning.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = {  # name -> track
-    "syrepoe A* LM-cut": "optimal",
-    "FD astar(lmcut())": "optimal",
-    "syrepoe lama": "satisficing",
-    "syrepoe GBFS h^FF": "satisficing",
-    "FD lama-first": "satisficing",
-}
+CONFIGS = ("syrepoe A* LM-cut", "FD astar(lmcut())", "syrepoe lama", "syrepoe GBFS h^FF", "FD lama-first")
 
 
 def _fd_driver() -> Path:

@@ -29,7 +29,7 @@ def landmarks(task: Task) -> int:
     for i, a in enumerate(task.actions):
         for p in a.pre_facts:
             pre_of[p].append(i)
-    waiting = [i for i, a in enumerate(task.actions)]
+    waiting = list(range(len(task.actions)))
     queued = [True] * len(task.actions)
     while waiting:
         i = waiting.pop()

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from planning import heuristics
 from planning.grounding import Task
+from planning.landmarks import LandmarkCount, PreferredFF
 from planning.successors import SuccessorGenerator
 
 Successors = Callable[[int], list[tuple[int, int]]]
@@ -234,8 +235,6 @@ def _lama(task: Task, succ: Successors, deadline: float | None) -> SearchResult:
     and each one's preferred successors only: the actions of h^FF's relaxed plan), the preferred
     queues boosted by 1000 turns whenever a heuristic reaches a new best value. Successors are
     queued with their parent's values and evaluated when taken; no state is expanded twice."""
-    from planning.landmarks import LandmarkCount, PreferredFF
-
     ff, count = PreferredFF(task), LandmarkCount(task)
     queues: list[list[tuple[float, int, int, int]]] = [[], [], [], []]  # ff, ff preferred, lm, lm preferred
     priority = [0, 0, 0, 0]
