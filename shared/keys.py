@@ -17,7 +17,8 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | perception/observation               | pub/sub   | Observation        | perception -> reasoner |
 | reasoner/state                       | queryable | ReasonerState      | reasoner -> planner    |
 | <service>/stats                      | queryable | ServiceStats       | any service -> anyone  |
-| arm/reset, reasoner/reset            | queryable | EpisodeReset (echoed back when done) | planner -> arm, reasoner |
+| arm/reset, reasoner/reset,           | queryable | EpisodeReset: the work order | planner -> arm, reasoner, |
+| perception/reset                     |           | (echoed back when done) | perception             |
 | alive/<service>                      | liveliness token   |           | each service           |
 
 Who may do what is :data:`ACCESS`, one row per role: the services' nodes refuse a declaration
@@ -178,12 +179,12 @@ ACCESS: dict[str, Access] = {
     "haptics": Access(publishes=("haptics/verdict", "haptics/verdicts", "haptics/blocked"),
                       subscribes=("arm/efforts", "arm/efforts_batch"), serves=("haptics/stats",)),
     "perception": Access(publishes=("perception/observation",), subscribes=("arm/camera",),
-                         serves=("perception/stats",)),
+                         serves=("perception/reset", "perception/stats")),
     "reasoner": Access(publishes=("reasoner/state",), subscribes=("arm/result", "perception/observation"),
                        serves=("reasoner/state", "reasoner/reset", "reasoner/stats")),
     "planner": Access(publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"),
                       serves=("planner/stats",),
-                      queries=("arm/ground_truth", "arm/reset", "reasoner/reset", "*/stats")),
+                      queries=("arm/ground_truth", "arm/reset", "reasoner/reset", "perception/reset", "*/stats")),
     # a Rerun bridge, a dashboard: sees everything, commands nothing (no reset either: that is a query)
     "observer": Access(subscribes=("**",), queries=("reasoner/state", "arm/ground_truth", "*/stats"), token=False),
 }

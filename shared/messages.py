@@ -454,15 +454,28 @@ class HapticVerdict(Typed, frozen=True, tag="haptic_verdict"):
     blocked: bool
 
 
+class Reconciled(Part, frozen=True):
+    """What the reasoner did at a store visit with a belief of its stored model once it saw the
+    shelf again (``rules/interference.pl``): ``verdict`` confirmed (seen where it was), revised
+    (seen elsewhere within the pose margin), kept (hidden, and nothing says it was taken), or
+    dropped (contradicted); ``reason`` says which rule decided."""
+
+    object_id: Name = field(name="object")
+    verdict: Literal["confirmed", "revised", "kept", "dropped"]
+    reason: Name
+
+
 class ReasonerState(Typed, frozen=True, tag="reasoner_state"):
     """The reasoner's world model, and how far it has got: the last action result and the
-    last observation it applied (by action id; -1 for none)."""
+    last observation it applied (by action id; -1 for none). ``reconciled``: at a store visit,
+    the stored beliefs as the first observation left them (every later state has it too)."""
 
     applied_action: Annotated[int, Meta(ge=-1)]
     observed_after: Annotated[int, Meta(ge=-1)]
     state: WorldModelState
     errors: Count = 0
     t: Finite = 0.0  # the time of the latest event applied (the episode's clock)
+    reconciled: tuple[Reconciled, ...] = ()
 
 
 class PushTruth(Part, frozen=True):
@@ -476,24 +489,55 @@ class PushTruth(Part, frozen=True):
     contact_to_stop_ms: Finite | None
 
 
+class CustomerAction(Part, frozen=True):
+    """What a simulated customer did to a shelf between two visits: ``take`` the front object of
+    ``row`` (it stood at x, y), or ``misplace`` one: put it back at the front of ``row``, at
+    (x, y), off the row's centre by more than the pose margin."""
+
+    kind: Literal["take", "misplace"]
+    row: Count
+    x: Finite
+    y: Finite
+
+
 class GroundTruth(Typed, frozen=True, tag="ground_truth"):
     """The world as it is (simulation only): object centres and objects per row; the
-    simulated time and the pushes so far (where the world records them)."""
+    simulated time and the pushes so far (where the world records them); at a store visit,
+    what the customers did since the last one."""
 
     objects: tuple[XY, ...]
     row_counts: tuple[Count, ...]
     full: bool
     sim_time: NonNegative = 0.0
     pushes: tuple[PushTruth, ...] = ()
+    customers: tuple[CustomerAction, ...] = ()
 
 
 class EpisodeReset(Typed, frozen=True, tag="episode_reset"):
-    """Starts a new episode on a running stack: the arm builds a new world (the thesis
-    generator with ``seed``, or the SPEC ``initial``), the reasoner an empty world model."""
+    """The work order: starts a new episode on a running stack.
+
+    Without ``visit``: the arm builds a new world (the thesis generator with ``seed``, or the
+    SPEC ``initial``), the reasoner an empty world model. ``shelf``: the shelf of the knowledge
+    base the episode is at (None: the one the services were started with); every service takes
+    what it needs from it. With ``visit`` (a store visit, ``shelf`` required): the shelf's world
+    goes on from where the robot left it, with the customers of the time since (seeded by
+    ``seed``), and the reasoner starts from the shelf's stored world model (``memory``; False:
+    from an empty one, the baseline that shows what memory is worth).
+    """
 
     episode: Count
     seed: Count
     initial: Name | None = None
+    shelf: ShelfSpec | None = None
+    visit: Count | None = None
+    memory: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.visit is not None and self.shelf is None:
+            raise ValueError("visit: a store visit names its shelf (shelf is missing)")
+        if self.visit is not None and self.initial is not None:
+            raise ValueError("initial: a store visit's world is the shelf's own, not a SPEC")
 
 
 # --- errors ------------------------------------------------------------------------------------------

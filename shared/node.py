@@ -199,11 +199,20 @@ class Node:
             key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
         return box
 
-    def serve(self, key: str, reply: Callable[[], bytes]) -> None:
+    def serve(self, key: str, reply: Callable[[], bytes | str]) -> None:
         """Answers queries on ``key`` at once, in Zenoh's thread, with ``reply()`` (which must not
-        block: it reads encoded state the worker keeps up to date)."""
+        block: it reads encoded state the worker keeps up to date); a str is an error reply (say,
+        why there is nothing to answer yet)."""
         self._allowed("serves", key)
-        self._declared.append(self.session.declare_queryable(key, lambda q: q.reply(key, reply())))
+
+        def on_query(q: zenoh.Query) -> None:
+            r = reply()
+            if isinstance(r, str):
+                q.reply_err(r.encode("utf-8"))
+            else:
+                q.reply(key, r)
+
+        self._declared.append(self.session.declare_queryable(key, on_query))
 
     def accept(self, key: str) -> None:
         self.stats.accept(key)

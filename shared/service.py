@@ -25,7 +25,9 @@ C = TypeVar("C")
 
 
 def service_parser(service: str, description: str | None, shelf: bool = True) -> argparse.ArgumentParser:
-    """The options every service takes (router, robot and shelf names, shelf size, recording)."""
+    """The options every service takes (router, robot and shelf names, shelf size, recording).
+    ``--shelf`` names the keys' shelf segment (the stack's place in the key space); the shelf a
+    service works on is ``--rows``/``--depth``, or the one the work order names."""
     ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=plain(description),
                                  formatter_class=HelpFormatter)
     ap.add_argument("--router", default=DEFAULT_ROUTER, help=f"the Zenoh router (default {DEFAULT_ROUTER})")
@@ -33,10 +35,13 @@ def service_parser(service: str, description: str | None, shelf: bool = True) ->
                     help="run as a Zenoh peer listening here (e.g. tcp/127.0.0.1:0) and talk to the other "
                          "services directly; default: a client, everything through the router")
     ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    ap.add_argument("--shelf", default="shelf1", help="the shelf segment of the key expressions (default shelf1); "
+                                                      "the shelf stocked is --rows/--depth or the work order's")
     if shelf:
-        ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
-        ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3: the real shelf)")
+        ap.add_argument("--rows", type=int, help="rows of the shelf (2: the real shelf); with --depth. Without "
+                                                 "them the service starts without a shelf and takes it from the "
+                                                 "first work order (an episode reset naming a shelf)")
+        ap.add_argument("--depth", type=int, help="objects per row (3: the real shelf); with --rows")
     ap.add_argument("--tls", type=Path, metavar="DIR",
                     help="authenticate with mutual TLS: DIR holds ca.crt and this process's <robot>.<service>.crt "
                          "and .key (`syrepoe certs DIR`); the router must listen on a tls/ endpoint")
@@ -58,7 +63,7 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
                         format=f"%(asctime)s {service} %(levelname)s %(message)s")
     try:
         keys = Keys(args.robot, args.shelf)
-        shelf = grid_shelf(args.rows, args.depth) if hasattr(args, "rows") else None
+        shelf = _shelf(args) if hasattr(args, "rows") else None
         config = configure(args, shelf)
         credentials = _credentials(args, service)
     except (ValueError, KnowledgeBaseError) as e:
@@ -80,6 +85,14 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         session.close()
         if rec is not None:
             rec.flush()
+
+
+def _shelf(args: argparse.Namespace) -> ShelfSpec | None:
+    """The shelf of ``--rows``/``--depth`` (both or neither: None, the service has no shelf yet)."""
+    if (args.rows is None) != (args.depth is None):
+        raise ValueError("--rows and --depth go together: give both (the shelf) or neither (no shelf until a "
+                         "work order names one)")
+    return None if args.rows is None else grid_shelf(args.rows, args.depth)
 
 
 def _credentials(args: argparse.Namespace, service: str) -> Credentials | None:

@@ -22,6 +22,7 @@ import uuid
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from shared import argtypes, jsonout
 from shared.helptext import HelpFormatter
@@ -35,7 +36,7 @@ RECORDED = ("haptics", "perception", "reasoner", "planner", "arm")
 JOURNALED = ("reasoner", "arm", "planner")  # the processes with a state to keep across a restart
 
 
-def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial: str | None, seed: int,
+def commands(router: str, robot: str, shelf: str, rows: int | None, depth: int | None, initial: str | None, seed: int,
              listen: str | None = None, vision_only: bool = False,
              recording: tuple[str, Path | None] | None = None, peer_listen: str | None = None,
              world: str = "kinematic", connect: str | None = None,
@@ -46,13 +47,14 @@ def commands(router: str, robot: str, shelf: str, rows: int, depth: int, initial
     ``journal_dir``: where the reasoner, the arm and the planner keep their journals (a restarted
     one goes on from it; see :class:`Supervisor`); ``tls``: the certificates of a secure
     deployment (mutual TLS, the router's access control; ``router`` is then a tls/ endpoint and
-    the services are its clients)."""
+    the services are its clients). ``rows``/``depth`` None: the services start without a shelf (a
+    store run: the planner's work orders name the shelves)."""
     if tls is not None and peer_listen is not None:
         raise ValueError("a secure stack has every message go through the router: no peers")
     common = ["--router", router, "--robot", robot, "--shelf", shelf] + ([] if tls is None else ["--tls", str(tls)])
     if peer_listen is not None:
         common += ["--peer-listen", peer_listen]
-    typed = [*common, "--rows", str(rows), "--depth", str(depth)]
+    typed = [*common] + ([] if rows is None or depth is None else ["--rows", str(rows), "--depth", str(depth)])
     arm = [*typed, "--seed", str(seed)] + (["--initial", initial] if initial is not None else [])
     if world != "kinematic":
         arm += ["--world", world]
@@ -360,6 +362,38 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         cmds["planner"] += ["--episodes", str(args.episodes), "--seed", str(args.seed)]
         if not args.random:
             cmds["planner"] += ["--initial", args.initial]
+    ran = drive(cmds, log_dir, args.episodes, args.timeout * args.episodes, record, parts, recording_id, args.world)
+    if isinstance(ran, int):
+        return ran
+    reports, recording, problem, seconds, restarts = ran
+    for i, report in enumerate(reports):
+        report["recording"] = recording
+        report["seed"] = args.seed + i
+        report["seconds"] = seconds  # the whole run, processes' start-up included
+        report["restarts"] = restarts  # the run's, on every report of it
+        if args.json:
+            print(jsonout.dumps(report))
+        else:
+            print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
+                  f"{report['objects_known']}/{report['objects_present']} objects known, rows "
+                  f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
+                  f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
+                  + (f"; error: {report['error']}" if report["error"] else ""))
+    if recording and not args.json:
+        print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording}; on a machine without a "
+              f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
+              f"--port 9876 --web-viewer-port 9090 {recording})")
+    return 0 if all(r["success"] for r in reports) and problem is None else 1
+
+
+def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: float, record: Path | None,
+          parts: Path, recording_id: str, world: str) -> tuple[list[dict[str, Any]], str | None, str | None, float,
+                                                                list[dict[str, Any]]] | int:
+    """Runs the stack of ``cmds`` until the planner has reported ``episodes`` episodes (or ``timeout``
+    s pass), restarting what crashes; stops every process, also on Ctrl-C or SIGTERM; merges the
+    recording into ``record``. Returns (the reports, the recording, what went wrong merging it,
+    the run's seconds, the restarts), or the exit status after saying on standard error why the
+    run failed (the planner gave no report, a process was given up on, time ran out, a signal)."""
     start = time.monotonic()
     signalled = threading.Event()  # Ctrl-C or SIGTERM: the run ends, every process stopped below
     caught: list[int] = []
@@ -384,7 +418,7 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
     out: str | None = None
     try:
         sup.start()
-        out = _reports_with_progress(sup, args.episodes, args.timeout * args.episodes, signalled)
+        out = _reports_with_progress(sup, episodes, timeout, signalled)
         sup.ended.set()
         if caught:
             interrupted = "Ctrl-C" if caught[0] == signal.SIGINT else "SIGTERM"
@@ -395,13 +429,13 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
                   file=sys.stderr)
             return 2 if code == 2 else 1
         elif out is None:
-            print(f"error: the episodes did not end within {args.timeout * args.episodes:g} s (logs in {log_dir})",
+            print(f"error: the episodes did not end within {timeout:g} s (logs in {log_dir})",
                   file=sys.stderr)
             return 1
     finally:
         sup.stop()
     if interrupted is not None:
-        recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
+        recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world)
         print(f"error: stopped by {interrupted}; every process of the run was stopped"
               + (f"; the recording so far: {recording}" if recording else "")
               + (f"; the recording could not be merged: {problem}" if problem else ""), file=sys.stderr)
@@ -417,33 +451,16 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
               f"{_last_line(log_dir, 'planner')}",
               file=sys.stderr)
         return 1
-    recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, args.world)
+    recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world)
     if problem is not None:
         reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {problem})"
         print(f"error: the recording could not be merged: {problem}", file=sys.stderr)
     seconds = round(time.monotonic() - start, 3)
-    if len(reports) < args.episodes:
+    if len(reports) < episodes:
         reports[-1]["error"] = (reports[-1].get("error") or "") + (
-            f" (only {len(reports)} of {args.episodes} episodes ran)")
+            f" (only {len(reports)} of {episodes} episodes ran)")
         reports[-1]["success"] = False
-    for i, report in enumerate(reports):
-        report["recording"] = recording
-        report["seed"] = args.seed + i
-        report["seconds"] = seconds  # the whole run, processes' start-up included
-        report["restarts"] = [asdict(r) for r in sup.restarts]  # the run's, on every report of it
-        if args.json:
-            print(jsonout.dumps(report))
-        else:
-            print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
-                  f"{report['objects_known']}/{report['objects_present']} objects known, rows "
-                  f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
-                  f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
-                  + (f"; error: {report['error']}" if report["error"] else ""))
-    if recording and not args.json:
-        print(f"recording: {recording}  (open it with: .venv/bin/rerun {recording}; on a machine without a "
-              f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
-              f"--port 9876 --web-viewer-port 9090 {recording})")
-    return 0 if all(r["success"] for r in reports) and problem is None else 1
+    return reports, recording, problem, seconds, [asdict(r) for r in sup.restarts]
 
 
 def _merge(parts: Path, recording_id: str, record: Path, world: str) -> tuple[str | None, str | None]:

@@ -1,4 +1,6 @@
-"""``syrepoe store``: a store's knowledge base from its planogram (:mod:`shared.planogram`)."""
+"""``syrepoe store``: a store's knowledge base from its planogram (:mod:`shared.planogram`), the
+queries over its stored world models, and a store run: the robot visits every shelf in turn,
+with customers in between (``syrepoe store run``)."""
 
 from __future__ import annotations
 
@@ -6,7 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from shared import planogram
+from shared import argtypes, planogram
 from shared.helptext import HelpFormatter
 
 
@@ -47,6 +49,75 @@ def run_query(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_store(args: argparse.Namespace) -> int:
+    """``syrepoe store run --store KB.ttl --visits V --seed S``: one stack (the services started
+    without a shelf), the planner's work orders visiting every shelf V times; a line (or a JSON
+    line) per shelf visit; exit 1 if a visit failed."""
+    import shutil
+    import uuid
+
+    from services.planner.service import store_shelves
+    from syrepoe import launch
+
+    try:
+        if args.visits < 1:
+            raise ValueError(f"--visits must be at least 1, got {args.visits}")
+        shelves = store_shelves(args.store, args.shelves)
+        log_dir = launch.make_log_dir(Path(args.log_dir))
+        if args.record is not None:
+            launch.check_record_path(Path(args.record))
+    except ValueError as e:  # KnowledgeBaseError is one
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    db = Path(args.world_models) if args.world_models else log_dir / "world_models"
+    if args.world_models is None and db.exists():  # the run's own database starts empty; one named is kept
+        shutil.rmtree(db)
+    visits = len(shelves) * args.visits
+    record = None if args.no_record else Path(args.record or log_dir / "store.rrd")
+    parts = log_dir / "rrd-parts"
+    if parts.is_dir():
+        for old in parts.glob("*.rrd"):
+            old.unlink()
+    recording_id = f"syrepoe-store-{uuid.uuid4()}"
+    router = f"tcp/127.0.0.1:{launch.free_port()}"
+    cmds = launch.commands(router, "robot1", "shelf1", None, None, None, args.seed,
+                           recording=(recording_id, parts) if record is not None else None,
+                           peer_listen="tcp/127.0.0.1:0", world=args.world, journal_dir=log_dir)
+    cmds["reasoner"] += ["--world-models", str(db)]
+    cmds["planner"] += ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed),
+                        "--max-actions", str(args.max_actions)]
+    if args.shelves is not None:
+        cmds["planner"] += ["--shelves", ",".join(s.name for s in shelves)]
+    if args.no_memory:
+        cmds["planner"] += ["--no-memory"]
+    ran = launch.drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, args.world)
+    if isinstance(ran, int):
+        return ran
+    reports, recording, problem, seconds, restarts = ran
+    from shared import jsonout
+
+    for report in reports:
+        report["recording"] = recording
+        report["restarts"] = restarts
+        if args.json:
+            print(jsonout.dumps(report))
+        else:
+            sideways = sum(a["action"] == "push_sideways" for a in report["actions"])
+            r = report.get("reconciled") or {}
+            print(f"{report.get('shelf', '?')} visit {report.get('visit')}: "
+                  f"{'success' if report['success'] else 'FAILED'}, {len(report['actions'])} actions"
+                  + (f" ({sideways} sideways)" if sideways else "")
+                  + f", {report['objects_known']}/{report['objects_present']} objects known"
+                  + (f"; stored beliefs: {r.get('confirmed', 0)} confirmed, {r.get('revised', 0)} revised, "
+                     f"{r.get('kept', 0)} kept, {r.get('dropped', 0)} dropped" if r else "")
+                  + (f"; error: {report['error']}" if report["error"] else ""))
+    if not args.json:
+        ok = sum(bool(r["success"]) for r in reports)
+        print(f"{ok}/{len(reports)} shelf visits succeeded in {seconds:.1f} s; world models in {db}"
+              + (f"; recording: {recording}" if recording else ""))
+    return 0 if all(r["success"] for r in reports) and problem is None and len(reports) == visits else 1
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``store`` and its sub-commands."""
     store = sub.add_parser("store", help="a store: its knowledge base from a planogram, its stored world models",
@@ -66,3 +137,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     query.add_argument("name", choices=sorted(QUERIES), help="the query: " + ", ".join(sorted(QUERIES)))
     query.add_argument("--before", type=float, help="older_than: the time (unix seconds) knowledge is older than")
     query.set_defaults(func=run_query)
+    run = commands.add_parser("run", help="visit every shelf of a store in turn, V times, customers in between",
+                              formatter_class=HelpFormatter,
+                              description="One stack, its services started without a shelf: the planner's work "
+                                          "orders name each shelf of the knowledge base in turn; each visit stocks "
+                                          "the shelf, starting from its stored world model (the reasoner's "
+                                          "database); between two visits to a shelf, seeded customers take "
+                                          "products and put some back off a row's centre.")
+    run.add_argument("--store", type=Path, required=True, help="the knowledge base (Turtle; `syrepoe store import`)")
+    run.add_argument("--visits", type=int, default=1, help="visits to every shelf (default 1)")
+    run.add_argument("--seed", type=argtypes.seed, default=0, help="the run's seed (worlds and customers)")
+    run.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
+    run.add_argument("--shelves", metavar="NAMES", help="only these shelves, comma-separated, in this order")
+    run.add_argument("--no-memory", action="store_true",
+                     help="every visit starts from an empty world model (the baseline of the stored one)")
+    run.add_argument("--world-models", metavar="DIR",
+                     help="the world-model database (kept, and used from where it is); default "
+                          "<log-dir>/world_models, emptied at the start")
+    run.add_argument("--json", action="store_true", help="one JSON line per shelf visit")
+    run.add_argument("--log-dir", default="out/store", help="where the services' logs go (default out/store)")
+    run.add_argument("--record", help="the merged Rerun recording (default <log-dir>/store.rrd)")
+    run.add_argument("--no-record", action="store_true", help="record nothing")
+    run.add_argument("--timeout", type=argtypes.seconds, default=300.0, help="seconds per visit (default 300)")
+    run.add_argument("--max-actions", type=int, default=200, help="a visit fails after this many (default 200)")
+    run.set_defaults(func=run_store)

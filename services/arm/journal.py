@@ -1,7 +1,8 @@
 """The world's own log of what the arm executed (``--journal FILE``): a restarted arm rebuilds
 the very world it left, and answers a command it executed with the stored result.
 
-One JSON line per event: ``world`` (the world an episode starts in: seed and SPEC), then
+One JSON line per event: ``world`` (the world an episode starts in: seed and SPEC, or a store
+visit's shelf with the objects its customers left, and every store shelf as the robot left it), then
 ``executed`` per command, with its result and what haptics said during it (how many samples
 each verdict call judged, whether it was blocked, whether haptics fell silent), written and
 flushed before the result is published. The simulated worlds are deterministic: the same
@@ -20,15 +21,30 @@ from pathlib import Path
 import msgspec
 
 from shared.journal import Appender, read_lines, rewrite
-from shared.messages import ArmCommand, ArmResult, Count, Name
+from shared.messages import XY, ArmCommand, ArmResult, Count, CustomerAction, Name, ShelfSpec
+
+
+class ShelfLeft(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A store's shelf as the robot left it at its last visit: the objects and the world's clock."""
+
+    objects: tuple[XY, ...]
+    clock: float
 
 
 class WorldStart(msgspec.Struct, frozen=True, tag_field="type", tag="world", forbid_unknown_fields=True):
-    """The world an episode starts in."""
+    """The world an episode starts in: seed and SPEC, or (a store visit) the shelf, the objects the
+    customers left and the clock; ``left``: every store shelf as the robot left it (the next visit
+    to it goes on from there), ``customers``: what they did before this visit."""
 
     episode: Count
     seed: Count
     initial: Name | None = None
+    shelf: ShelfSpec | None = None
+    objects: tuple[XY, ...] | None = None
+    start_time: float = 0.0
+    left: dict[str, ShelfLeft] = {}
+    customers: tuple[CustomerAction, ...] = ()
+    visit: Count | None = None
 
 
 class Executed(msgspec.Struct, frozen=True, tag_field="type", tag="executed", forbid_unknown_fields=True):

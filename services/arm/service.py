@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import random
 import threading
 import time
 from dataclasses import replace
@@ -25,14 +26,16 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 
 import msgspec
 
-from services.arm.journal import ArmJournal, Executed, HapticsHeard, ScriptedHaptics, WorldStart
+from services.arm.journal import ArmJournal, Executed, HapticsHeard, ScriptedHaptics, ShelfLeft, WorldStart
 from services.arm.worlds import ArmBackend, ArmConfig, make_backend
 from services.arm.worlds.base import ForeseeablePush
+from services.arm.worlds.customers import CustomerModel, visit_customers
 from shared import argtypes
 from shared.messages import (
     ActionResult,
     ArmCommand,
     ArmResult,
+    CustomerAction,
     EpisodeReset,
     HapticVerdict,
     HapticVerdicts,
@@ -53,26 +56,30 @@ log = logging.getLogger("syrepoe.arm")
 
 def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats:
     """Serves commands until ``node.stop``; returns the counters. ``node.rec``: where the simulated
-    scene goes; ``world``: the backend, if already built from ``config`` (else it is built here).
-    With ``config.journal``, a log from before (a restart) gives back the world and the results."""
+    scene goes; ``world``: the backend, if already built from ``config`` (else it is built here;
+    none while ``config.shelf`` is None: the first work order names the shelf). With
+    ``config.journal``, a log from before (a restart) gives back the world and the results."""
     keys, rec = node.keys, node.rec
-    arm = world or make_backend(config)
+    arm: ArmBackend | None = world or (make_backend(config) if config.shelf is not None else None)
     # at most once: this episode's commands by id with their results, and the last one's image
     executed: dict[int, tuple[ArmCommand, ArmResult]] = {}
     last_frame: list[bytes] = []
+    current = WorldStart(0, config.seed, config.initial, config.shelf)  # the episode's world, as the journal has it
     journal = None if config.journal is None else ArmJournal(config.journal)
     if journal is not None:
         logged = journal.read()
         if logged is None:
-            journal.start(WorldStart(0, config.seed, config.initial))
+            journal.start(current)
         else:
+            current = logged[0]
             arm = rebuild(arm, config, *logged, executed, last_frame)
     # commands and resets, in the order they came
     commands = node.subscribe(keys.command, ArmCommand)
     node.requests(keys.reset("arm"), EpisodeReset, commands)
     verdicts = node.subscribe(keys.verdict, HapticVerdict)
     node.subscribe(keys.verdicts, HapticVerdicts, verdicts)
-    truth = [encode(arm.ground_truth())]
+    no_world = "the arm has no world yet: it was started without a shelf, and no work order has named one"
+    truth: list[bytes | str] = [no_world if arm is None else encode(arm.ground_truth())]
     node.serve(keys.ground_truth, lambda: truth[0])
     efforts, batches, results, camera = (node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result,
                                                                       keys.camera))
@@ -93,8 +100,14 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     node.ready()
     last_result: float | None = None
 
+    def ground_truth(world: ArmBackend) -> bytes:
+        return encode(msgspec.structs.replace(world.ground_truth(), customers=current.customers))
+
+    if arm is not None:
+        truth[0] = ground_truth(arm)
+
     def handle(received: Received[ArmCommand | EpisodeReset]) -> None:
-        nonlocal arm, last_result
+        nonlocal arm, last_result, current
         cmd = received.message
         if isinstance(cmd, ArmCommand) and cmd.action_id in executed:
             done, answer = executed[cmd.action_id]
@@ -107,29 +120,43 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             results.put(answer)
             return
         if isinstance(cmd, EpisodeReset):
-            fresh = make_backend(replace(config, seed=cmd.seed, initial=cmd.initial))  # ValueError: refused
-            arm.close()
-            arm = fresh
+            left = dict(current.left)
+            if arm is not None and current.visit is not None:  # the shelf as the robot leaves it, for its next visit
+                assert current.shelf is not None
+                left[current.shelf.name] = ShelfLeft(arm.ground_truth().objects, arm.clock)
+            start = work_order(config, cmd, left)  # ValueError: refused, the world as it was
+            fresh = make_backend(world_config(config, start))
+            if arm is not None:
+                arm.close()
+            arm, current = fresh, start
             if journal is not None:
-                journal.start(WorldStart(cmd.episode, cmd.seed, cmd.initial))
-            log.info("episode %d: a new world (seed %d%s)", cmd.episode, cmd.seed,
-                     "" if cmd.initial is None else f", {cmd.initial}")
-            truth[0] = encode(arm.ground_truth())
+                journal.start(current)
+            where = "" if start.shelf is None else f" at {start.shelf.name}"
+            if cmd.visit is not None:
+                log.info("episode %d: visit %d%s (seed %d), %s", cmd.episode, cmd.visit, where, cmd.seed,
+                         describe_customers(start.customers) if start.objects is not None else "the first visit")
+            else:
+                log.info("episode %d: a new world%s (seed %d%s)", cmd.episode, where, cmd.seed,
+                         "" if cmd.initial is None else f", {cmd.initial}")
+            truth[0] = ground_truth(arm)
             last_result = None  # no decision spans two episodes
             executed.clear()  # the ids start again
             last_frame.clear()
             return
-        check_command(cmd, config.shelf, received.key)  # ValueError: refused and counted, never executed
+        if arm is None:
+            raise ValueError(f"{received.key}: {no_world}")
+        shelf = current.shelf or config.world_shelf()
+        check_command(cmd, shelf, received.key)  # ValueError: refused and counted, never executed
         decision_ms = None if last_result is None else (received.arrived - last_result) * 1000.0
         if rec is not None:
             at(rec, cmd.action_id, arm.clock)
         haptics = HapticsLink(efforts, batches, verdicts, config.verdict_timeout, node, haptics_away)
-        result = carry_out(arm, cmd, haptics, config.shelf)
+        result = carry_out(arm, cmd, haptics, shelf)
         log.info("action %d: %s row %d at (%.4f, %.4f) -> %s", cmd.action_id, cmd.action, cmd.row, cmd.x, cmd.y,
                  "image only" if result is None else ("success" if result.success else "blocked/failed"))
         if rec is not None and result is not None:
             show_result(rec, cmd, result, arm.clock)
-        truth[0] = encode(arm.ground_truth())  # one reference swap: the queryable reads it unlocked
+        truth[0] = ground_truth(arm)  # one reference swap: the queryable reads it unlocked
         # The image is taken as part of the action (a real camera's capture is no decision
         # time): result and image go out together, and the decision time starts then.
         # The frame goes first: perception's detection is the longer branch of the decision path.
@@ -152,10 +179,43 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
         with node:
             node.run(commands, handle, verdicts.drain)  # verdicts while no push runs: count the malformed ones
     finally:
-        arm.close()
+        if arm is not None:
+            arm.close()
         if journal is not None:
             journal.close()
     return node.stats
+
+
+def work_order(config: ArmConfig, order: EpisodeReset, left: dict[str, ShelfLeft]) -> WorldStart:
+    """The world an episode starts in, for the work order ``order``: a new world (the generator
+    with its seed, or its SPEC) at its shelf (or the arm's); at a store visit, the shelf as the
+    robot left it (``left``) after the customers of one interval (seeded by the order's seed),
+    or the generator's shelf at the first visit. ValueError if it names no shelf and the arm
+    has none."""
+    shelf = order.shelf or config.shelf
+    if shelf is None:
+        raise ValueError("the work order names no shelf, and the arm was started without one")
+    if order.visit is None:
+        return WorldStart(order.episode, order.seed, order.initial, shelf, left=left)
+    before = left.get(shelf.name)
+    if before is None:  # the robot's first visit to this shelf: the thesis generator's shelf
+        return WorldStart(order.episode, order.seed, None, shelf, left=left, visit=order.visit)
+    objects, customers = visit_customers(shelf, before.objects, random.Random(order.seed), config.customers)
+    return WorldStart(order.episode, order.seed, None, shelf, objects, before.clock + config.customers.interval,
+                      left, customers, order.visit)
+
+
+def world_config(config: ArmConfig, start: WorldStart) -> ArmConfig:
+    """``config`` for the world ``start`` describes."""
+    return replace(config, shelf=start.shelf or config.shelf, seed=start.seed, initial=start.initial,
+                   objects=start.objects, start_time=start.start_time)
+
+
+def describe_customers(actions: tuple[CustomerAction, ...]) -> str:
+    """What the customers did, in a few words."""
+    took = sum(a.kind == "take" for a in actions)
+    put = [a.row for a in actions if a.kind == "misplace"]
+    return f"customers took {took} object(s)" + ("" if not put else f", put one back off centre in row(s) {put}")
 
 
 def check_command(cmd: ArmCommand, shelf: ShelfSpec, where: str) -> None:
@@ -201,18 +261,24 @@ def carry_out(arm: ArmBackend, cmd: ArmCommand, haptics: Judge, shelf: ShelfSpec
     return result
 
 
-def rebuild(arm: ArmBackend, config: ArmConfig, start: WorldStart, logged: list[Executed],
-            executed: dict[int, tuple[ArmCommand, ArmResult]], last_frame: list[bytes]) -> ArmBackend:
+def rebuild(arm: ArmBackend | None, config: ArmConfig, start: WorldStart, logged: list[Executed],
+            executed: dict[int, tuple[ArmCommand, ArmResult]], last_frame: list[bytes]) -> ArmBackend | None:
     """The world of a journal (a restart): its episode's world, with the logged commands carried
     out again as they were (the same verdicts); ``executed`` and ``last_frame`` filled as they
-    were. ``arm``: the world built from ``config``, used if the journal's starts the same."""
-    if (start.seed, start.initial) != (config.seed, config.initial):
-        arm.close()
-        arm = make_backend(replace(config, seed=start.seed, initial=start.initial))
+    were. ``arm``: the world built from ``config``, used if the journal's starts the same. None if
+    the journal's world has no shelf (the arm was started without one and had no work order)."""
+    wanted = world_config(config, start)
+    if wanted != config or arm is None:
+        if arm is not None:
+            arm.close()
+        arm = None if wanted.shelf is None else make_backend(wanted)
+    if arm is None:
+        return None
+    shelf = wanted.world_shelf()
     began = time.monotonic()
     for entry in logged:
         scripted = ScriptedHaptics(HapticsHeard(list(entry.heard), entry.silent))
-        carry_out(arm, entry.command, scripted, config.shelf)
+        carry_out(arm, entry.command, scripted, shelf)
         frame = arm.frame(entry.command.action_id)  # the camera's noise is part of the world's course
         executed[entry.command.action_id] = (entry.command, entry.result)
         last_frame[:] = [encode(frame)]
@@ -343,6 +409,14 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
     ap.add_argument("--seed", type=argtypes.seed, default=0,
                     help="the seed of the world (the generator, the camera's and the efforts' noise)")
+    ap.add_argument("--customer-takes", type=float, default=CustomerModel.takes, metavar="FRACTION",
+                    help="between two store visits, customers take at least one object and at most this share "
+                         f"of the shelf's capacity (default {CustomerModel.takes})")
+    ap.add_argument("--customer-misplace", type=float, default=CustomerModel.misplace, metavar="P",
+                    help="the chance that a customer who took one puts one back off a row's centre "
+                         f"(default {CustomerModel.misplace})")
+    ap.add_argument("--customer-interval", type=argtypes.seconds, default=CustomerModel.interval,
+                    help=f"simulated seconds between two visits to a shelf (default {CustomerModel.interval:g})")
     ap.add_argument("--journal", type=Path, metavar="FILE",
                     help="log what the arm executes to FILE and, at start, rebuild the world and the results from "
                          "it (a restart repeats nothing and loses nothing); default: no log")
@@ -353,16 +427,19 @@ def main(argv: list[str] | None = None) -> int:
     """``syrepoe-arm``: the arm with its world, as a process."""
     ap = parser()
 
-    built: list[ArmBackend] = []
+    built: list[ArmBackend | None] = []
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ArmConfig:
-        assert shelf is not None  # the parser has the shelf options
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
-        config = ArmConfig(shelf, args.initial, args.seed, world=args.world, journal=args.journal)
+        if shelf is None and args.initial is not None:
+            raise ValueError("--initial needs a shelf (--rows and --depth): without one the arm waits for a work order")
+        customers = CustomerModel(args.customer_takes, args.customer_misplace, interval=args.customer_interval)
+        config = ArmConfig(shelf, args.initial, args.seed, world=args.world, journal=args.journal,
+                           customers=customers)
         # the world is built once, before connecting: a SPEC that does not fit or a shelf out of
         # the robot's reach is a usage error (ValueError)
-        built.append(make_backend(config))
+        built.append(None if shelf is None else make_backend(config))
         return config
 
     return serve("arm", ap, argv, configure, lambda node, config: run(node, config, built[0]))

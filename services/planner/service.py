@@ -20,6 +20,7 @@ import queue
 import sys
 import threading
 import time
+import zlib
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -54,6 +55,7 @@ from shared.messages import (
 from shared.node import Inbox, Node, Publisher
 from shared.recording import at
 from shared.service import serve, service_parser
+from shared.shelves import knowledge_base_shelves
 from shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.planner")
@@ -74,7 +76,7 @@ class PlannerConfig:
     episodes, stay up until stopped (``syrepoe up``).
     """
 
-    shelf: ShelfSpec
+    shelf: ShelfSpec | None  # None: every episode's work order names its shelf (resets with a shelf)
     max_actions: int = 200
     step_timeout: float = 30.0  # s for one action's result and observation
     resets: tuple[EpisodeReset, ...] = ()
@@ -99,6 +101,13 @@ class EpisodeReport:
     # simulation only: simulated seconds and the pushes as the world saw them
     simulation: dict[str, object] = field(default_factory=dict)
     episode_seconds: float = 0.0  # wall time of this episode, from the first command to the report
+    # a store visit: the shelf, the visit (0: the first), whether the stored model was used, what the
+    # customers did before it, and what the reasoner made of its stored beliefs
+    shelf: str = ""
+    visit: int | None = None
+    memory: bool | None = None
+    customers: list[dict[str, object]] = field(default_factory=list)
+    reconciled: dict[str, int] = field(default_factory=dict)
 
 
 def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
@@ -204,15 +213,20 @@ class Liveness:
 
 
 def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0,
-                journal: PlannerJournal | None = None, resume: Resume | None = None) -> EpisodeReport:
+                journal: PlannerJournal | None = None, resume: Resume | None = None,
+                order: EpisodeReset | None = None) -> EpisodeReport:
     """Runs one episode; the report says how it went (``error`` when it failed). It first waits
     up to ``alive_timeout`` s for the services it needs (None: they were seen up already).
     ``resume``: the episode was under way when this planner (re)started: it goes on from its
-    last command, with the results heard before; ``journal`` records the episode as it goes."""
+    last command, with the results heard before; ``journal`` records the episode as it goes.
+    ``order``: the work order the services were reset with (its shelf is the episode's)."""
     session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
     if rec is not None:
         import rerun as rr
     report = EpisodeReport()
+    shelf = order.shelf if order is not None and order.shelf is not None else config.shelf
+    if order is not None and order.visit is not None:
+        report.shelf, report.visit, report.memory = order.shelf.name if order.shelf else "", order.visit, order.memory
     episode = node.child()  # what this episode declares, undeclared when it ends
     states = episode.subscribe(keys.reasoner_state, ReasonerState)
     results = episode.subscribe(keys.result, ArmResult)
@@ -246,6 +260,12 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     try:
         if alive_timeout is not None:
             wait_alive(session, keys, REQUIRED, alive_timeout)
+        if shelf is None:
+            raise EpisodeFailed("the planner has no shelf: give it --rows/--depth (the services' shelf) or work "
+                                "orders (--store)")
+        if order is None and (why := _no_shelf(session, keys)):
+            raise EpisodeFailed(f"{why}; start the services with the shelf (--rows/--depth), or give the planner "
+                                "work orders (--episodes, --fresh-world or --store)")
         episode.on_liveliness(liveness.on_change)
         started = time.monotonic()
         send(cmd)
@@ -258,7 +278,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
             _all_back(states, liveness, config.recovery_timeout)
             _result_of(cmd, results, commands, report, heard, journal)
             plan: list[str] = []
-            nxt = next_command(state.state, config.shelf, cmd.action_id + 1, plan)
+            nxt = next_command(state.state, shelf, cmd.action_id + 1, plan)
             if nxt is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
             cmd = nxt
@@ -280,6 +300,9 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
         if state is not None:
             report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
             report.objects_known = len(state.state.objects)
+            if state.reconciled:
+                report.reconciled = {v: sum(r.verdict == v for r in state.reconciled)
+                                     for v in ("confirmed", "revised", "kept", "dropped")}
         if started is not None:
             _take_results(results, report, heard, journal, wait_for=cmd.action_id)
         truth = _ground_truth(session, keys)
@@ -288,6 +311,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
             report.objects_present = len(truth.objects)
             report.success = report.done_reported and truth.full and not report.error
             report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
+            report.customers = [c.to_dict() for c in truth.customers]
         if started is not None:
             report.episode_seconds = round(time.monotonic() - started, 3)
         episode.close()
@@ -326,32 +350,66 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
             try:
                 if first:  # later, a service that went away fails the episode or its reset
                     wait_alive(session, keys, REQUIRED, 30.0)
-                reset_services(session, keys, reset, ("arm", "reasoner"))
-            except (RuntimeError, TimeoutError) as e:
-                yield EpisodeReport(error=str(e))
-                return
+                reset_services(session, keys, reset, ("arm", "reasoner", "perception"))
+            except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
+                failed = EpisodeReport(error=str(e))
+                if reset.visit is not None and reset.shelf is not None:
+                    failed.shelf, failed.visit, failed.memory = reset.shelf.name, reset.visit, reset.memory
+                first = False
+                yield failed
+                if journal is not None:
+                    journal.write(Started(n))
+                    journal.write(Reported(n, False))
+                continue
             if rec is not None:
                 import rerun as rr
 
-                rec.log("log", rr.TextLog(f"episode {reset.episode}: seed {reset.seed}"
-                                          + ("" if reset.initial is None else f", {reset.initial}")))
+                rec.log("log", rr.TextLog(f"episode {reset.episode}: " + describe_order(reset)))
         if journal is not None and under_way is None:
             journal.write(Started(n))
         elif under_way is not None:
             log.info("episode %d resumed at action %d (%d results heard before the restart)", n,
                      -1 if under_way.last_sent is None else under_way.last_sent.action_id, len(under_way.heard))
-        report = run_episode(node, config, alive_timeout=30.0 if first else None, journal=journal, resume=under_way)
+        report = run_episode(node, config, alive_timeout=30.0 if first else None, journal=journal, resume=under_way,
+                             order=reset)
         first = False
         yield report
         if journal is not None:
             journal.write(Reported(n, report.success))
 
 
+def describe_order(order: EpisodeReset) -> str:
+    """A work order in a few words."""
+    where = "" if order.shelf is None else f"{order.shelf.name}, "
+    if order.visit is not None:
+        return f"{where}visit {order.visit}, seed {order.seed}" + ("" if order.memory else ", empty model")
+    return f"{where}seed {order.seed}" + ("" if order.initial is None else f", {order.initial}")
+
+
+def store_orders(shelves: list[ShelfSpec], visits: int, seed: int, memory: bool = True) -> tuple[EpisodeReset, ...]:
+    """The work orders of a store run: every shelf in turn, ``visits`` times; each visit's seed
+    (the shelf's first world, then its customers) comes from ``seed``, the shelf and the visit
+    (:func:`visit_seed`), so that the same seed gives the same run, with and without memory."""
+    orders: list[EpisodeReset] = []
+    for visit in range(visits):
+        for shelf in shelves:
+            orders.append(EpisodeReset(len(orders), visit_seed(seed, shelf.name, visit), shelf=shelf, visit=visit,
+                                       memory=memory))
+    return tuple(orders)
+
+
+def visit_seed(seed: int, shelf: str, visit: int) -> int:
+    """The seed of one shelf's visit (see :func:`store_orders`): from the run's seed, the shelf's
+    name (a stable hash: a run of some shelves gives them the worlds of a run of all) and the visit."""
+    return (seed * 1_000_003 + zlib.crc32(shelf.encode("utf-8")) + visit * 104_729) % (1 << 31)
+
+
 def run(node: Node, config: PlannerConfig) -> int:
     """Runs the episodes and prints each report as a JSON line; with ``config.stay``, then stays
     up until ``node.stop``. Exit status 0 if every episode succeeded, else 1 (with a journal, the
     episodes reported before a restart count too)."""
-    warm_up(config.shelf)
+    for shelf in {s.name: s for s in (config.shelf, *(r.shelf for r in config.resets)) if s is not None}.values():
+        warm_up(shelf)
     journal = None if config.journal is None else PlannerJournal(config.journal)
     resume = None if journal is None else journal.read()
     ok = resume is None or all(resume.reported.values())
@@ -469,6 +527,15 @@ def _take_results(results: Inbox[ArmResult], report: EpisodeReport, heard: set[i
             journal.write(Heard(received.message))
 
 
+def _no_shelf(session: zenoh.Session, keys: Keys) -> str | None:
+    """Why the reasoner cannot take part in an episode without a work order (it has no shelf), or None."""
+    for reply in session.get(keys.reasoner_state, timeout=2.0):
+        if reply.err is not None:
+            return reply.err.payload.to_bytes().decode("utf-8", "replace")
+        return None
+    return None
+
+
 def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
     for reply in session.get(keys.ground_truth, timeout=2.0):
         if reply.ok is not None:
@@ -498,6 +565,16 @@ def parser() -> argparse.ArgumentParser:
                     help="the first episode's seed (with --episodes or --fresh-world)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes or --fresh-world; default: "
                                       "the generator)")
+    ap.add_argument("--store", type=Path, metavar="KB",
+                    help="a store run: the knowledge base (Turtle, `syrepoe store import`) whose shelves the robot "
+                         "visits in turn, --visits times, one work order (and one JSON line) per shelf visit; "
+                         "the services may start without a shelf")
+    ap.add_argument("--visits", type=int, default=1, help="with --store: how often every shelf is visited (default 1)")
+    ap.add_argument("--shelves", metavar="NAMES", help="with --store: only these shelves, comma-separated, in this "
+                                                       "order (default: every shelf of the knowledge base, by name)")
+    ap.add_argument("--no-memory", action="store_true",
+                    help="with --store: every visit starts from an empty world model (the baseline of the "
+                         "stored one)")
     ap.add_argument("--recovery-timeout", type=argtypes.seconds, default=60.0,
                     help="seconds a required service may be away (restarting) before the episode fails")
     ap.add_argument("--journal", type=Path, metavar="FILE",
@@ -506,16 +583,40 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+def store_shelves(kb: Path, names: str | None) -> list[ShelfSpec]:
+    """The shelves of the knowledge base ``kb`` a store run visits: ``names`` (comma-separated, in
+    that order) or all, by name; ValueError naming what is wrong."""
+    shelves = knowledge_base_shelves(kb)
+    if not shelves:
+        raise ValueError(f"--store {kb}: the knowledge base has no shelf")
+    if names is None:
+        return list(shelves.values())
+    wanted = [n.strip() for n in names.split(",") if n.strip()]
+    unknown = [n for n in wanted if n not in shelves]
+    if unknown or not wanted:
+        raise ValueError(f"--shelves: {', '.join(unknown) or 'none given'} not in {kb}; its shelves: "
+                         f"{', '.join(shelves)}")
+    return [shelves[n] for n in wanted]
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-planner``: runs one episode and prints its report as JSON; exit 1 if it failed."""
     ap = parser()
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> PlannerConfig:
-        assert shelf is not None  # the parser has the shelf options
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         fresh = args.episodes > 1 or args.fresh_world
-        resets = tuple(EpisodeReset(i, args.seed + i, args.initial) for i in range(args.episodes)) if fresh else ()
+        resets = tuple(EpisodeReset(i, args.seed + i, args.initial, shelf) for i in range(args.episodes)) if fresh \
+            else ()
+        if args.store is not None:
+            if fresh or args.initial is not None:
+                raise ValueError("--store makes its own work orders: leave out --episodes, --fresh-world and --initial")
+            resets = store_orders(store_shelves(args.store, args.shelves), args.visits, args.seed, not args.no_memory)
+        elif args.visits != 1 or args.shelves is not None or args.no_memory:
+            raise ValueError("--visits, --shelves and --no-memory go with --store")
+        if shelf is None and not resets:
+            raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         return PlannerConfig(shelf, args.max_actions, args.step_timeout, resets, args.stay, args.recovery_timeout,

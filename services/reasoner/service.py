@@ -14,6 +14,7 @@ import argparse
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from msgspec.structs import replace
 
@@ -21,10 +22,23 @@ from services.reasoner import DEFAULT_POSE_MARGIN
 from services.reasoner.cli import add_limit_args, limits_from
 from services.reasoner.journal import Journal
 from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import ArmResult, EpisodeReset, Observation, PlaceResult, PushResult, ReasonerState, ShelfSpec
+from shared.messages import (
+    ArmResult,
+    EpisodeReset,
+    Observation,
+    PlaceResult,
+    PushResult,
+    ReasonerState,
+    Reconciled,
+    ShelfSpec,
+)
 from shared.node import Node, Received, Stats
 from shared.service import serve, service_parser
+from shared.shelves import knowledge_base_shelf
 from shared.wire import decode, encode
+
+if TYPE_CHECKING:  # rdflib and Oxigraph load only when a world-model database is used
+    from services.reasoner.memory import WorldModelStore
 
 log = logging.getLogger("syrepoe.reasoner")
 WARM_UP = 8  # rounds of the decision path on a throwaway model before the real one starts
@@ -35,12 +49,13 @@ class ReasonerConfig:
     """The shelf the world model is of, the pose error margin, and whether to run the
     vision-only baseline (every push taken as successful: no haptic inference)."""
 
-    shelf: ShelfSpec
+    shelf: ShelfSpec | None  # None: started without a shelf; the first work order names one
     pose_margin: float = DEFAULT_POSE_MARGIN
     vision_only: bool = False
     limits: InputLimits = DEFAULT_LIMITS  # what one event may hold
     journal: Path | None = None  # the journal (see services.reasoner.journal); None: keep none
     snapshot_every: int = 1000   # events between the journal's snapshots
+    world_models: Path | None = None  # the store's world-model database (services.reasoner.memory); None: none
 
 
 def run(node: Node, config: ReasonerConfig) -> Stats:
@@ -50,24 +65,33 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     successful (the arm still stops at a block), so nothing is found non-manipulable
     and no hidden object is inferred.
     """
-    keys, rec, shelf, margin = node.keys, node.rec, config.shelf, config.pose_margin
+    keys, rec, margin = node.keys, node.rec, config.pose_margin
     # warm up the rules on a throwaway model (the first analysis is several times slower),
     # then start the real one afresh: janus holds one world model per process
-    warm = WorldModel(shelf, margin)
-    front = (shelf.row_centre(0), shelf.object_type.depth / 2)
+    warm_shelf = config.shelf or knowledge_base_shelf("real_shelf")
+    warm = WorldModel(warm_shelf, margin)
+    front = (warm_shelf.row_centre(0), warm_shelf.object_type.depth / 2)
     for i in range(WARM_UP):  # the decision path a few times: Python specializes code that runs often
         warm.observe(Observation(2.0 * i, (front,)))
         warm.apply_action(PlaceResult(2.0 * i + 1.0, *front, success=False))
         decode(encode(ReasonerState(i, i, warm.state())), ReasonerState)
         decode(encode(ArmResult(i, "place", 0, PlaceResult(1.0, *front))), ArmResult)  # what comes in, too
         decode(encode(Observation(1.0, (front,), i)), Observation)
-    model = WorldModel(shelf, margin, config.limits)
+    model = None if config.shelf is None else WorldModel(config.shelf, margin, config.limits)
     applied, observed, errors, last_t = -1, -1, 0, 0.0
+    reconciled: tuple[Reconciled, ...] = ()  # the visit's, on every state after its first observation
+    saved = False  # the model as it is now is in the database
+    db = None
+    if config.world_models is not None:
+        from services.reasoner.memory import WorldModelStore
+
+        db = WorldModelStore(config.world_models)
     journal = None if config.journal is None else Journal(config.journal, config.snapshot_every)
     if journal is not None:  # a restart: the model as it was, from the journal
-        recovered = journal.recover(margin, config.limits, shelf)
+        recovered = journal.recover(margin, config.limits, config.shelf)
         if recovered is None:
-            journal.start(shelf)
+            if model is not None:
+                journal.start(model.shelf)
         else:
             model, applied, observed, last_t = recovered.model, recovered.applied, recovered.observed, recovered.last_t
             for problem in recovered.errors:
@@ -81,7 +105,9 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     states = node.publisher(keys.reasoner_state)
     markers: dict[str, int] = {}  # object id -> the marker it was last seen by (for the recording)
     last_seen: list[Observation | None] = [None]  # the observation applied since the last publish
-    current = [encode(ReasonerState(applied, observed, model.state(), errors, last_t))]
+    no_shelf = "the reasoner has no shelf yet: it was started without one, and no work order has named one"
+    current: list[bytes | str] = [no_shelf if model is None else
+                                  encode(ReasonerState(applied, observed, model.state(), errors, last_t))]
     node.serve(keys.reasoner_state, lambda: current[0])
     node.ready()
     waiting: dict[int, Observation] = {}  # observations that came before their action's result
@@ -93,9 +119,17 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         show_legend(rec)
 
     def publish() -> None:
+        nonlocal saved
+        assert model is not None
+        shelf = model.shelf
         state = model.state()
-        current[0] = encode(ReasonerState(applied, observed, state, errors, last_t))
-        states.put(current[0])
+        encoded = encode(ReasonerState(applied, observed, state, errors, last_t, reconciled))
+        current[0] = encoded
+        states.put(encoded)
+        if db is not None and state.done and not saved:  # the visit's result, kept at once
+            db.save(model, last_t)
+            saved = True
+            log.info("%s done: its world model saved to %s", shelf.name, db.path)
         if rec is not None:
             if last_seen[0] is not None and last_seen[0].markers:
                 markers.update(markers_seen(state, last_seen[0], margin * min(shelf.object_type.width,
@@ -103,25 +137,41 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             last_seen[0] = None
             show_world_model(rec, shelf, state, max(applied, observed), last_t, markers)
 
+    def leave() -> None:
+        """The robot leaves the shelf: its model goes to the database (if there is one)."""
+        if db is not None and model is not None and not saved:
+            db.save(model, last_t)
+            log.info("left %s: its world model saved to %s", model.shelf.name, db.path)
+
     def handle(received: Received[ArmResult | Observation | EpisodeReset]) -> None:
-        nonlocal model, applied, observed, errors, unpublished, last_t
+        nonlocal model, applied, observed, errors, unpublished, last_t, reconciled, saved
         message = received.message
         if isinstance(message, EpisodeReset):
-            log.info("episode %d: an empty world model", message.episode)
-            model = WorldModel(shelf, margin, config.limits)
-            applied, observed, errors, unpublished, last_t = -1, -1, 0, False, 0.0
+            shelf = message.shelf or (None if model is None else model.shelf) or config.shelf
+            if shelf is None:
+                raise ValueError(f"{received.key}: the work order names no shelf, and the reasoner has none")
+            leave()
+            model, how = start_model(shelf, message, db, margin, config.limits)
+            log.info("episode %d at %s: %s", message.episode, shelf.name, how)
+            applied, observed, errors, unpublished, reconciled, saved = -1, -1, 0, False, (), False
+            last_t = model.last_t or 0.0
             waiting.clear()
             markers.clear()
             if journal is not None:
                 journal.start(shelf)
-            current[0] = encode(ReasonerState(applied, observed, model.state()))
+                if model.last_t is not None:  # a stored model: the journal starts from it
+                    journal.snapshot(model, applied, observed, model.last_t)
+            current[0] = encode(ReasonerState(applied, observed, model.state(), t=last_t))
             return
+        if model is None:
+            raise ValueError(f"{received.key}: {no_shelf}")
         if (message.action_id is not None and message.action_id <= (
                 applied if isinstance(message, ArmResult) else observed)):
             # applied already: sent again after a restart somewhere (the arm answers a repeated
             # command with its stored result); the asker is waiting for the state: send it again
             log.info("%s of action %d again: applied already", type(message).__name__, message.action_id)
-            states.put(current[0])
+            if isinstance(current[0], bytes):
+                states.put(current[0])
             return
         try:
             if isinstance(message, ArmResult):
@@ -143,6 +193,9 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                 model.observe(seen)
                 observed, last_t = max(observed, aid), max(last_t, seen.t)
                 last_seen[0] = seen
+                if not reconciled and (verdicts := model.reconciliation()):
+                    reconciled = tuple(verdicts)
+                    show_reconciliation(verdicts)
                 if journal is not None:
                     journal.append(replace(seen, action_id=aid))
         except ReasonerError:
@@ -153,6 +206,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         # The planner waits for the state after an action's result *and* the observation
         # after it; the state in between is published only if the observation is late, so
         # it is never computed on the decision path.
+        saved = False
         unpublished = observed < applied
         if not unpublished:
             publish()
@@ -165,13 +219,48 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             publish()
             unpublished = False
 
+    def show_reconciliation(verdicts: list[Reconciled]) -> None:
+        counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
+        log.info("the stored beliefs against what is seen now: %s", ", ".join(f"{n} {v}" for v, n in counts.items()))
+        for r in verdicts:
+            if r.verdict in ("dropped", "revised"):
+                log.info("  %s %s: %s", r.object_id, r.verdict, r.reason)
+        if rec is not None:
+            from services.reasoner.view import show_reconciliation as show
+
+            show(rec, verdicts)
+
     try:
         with node:
-            node.run(inbox, handle, idle, rejects=(ReasonerError,))
+            node.run(inbox, handle, idle, rejects=(ReasonerError, ValueError))
     finally:
-        if journal is not None:
-            journal.close()
+        try:
+            leave()
+        finally:
+            if db is not None:
+                db.close()
+            if journal is not None:
+                journal.close()
     return node.stats
+
+
+def start_model(shelf: ShelfSpec, order: EpisodeReset, db: WorldModelStore | None, margin: float,
+                limits: InputLimits) -> tuple[WorldModel, str]:
+    """The world model an episode starts from, and how it came: at a store visit with memory,
+    the shelf's stored model (its beliefs to be reconciled with what the robot sees now); else
+    an empty one."""
+    stored = None
+    if order.visit is not None and order.memory and db is not None:
+        stored = db.load(shelf.name, margin)
+        if stored is not None and stored.shelf != shelf:
+            log.warning("the stored model of %s is of another shelf than the work order's: not used", shelf.name)
+            stored = WorldModel(shelf, margin, limits)  # the stored one was superseded by loading it
+            return stored, "an empty world model (the stored one is of another shelf)"
+    if stored is None:
+        return WorldModel(shelf, margin, limits), "an empty world model"
+    stored.limits = limits
+    stored.begin_visit()
+    return stored, f"the stored world model ({len(stored.stored_objects())} objects, saved at t={stored.last_t})"
 
 
 def parser() -> argparse.ArgumentParser:
@@ -185,6 +274,10 @@ def parser() -> argparse.ArgumentParser:
                          "restart loses nothing); default: no journal")
     ap.add_argument("--snapshot-every", type=int, default=1000, metavar="N",
                     help="compact the journal to a snapshot every N events (bounds the time to rebuild)")
+    ap.add_argument("--world-models", type=Path, metavar="DIR",
+                    help="the store's world-model database (Oxigraph, a folder; made if missing): at a store visit "
+                         "the shelf's stored model is loaded, and every shelf's model is saved when it is done, "
+                         "when the robot leaves it and when the reasoner stops; default: none")
     add_limit_args(ap)
     return ap
 
@@ -194,13 +287,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = parser()
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
-        assert shelf is not None  # the parser has the shelf options
         if args.snapshot_every < 1:
             raise ValueError(f"--snapshot-every must be at least 1, got {args.snapshot_every}")
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
+        if args.world_models is not None and args.world_models.exists() and not args.world_models.is_dir():
+            raise ValueError(f"--world-models {args.world_models}: not a folder (the database is a folder)")
         return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args), args.journal,
-                              args.snapshot_every)
+                              args.snapshot_every, args.world_models)
 
     return serve("reasoner", ap, argv, configure, run)
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import rerun as rr
 
-from shared.messages import Observation, ShelfSpec, WorldModelState
+from shared.messages import Observation, Reconciled, ShelfSpec, WorldModelState
 from shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, at
 
 GAP = 0.003  # m between the drawn outlines of two objects that touch, so that each border shows
@@ -68,3 +68,15 @@ def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldMode
         half_sizes=[[w / 2 - GAP, d / 2 - GAP, h / 2 - GAP]] * len(state.objects),
         colors=[FILL[o.detection] for o in state.objects], fill_mode="solid",
         labels=[o.id for o in state.objects], show_labels=False))
+
+
+def show_reconciliation(rec: rr.RecordingStream, verdicts: list[Reconciled]) -> None:
+    """A store visit's reconciliation in the log: what became of the stored beliefs (a warning
+    for each dropped one, with the rule's reason)."""
+    counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
+    rec.log("log", rr.TextLog("stored beliefs against what is seen now: "
+                              + ", ".join(f"{n} {v}" for v, n in counts.items()), level=rr.TextLogLevel.INFO))
+    for r in verdicts:
+        if r.verdict in ("dropped", "revised"):
+            rec.log("log", rr.TextLog(f"{r.object_id} {r.verdict}: {r.reason}",
+                                      level=rr.TextLogLevel.WARN if r.verdict == "dropped" else rr.TextLogLevel.INFO))

@@ -25,6 +25,7 @@ from shared.messages import (
     Observation,
     PlaceResult,
     PushResult,
+    Reconciled,
     RowState,
     ShelfSpec,
     SidewaysPushResult,
@@ -216,6 +217,20 @@ class WorldModel:
         return WorldModelState(objects=tuple(self._in_rows(objs)), rows=tuple(_rows(a["R"])), done=a["B"] == "true",
                                suggestions=tuple(_suggestions(a["S"])))
 
+    # --- store visits ----------------------------------------------------------------------------
+
+    def begin_visit(self) -> None:
+        """A store visit starts from this (loaded) model: every object is a remembered belief,
+        which the visit's first observation confirms, revises, keeps or drops
+        (``rules/interference.pl``; see :meth:`reconciliation`)."""
+        self._call("reasoner:begin_visit")
+
+    def reconciliation(self) -> list[Reconciled]:
+        """What the visit's first observation did with each remembered belief, by object id
+        (empty before it, or without :meth:`begin_visit`)."""
+        return [Reconciled(object_id=o, verdict=v, reason=_REASONS[r].format(other=f))
+                for o, v, r, f in self._call("reasoner:verdicts(L)")["L"]]
+
     # --- snapshots ------------------------------------------------------------------------------
 
     def facts(self) -> str:
@@ -245,6 +260,18 @@ class WorldModel:
         self._call("reasoner:finish_load")
         times = [d.t for s in objects for d in s.detections]
         self.last_t = max(times) if times else None
+
+
+_REASONS = {  # the rules of interference.pl, in words
+    "unseen": "the view shows its place and it is not there: taken",
+    "reached_into": "hidden behind {other}, which was put there since the last visit: a customer reached into "
+                    "the lane",
+    "conflict": "it intersects an object seen now",
+    "seen": "seen where it was",
+    "seen_elsewhere": "seen more than half the pose margin from where it was: the seen pose replaces it",
+    "behind_remembered": "hidden behind {other}, which is still where it was: out of a customer's reach",
+    "hidden": "hidden, and nothing contradicts it",
+}
 
 
 def _method(atom: str) -> DetectionMethod:

@@ -9,14 +9,17 @@ the first blocked verdict of the haptics service.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import random
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
 
-from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
+from services.arm.worlds.customers import CustomerModel
+from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
 
 WorldName = Literal["kinematic", "pybullet"]
 GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
@@ -24,9 +27,10 @@ GRAZING = 0.003  # m: a push whose chain stops this little short of its end may 
 
 @dataclass(frozen=True)
 class ArmConfig:
-    """How the arm and its world behave."""
+    """How the arm and its world behave. ``shelf`` None: the arm was started without one and has
+    no world until a work order names a shelf (``EpisodeReset.shelf``)."""
 
-    shelf: ShelfSpec
+    shelf: ShelfSpec | None
     initial: str | None = None      # a SPEC; None: the thesis generator
     seed: int = 0
     world: WorldName = "kinematic"
@@ -37,6 +41,26 @@ class ArmConfig:
     effort_noise: float = 0.05      # Nm (kinematic)
     verdict_timeout: float = 5.0    # s: haptics must answer every sample
     journal: Path | None = None     # the world's log of what it executed (services.arm.journal)
+    objects: tuple[XY, ...] | None = None  # the objects the world starts with (a store visit's); before initial
+    start_time: float = 0.0         # s on the world's clock at its start (a store visit goes on from the last)
+    customers: CustomerModel = field(default_factory=CustomerModel)  # between two store visits
+
+    def world_shelf(self) -> ShelfSpec:
+        """The shelf; ValueError if there is none (no world can be built yet)."""
+        if self.shelf is None:
+            raise ValueError("the arm has no shelf: it was started without one and no work order has named one "
+                             "yet (an episode reset with a shelf)")
+        return self.shelf
+
+    def start_world(self, rng: random.Random) -> KinematicWorld:
+        """The objects the world starts with: ``objects``, else the SPEC ``initial``, else the thesis
+        generator drawing from ``rng``."""
+        shelf = self.world_shelf()
+        if self.objects is not None:  # as a world left them (a physics world's contacts may overlap by a hair)
+            world = KinematicWorld(shelf)
+            world.objects = list(self.objects)
+            return world
+        return from_spec(shelf, self.initial) if self.initial is not None else generate(shelf, rng)
 
 
 class PushMotion(Protocol):

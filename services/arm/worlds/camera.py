@@ -158,10 +158,15 @@ class CameraRenderer:
                 cv2.fillConvexPoly(img, poly, 225)
                 cv2.polylines(img, [poly], True, 60, max(1, k))
         # markers: the objects in line of sight (Sec. 4.3.2), each its own id, and the shelf's
+        # far ones first, each on its white quiet zone (a module wide, as printed markers have): on a
+        # wide shelf seen from close by, a farther marker can meet a nearer one in the image, and two
+        # markers that touch are found as neither
+        size = self.layout.object_marker_size(t)
         for n, i in enumerate(sorted(world.visible(), key=lambda i: -world.objects[i][1])):
-            x, y = world.objects[i]
-            corners = marker_corners(self.layout.object_marker_centre(t, x, y), self.layout.object_marker_size(t))
-            self._paste(img, 1 + n, big.project(corners))
+            centre = self.layout.object_marker_centre(t, *world.objects[i])
+            quiet = np.round(big.project(marker_corners(centre, size * 8 / 6))).astype(np.int32)
+            cv2.fillConvexPoly(img, quiet, 250)
+            self._paste(img, 1 + n, big.project(marker_corners(centre, size)))
         shelf_corners = marker_corners(self.layout.shelf_marker_centre, self.layout.shelf_marker_size)
         self._paste(img, SHELF_MARKER_ID, big.project(shelf_corners))
         out = np.asarray(cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA) if k > 1 else img,

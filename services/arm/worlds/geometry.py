@@ -191,18 +191,20 @@ def generate(shelf: ShelfSpec, rng: random.Random) -> KinematicWorld:
     """Thesis Sec. 4.3.3: a semi-random initial configuration.
 
     Every grid pose holds an object with probability 0.5; every object is moved
-    sideways by up to a tenth of its width (uniform); every object that is not at
-    the back and has no object behind it is moved back, with probability 0.8, by up
-    to one object depth (uniform).
+    sideways by up to a tenth of its width (uniform; on a shelf whose rows are closer
+    than that allows, by less than half the inter-row distance, so that neighbours do
+    not intersect); every object that is not at the back and has no object behind it is
+    moved back, with probability 0.8, by up to one object depth (uniform).
     """
     w, d = shelf.object_type.width, shelf.object_type.depth
+    jitter = min(w / 10, 0.499 * shelf.inter_row_distance)
     grid = [[rng.random() < 0.5 for _ in range(shelf.row_capacity)] for _ in range(shelf.rows)]
     world = KinematicWorld(shelf)
     for r, slots in enumerate(grid):
         for k, occupied in enumerate(slots):
             if not occupied:
                 continue
-            x = shelf.row_centre(r) + rng.uniform(-w / 10, w / 10)
+            x = shelf.row_centre(r) + rng.uniform(-jitter, jitter)
             y = (k + 0.5) * d
             at_back = k == shelf.row_capacity - 1
             if not at_back and not slots[k + 1] and rng.random() < 0.8:

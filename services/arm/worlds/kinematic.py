@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 
 from services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
 from services.arm.worlds.camera import CameraRenderer, PinholeCamera
-from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from services.arm.worlds.geometry import KinematicWorld
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
 
 BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm
@@ -27,10 +27,9 @@ class KinematicArm:
     def __init__(self, config: ArmConfig) -> None:
         self.config = config
         self.rng = random.Random(config.seed)
-        self.world: KinematicWorld = (from_spec(config.shelf, config.initial) if config.initial is not None
-                                      else generate(config.shelf, self.rng))
-        self.camera = CameraRenderer(PinholeCamera.facing(config.shelf))
-        self.clock = 0.0
+        self.world: KinematicWorld = config.start_world(self.rng)
+        self.camera = CameraRenderer(PinholeCamera.facing(config.world_shelf()))
+        self.clock = config.start_time
         self.pushes: list[PushTruth] = []  # what the world knows of each push (the ground truth has them)
 
     def load(self, pressing_for: NDArray[np.float64], moving: int) -> NDArray[np.float64]:

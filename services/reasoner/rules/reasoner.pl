@@ -16,6 +16,7 @@
 :- use_module(manipulability).
 :- use_module(inference).
 :- use_module(shelf).
+:- use_module(interference).
 
 configure_shelf(W, D, C, G, Type, Dims, Margin) :- configure(W, D, C, G, Type, Dims, Margin).
 
@@ -28,7 +29,7 @@ apply_place(X, Y, Success, T) :-
 apply_sideways_push(X, Y, DX, Success, T) :-
     transaction(( sideways_push_effect(X, Y, DX, Success, T), analyse(T) )).
 apply_observation(Poses, T) :-
-    transaction(( observe(Poses, T), analyse(T) )).
+    transaction(( observe(Poses, T), reconcile_observed(T), analyse(T), reconciled(T) )).
 
 %!  analyse(+T)  T is the time given to inferred objects.
 analyse(T) :-
@@ -138,6 +139,7 @@ model_predicate(asserted_manipulability/2).
 model_predicate(has_manipulability/2).
 model_predicate(next_object_id/1).
 model_predicate(failed_place/2).
+model_predicate(remembered/3).
 
 %!  model_facts(-Text)  the world model's facts as Prolog text; ~q writes floats so that
 %   they read back as the same float.

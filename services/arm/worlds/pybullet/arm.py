@@ -8,7 +8,6 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from services.arm.worlds.base import ArmConfig, PushMotion
-from services.arm.worlds.geometry import from_spec, generate
 from services.arm.worlds.pybullet.camera import Camera
 from services.arm.worlds.pybullet.panda import ARM_JOINTS, FINGER_HALF_WIDTH, FINGERS, FINGERTIPS, MIN_REACH, TCP, Panda
 from services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
@@ -25,15 +24,15 @@ class PyBulletArm:
     def __init__(self, config: ArmConfig, settings: PyBulletSettings | None = None) -> None:
         self.config = config
         s = settings or PyBulletSettings()
-        self.shelf: ShelfSpec = config.shelf
+        self.shelf: ShelfSpec = config.world_shelf()
         self.rng = random.Random(config.seed)
-        start = (from_spec(self.shelf, config.initial) if config.initial is not None
-                 else generate(self.shelf, self.rng))
+        start = config.start_world(self.rng)
         if self.shelf.location is not None:  # the knowledge base's shelf pose: front and floor
             s = replace(s, shelf_front=self.shelf.location[0], shelf_floor=self.shelf.location[2])
         self.settings = s
         self.pushes: list[PushRecord] = []
         self.scene = Scene(self.shelf, s)
+        self.scene.clock = config.start_time
         self.panda = Panda(self.scene)  # before the shelf: the bodies' order makes the run
         try:
             self.panda.check_reach()
