@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Generic, TypeVar
 import zenoh
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    from shared.recording import Recording
 
 from shared.bus import answer, publisher
 from shared.keys import ACCESS, Keys, Use
@@ -147,7 +147,7 @@ class Node:
     """A service's connection to the bus (see the module docstring)."""
 
     def __init__(self, service: str, session: zenoh.Session, keys: Keys, stop: threading.Event,
-                 rec: rr.RecordingStream | None = None, *, _stats: Stats | None = None,
+                 rec: Recording | None = None, *, _stats: Stats | None = None,
                  _waker: _Waker | None = None) -> None:
         self.service, self.session, self.keys, self.stop, self.rec = service, session, keys, stop, rec
         self._declared: list[Any] = []  # undeclared in reverse order on close

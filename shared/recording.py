@@ -12,6 +12,8 @@ id), ``haptics/*`` (the effort signal, in Nm), ``world_model/*`` (the reasoner's
 from above, with a legend and the rows' counts), ``log`` (the planner's decisions, the
 arm's results, warnings for blocked and failed actions), ``plan`` (the whole plan of
 each decision), ``scene/*`` (PyBullet: the scene in 3D, and the reasoner's model in it).
+A store run puts each shelf's under ``shelves/<name>/`` (all but haptics': it judges
+efforts, whichever shelf they come from), and stamps the ``episode`` timeline too.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import argparse
 import subprocess
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
@@ -47,8 +49,45 @@ LEGEND = """**World model** (from above, the open front at the bottom), the thes
 """
 
 
-def at(rec: rr.RecordingStream, action_id: int, t: float) -> None:
-    """Stamps what ``rec`` logs next: action ``action_id``, at ``t`` on the episode's clock."""
+class Recording:
+    """A service's recording stream. At a store run (:meth:`at_shelf`) what it logs goes under
+    the shelf's entity path, ``shelves/<name>/...``, so that one recording holds every shelf
+    apart; and every time stamp (:func:`at`) carries the ``episode`` timeline too (a shelf
+    visit's action ids start at 0 again)."""
+
+    def __init__(self, stream: rr.RecordingStream) -> None:
+        self.stream = stream
+        self.root = ""
+        self.episode = 0
+
+    def at_shelf(self, shelf: str | None, episode: int) -> None:
+        """From now on: the shelf ``shelf`` (None: no shelf path) in episode ``episode``."""
+        self.root = "" if shelf is None else f"{SHELVES}/{shelf}/"
+        self.episode = episode
+
+    def log(self, entity: str, what: Any, *, static: bool = False) -> None:
+        """Logs ``what`` at ``entity`` (under the shelf's path)."""
+        self.stream.log(self.root + entity, what, static=static)
+
+    def set_time(self, timeline: str, *, sequence: int | None = None, duration: float | None = None) -> None:
+        """Sets a timeline for what is logged next (see ``rr.RecordingStream.set_time``)."""
+        if sequence is not None:
+            self.stream.set_time(timeline, sequence=sequence)
+        elif duration is not None:
+            self.stream.set_time(timeline, duration=duration)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
+SHELVES = "shelves"
+"""The entity path under which a store run's shelves each have theirs (``shelves/<name>/``)."""
+
+
+def at(rec: Recording, action_id: int, t: float) -> None:
+    """Stamps what ``rec`` logs next: action ``action_id``, at ``t`` on the episode's clock, in
+    the recording's episode."""
+    rec.set_time("episode", sequence=rec.episode)
     rec.set_time("action", sequence=action_id)
     rec.set_time(CLOCK, duration=t)
 
@@ -61,7 +100,7 @@ def add_args(ap: argparse.ArgumentParser) -> None:
                     help="also stream live to a Rerun viewer's gRPC server, e.g. rerun+http://127.0.0.1:9876/proxy")
 
 
-def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream | None:
+def open_recording(service: str, args: argparse.Namespace) -> Recording | None:
     """The service's recording stream (to its part, and live to ``--connect``'s viewer), or None
     when the run is neither recorded nor watched."""
     if not args.recording_id or not (args.record_dir or args.connect):
@@ -76,7 +115,7 @@ def open_recording(service: str, args: argparse.Namespace) -> rr.RecordingStream
         sinks.append(rr.GrpcSink(args.connect))
     rec = rr.RecordingStream(APP_ID, recording_id=args.recording_id)
     rec.set_sinks(*sinks)
-    return rec
+    return Recording(rec)
 
 
 def part_path(folder: Path, service: str) -> Path:
@@ -99,49 +138,74 @@ def send_blueprint(url: str, recording_id: str, scene: bool) -> None:
     stream.disconnect()
 
 
+def store_blueprint(shelves: list[str], scene: bool = False) -> rrb.Blueprint:
+    """A store run's blueprint: a tab per shelf with :func:`blueprint`'s views of it (under
+    ``shelves/<name>/``), and the effort signal (haptics records no shelf: it judges efforts)."""
+    import rerun.blueprint as rrb
+
+    tabs = [rrb.Horizontal(*_columns(scene, f"{SHELVES}/{name}/"), name=name) for name in shelves]
+    effort = rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's time (s)")
+    time_panel = rrb.TimePanel(state="expanded", timeline="episode", play_state="following")
+    return rrb.Blueprint(rrb.Vertical(rrb.Tabs(*tabs), effort, row_shares=[4, 1]), time_panel,
+                         rrb.BlueprintPanel(state="expanded"), rrb.SelectionPanel(state="expanded"))
+
+
 def blueprint(scene: bool = False) -> rrb.Blueprint:
     """Camera with the detected markers, the effort signal, the world model from above with its
     legend, the log and the plans; ``scene``: and the simulated scene in 3D (PyBullet), framed on
     the shelf and the Panda. It opens on the episode's clock at its end (following the newest
     data, which for a finished recording is its last action), with every panel shown."""
     import rerun.blueprint as rrb
-    plan = rrb.TextDocumentView(origin="plan", name="the plan of the last decision")
+
+    # "following" the newest data puts a finished recording's cursor at its end, still (the
+    # blueprint has no field for the cursor itself)
+    time_panel = rrb.TimePanel(state="expanded", timeline=CLOCK, play_state="following")
+    return rrb.Blueprint(rrb.Horizontal(*_columns(scene)), time_panel, rrb.BlueprintPanel(state="expanded"),
+                         rrb.SelectionPanel(state="expanded"))
+
+
+def _columns(scene: bool, root: str = "") -> list[rrb.Vertical]:
+    """The views of one shelf, their entities under ``root``."""
+    import rerun.blueprint as rrb
+
+    plan = rrb.TextDocumentView(origin=f"{root}plan", name="the plan of the last decision")
     # the log without its entity column, so that a line's text has the room
     columns_shown = rrb.TextLogColumns(text_log_columns=[
         rrb.encodings.TextLogColumn("EntityPath", visible=False), rrb.encodings.TextLogColumn("LogLevel"),
         rrb.encodings.TextLogColumn("Body")])
-    log = rrb.TextLogView(origin="log", name="decisions and results", columns=columns_shown)
+    log = rrb.TextLogView(origin=f"{root}log", name="decisions and results", columns=columns_shown)
+    camera = rrb.Spatial2DView(origin=f"{root}camera", name="camera: markers found (m = marker id)")
     columns: list[rrb.Vertical] = [
-        rrb.Vertical(rrb.Spatial2DView(origin="camera", name="camera: markers found (m = marker id)"),
-                     rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's time (s)",
-                                        plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True))),
-        rrb.Vertical(rrb.Spatial2DView(origin="world_model", name="world model from above (front at the bottom)"),
-                     rrb.TextDocumentView(origin="world_model/legend", name="legend"),
+        rrb.Vertical(camera, rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's "
+                                                "time (s)", plot_legend=rrb.PlotLegend(corner="LeftTop",
+                                                                                       visible=True)))
+        if not root else rrb.Vertical(camera),
+        rrb.Vertical(rrb.Spatial2DView(origin=f"{root}world_model", name="world model from above (front at the "
+                                                                          "bottom)"),
+                     rrb.TextDocumentView(origin=f"{root}world_model/legend", name="legend"),
                      row_shares=[3, 1]),
         rrb.Vertical(log, plan),
     ]
     if scene:
         columns[2] = rrb.Vertical(
-            rrb.Spatial3DView(origin="scene", name="simulated scene: the Panda, the shelf, the model's objects",
+            rrb.Spatial3DView(origin=f"{root}scene", name="simulated scene: the Panda, the shelf, the model's objects",
                               eye_controls=rrb.EyeControls3D(position=(-0.3, -0.5, 0.7),
                                                              look_target=(0.35, 0.0, 0.35), eye_up=(0.0, 0.0, 1.0))),
             log, plan, row_shares=[3, 2, 1])
-    # "following" the newest data puts a finished recording's cursor at its end, still (the
-    # blueprint has no field for the cursor itself)
-    time_panel = rrb.TimePanel(state="expanded", timeline=CLOCK, play_state="following")
-    return rrb.Blueprint(rrb.Horizontal(*columns), time_panel, rrb.BlueprintPanel(state="expanded"),
-                         rrb.SelectionPanel(state="expanded"))
+    return columns
 
 
-def merge(parts: list[Path], recording_id: str, out: Path, scene: bool = False) -> Path:
-    """Merges the services' parts and a blueprint into ``out`` (with the rerun CLI)."""
+def merge(parts: list[Path], recording_id: str, out: Path, scene: bool = False,
+          shelves: list[str] | None = None) -> Path:
+    """Merges the services' parts and a blueprint into ``out`` (with the rerun CLI); ``shelves``:
+    a store run's (its blueprint has a tab per shelf)."""
     import rerun as rr
 
     out.parent.mkdir(parents=True, exist_ok=True)
     bp_path = out.with_suffix(".blueprint.rrd")
     bp = rr.RecordingStream(APP_ID, recording_id=recording_id)
     bp.save(str(bp_path))
-    bp.send_blueprint(blueprint(scene))
+    bp.send_blueprint(blueprint(scene) if shelves is None else store_blueprint(shelves, scene))
     bp.flush()
     bp.disconnect()
     cli = Path(sys.executable).parent / "rerun"

@@ -387,8 +387,8 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
 
 
 def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: float, record: Path | None,
-          parts: Path, recording_id: str, world: str) -> tuple[list[dict[str, Any]], str | None, str | None, float,
-                                                                list[dict[str, Any]]] | int:
+          parts: Path, recording_id: str, world: str, shelves: list[str] | None = None
+          ) -> tuple[list[dict[str, Any]], str | None, str | None, float, list[dict[str, Any]]] | int:
     """Runs the stack of ``cmds`` until the planner has reported ``episodes`` episodes (or ``timeout``
     s pass), restarting what crashes; stops every process, also on Ctrl-C or SIGTERM; merges the
     recording into ``record``. Returns (the reports, the recording, what went wrong merging it,
@@ -435,7 +435,7 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
     finally:
         sup.stop()
     if interrupted is not None:
-        recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world)
+        recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world, shelves)
         print(f"error: stopped by {interrupted}; every process of the run was stopped"
               + (f"; the recording so far: {recording}" if recording else "")
               + (f"; the recording could not be merged: {problem}" if problem else ""), file=sys.stderr)
@@ -451,7 +451,7 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
               f"{_last_line(log_dir, 'planner')}",
               file=sys.stderr)
         return 1
-    recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world)
+    recording, problem = (None, None) if record is None else _merge(parts, recording_id, record, world, shelves)
     if problem is not None:
         reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {problem})"
         print(f"error: the recording could not be merged: {problem}", file=sys.stderr)
@@ -463,12 +463,15 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
     return reports, recording, problem, seconds, [asdict(r) for r in sup.restarts]
 
 
-def _merge(parts: Path, recording_id: str, record: Path, world: str) -> tuple[str | None, str | None]:
-    """The services' recordings merged into ``record``: (its path, None), or (None, what went wrong)."""
+def _merge(parts: Path, recording_id: str, record: Path, world: str,
+           shelves: list[str] | None = None) -> tuple[str | None, str | None]:
+    """The services' recordings merged into ``record`` (``shelves``: a store run's): (its path, None),
+    or (None, what went wrong)."""
     from shared.recording import merge
 
     try:
-        return str(merge(sorted(parts.glob("*.rrd")), recording_id, record, scene=world == "pybullet")), None
+        return str(merge(sorted(parts.glob("*.rrd")), recording_id, record, scene=world == "pybullet",
+                         shelves=shelves)), None
     except (OSError, subprocess.SubprocessError) as e:
         return None, str(e)
 

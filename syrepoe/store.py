@@ -63,6 +63,8 @@ def run_store(args: argparse.Namespace) -> int:
         if args.visits < 1:
             raise ValueError(f"--visits must be at least 1, got {args.visits}")
         shelves = store_shelves(args.store, args.shelves)
+        if args.port is not None:
+            launch.check_port_free(args.port)
         log_dir = launch.make_log_dir(Path(args.log_dir))
         if args.record is not None:
             launch.check_record_path(Path(args.record))
@@ -79,7 +81,7 @@ def run_store(args: argparse.Namespace) -> int:
         for old in parts.glob("*.rrd"):
             old.unlink()
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
-    router = f"tcp/127.0.0.1:{launch.free_port()}"
+    router = f"tcp/127.0.0.1:{args.port or launch.free_port()}"
     cmds = launch.commands(router, "robot1", "shelf1", None, None, None, args.seed,
                            recording=(recording_id, parts) if record is not None else None,
                            peer_listen="tcp/127.0.0.1:0", world=args.world, journal_dir=log_dir)
@@ -90,7 +92,8 @@ def run_store(args: argparse.Namespace) -> int:
         cmds["planner"] += ["--shelves", ",".join(s.name for s in shelves)]
     if args.no_memory:
         cmds["planner"] += ["--no-memory"]
-    ran = launch.drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, args.world)
+    ran = launch.drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, args.world,
+                       [s.name for s in shelves])
     if isinstance(ran, int):
         return ran
     reports, recording, problem, seconds, restarts = ran
@@ -155,6 +158,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                      help="the world-model database (kept, and used from where it is); default "
                           "<log-dir>/world_models, emptied at the start")
     run.add_argument("--json", action="store_true", help="one JSON line per shelf visit")
+    run.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default: a free one)")
     run.add_argument("--log-dir", default="out/store", help="where the services' logs go (default out/store)")
     run.add_argument("--record", help="the merged Rerun recording (default <log-dir>/store.rrd)")
     run.add_argument("--no-record", action="store_true", help="record nothing")

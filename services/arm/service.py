@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeVar
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    pass
 
 import msgspec
 
@@ -47,7 +47,7 @@ from shared.messages import (
     SidewaysPushResult,
 )
 from shared.node import Inbox, Node, Publisher, Received, Stats
-from shared.recording import at
+from shared.recording import Recording, at
 from shared.service import serve, service_parser
 from shared.wire import decode, encode
 
@@ -129,6 +129,8 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             if arm is not None:
                 arm.close()
             arm, current = fresh, start
+            if rec is not None:
+                rec.at_shelf(None if cmd.visit is None else start.shelf.name if start.shelf else None, cmd.episode)
             if journal is not None:
                 journal.start(current)
             where = "" if start.shelf is None else f" at {start.shelf.name}"
@@ -287,7 +289,7 @@ def rebuild(arm: ArmBackend | None, config: ArmConfig, start: WorldStart, logged
     return arm
 
 
-def show_result(rec: rr.RecordingStream, cmd: ArmCommand, result: ActionResult, t: float) -> None:
+def show_result(rec: Recording, cmd: ArmCommand, result: ActionResult, t: float) -> None:
     """The result in the log when it happened: a warning when a push was blocked or an action failed."""
     import rerun as rr
 

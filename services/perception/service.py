@@ -53,6 +53,9 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
     def handle(received: Received[CameraFrame | EpisodeReset]) -> None:
         nonlocal perception
         if isinstance(received.message, EpisodeReset):  # the work order: its shelf's object type, if it names one
+            if rec is not None:
+                rec.at_shelf(None if received.message.visit is None or received.message.shelf is None
+                             else received.message.shelf.name, received.message.episode)
             if received.message.shelf is not None:
                 perception = MarkerPerception(received.message.shelf.object_type)
                 log.info("episode %d: the markers of %s", received.message.episode,

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import zenoh
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    pass
 
 from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
@@ -46,14 +46,13 @@ from shared.messages import (
     EpisodeReset,
     GroundTruth,
     ObjectState,
-    PlaceResult,
     ReasonerState,
     RowState,
     ShelfSpec,
     WorldModelState,
 )
 from shared.node import Inbox, Node, Publisher
-from shared.recording import at
+from shared.recording import Recording, at
 from shared.service import serve, service_parser
 from shared.shelves import knowledge_base_shelves
 from shared.wire import WireError, decode, encode
@@ -318,7 +317,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     return report
 
 
-def show_decision(rec: rr.RecordingStream, cmd: ArmCommand, plan: list[str], t: float) -> None:
+def show_decision(rec: Recording, cmd: ArmCommand, plan: list[str], t: float) -> None:
     """A decision in the log, and its whole plan as a document (the log's line is one step)."""
     import rerun as rr
 
@@ -364,6 +363,8 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
             if rec is not None:
                 import rerun as rr
 
+                rec.at_shelf(None if reset.visit is None or reset.shelf is None else reset.shelf.name, reset.episode)
+                at(rec, 0, 0.0)
                 rec.log("log", rr.TextLog(f"episode {reset.episode}: " + describe_order(reset)))
         if journal is not None and under_way is None:
             journal.write(Started(n))
@@ -494,7 +495,9 @@ def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
             parts.append(f"{service}: no answer")
             continue
         accepted = ", ".join(f"{k.rsplit('/', 2)[-2]}/{k.rsplit('/', 1)[-1]} {n}" for k, n in s.accepted.items())
-        parts.append(f"{service}: accepted {accepted or 'nothing'}; rejected {sum(s.rejected.values())}")
+        rejected = sum(s.rejected.values())
+        parts.append(f"{service}: accepted {accepted or 'nothing'}; rejected {rejected}"
+                     + (f" (the last: {s.last_error})" if rejected and s.last_error else ""))
     return " [" + "; ".join(parts) + "]"
 
 
@@ -506,7 +509,7 @@ def _add_result(report: EpisodeReport, r: ArmResult, heard: set[int]) -> bool:
     if r.decision_ms is not None:
         report.decision_ms.append(round(r.decision_ms, 3))
     if r.action != "observe":
-        ok = not (r.blocked or (isinstance(r.result, PlaceResult) and not r.result.success))
+        ok = r.result is not None and r.result.success  # None: a push haptics stopped before it moved
         report.actions.append({"action": r.action, "row": r.row,
                                "result": "success" if ok else ("blocked" if r.blocked else "failed")})
     return True

@@ -116,7 +116,8 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     if rec is not None:  # the view imports rerun (~0.4 s): only a recorded run loads it
         from services.reasoner.view import markers_seen, show_legend, show_world_model
 
-        show_legend(rec)
+        if model is not None:  # else the work order's shelf has it, under its path
+            show_legend(rec)
 
     def publish() -> None:
         nonlocal saved
@@ -152,6 +153,9 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                 raise ValueError(f"{received.key}: the work order names no shelf, and the reasoner has none")
             leave()
             model, how = start_model(shelf, message, db, margin, config.limits)
+            if rec is not None:
+                rec.at_shelf(None if message.visit is None else shelf.name, message.episode)
+                show_legend(rec)
             log.info("episode %d at %s: %s", message.episode, shelf.name, how)
             applied, observed, errors, unpublished, reconciled, saved = -1, -1, 0, False, (), False
             last_t = model.last_t or 0.0

@@ -7,12 +7,12 @@ from __future__ import annotations
 import rerun as rr
 
 from shared.messages import Observation, Reconciled, ShelfSpec, WorldModelState
-from shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, at
+from shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, Recording, at
 
 GAP = 0.003  # m between the drawn outlines of two objects that touch, so that each border shows
 
 
-def show_legend(rec: rr.RecordingStream) -> None:
+def show_legend(rec: Recording) -> None:
     """The legend of the world model view (static: it holds for the whole recording)."""
     rec.log("world_model/legend", rr.TextDocument(LEGEND, media_type=rr.MediaType.MARKDOWN), static=True)
 
@@ -28,7 +28,7 @@ def markers_seen(state: WorldModelState, observation: Observation, margin: float
     return out
 
 
-def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldModelState, action_id: int, t: float,
+def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, action_id: int, t: float,
                      markers: dict[str, int]) -> None:
     """The world model seen from above, front at the bottom (the view's y grows towards the
     front), and in 3D; ``markers``: the marker each object was last seen by."""
@@ -70,7 +70,7 @@ def show_world_model(rec: rr.RecordingStream, shelf: ShelfSpec, state: WorldMode
         labels=[o.id for o in state.objects], show_labels=False))
 
 
-def show_reconciliation(rec: rr.RecordingStream, verdicts: list[Reconciled]) -> None:
+def show_reconciliation(rec: Recording, verdicts: list[Reconciled]) -> None:
     """A store visit's reconciliation in the log: what became of the stored beliefs (a warning
     for each dropped one, with the rule's reason)."""
     counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}

@@ -50,3 +50,17 @@ def test_a_frame_without_the_shelf_marker_is_rejected_and_the_next_one_is_used()
         s = h.stats(h.keys.camera, 2)
     assert o.action_id == 2 and len(o.poses) == 1 and observations.empty()
     assert s.rejected[h.keys.camera] == 1 and s.accepted[h.keys.camera] == 1 and "shelf marker" in s.last_error
+
+
+def test_without_a_shelf_frames_are_refused_until_a_work_order_names_one() -> None:
+    from shared.messages import EpisodeReset
+
+    with in_process("perception", run, PerceptionConfig(None)) as h:
+        observations = h.collect(h.keys.observation, Observation)
+        h.put(h.keys.camera, _frame("x..,...", 1, 1.0))
+        stats = h.stats(h.keys.camera, 1)
+        reply = h.ask(h.keys.reset("perception"), EpisodeReset(0, 1, shelf=REAL))
+        h.put(h.keys.camera, _frame("x..,...", 2, 2.0))
+        o = observations.get(timeout=20)
+    assert stats.rejected[h.keys.camera] == 1 and "no shelf yet" in stats.last_error
+    assert reply.ok is not None and o.action_id == 2 and len(o.poses) == 1

@@ -137,3 +137,19 @@ def test_events_out_of_time_order_or_off_the_shelf_are_rejected(real_shelf: Shel
     with pytest.raises(ReasonerError, match="outside the shelf"):
         seen(m, 6.0, (-0.01, 0.035))
     assert m.state() == before
+
+
+def test_a_failed_sideways_push_is_not_suggested_again_until_an_action_changed_the_shelf(
+        sim_shelf: ShelfSpec) -> None:
+    m = WorldModel(sim_shelf)
+    w, d = sim_shelf.object_type.width, sim_shelf.object_type.depth
+    askew = sim_shelf.row_centre(0) + 0.35 * w
+    seen(m, 1.0, (askew, d / 2))
+    assert [s.object_id for s in m.suggestions()] == ["object_1"]
+    m.apply_action(SidewaysPushResult(t=2.0, x=askew, y=d / 2, dx=-0.35 * w, success=False))
+    assert m.suggestions() == []  # the same push would meet what stopped it
+    m.apply_action(PlaceResult(t=3.0, x=sim_shelf.row_centre(1), y=d / 2))  # the shelf changed
+    assert [s.object_id for s in m.suggestions()] == ["object_1"]
+    m.apply_action(SidewaysPushResult(t=4.0, x=askew, y=d / 2, dx=-0.35 * w))
+    assert m.suggestions() == [] and round(at(m, sim_shelf.row_centre(0), d / 2).x, 9) == round(
+        sim_shelf.row_centre(0), 9)

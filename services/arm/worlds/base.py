@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    from shared.recording import Recording
 
 from services.arm.worlds.customers import CustomerModel
 from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
@@ -110,7 +110,7 @@ class ArmBackend(Protocol):
 
     def ground_truth(self) -> GroundTruth: ...
 
-    def show(self, rec: rr.RecordingStream) -> None:
+    def show(self, rec: Recording) -> None:
         """Logs the simulated scene (where the backend has one)."""
 
     def close(self) -> None: ...

@@ -7,7 +7,9 @@ first: an object behind another is out of reach until that one is gone); now and
 puts a product back, at the front of a row whose front is free, but not on the row's centre:
 askew in its own row or in another row, off the centre by more than the pose margin and at
 most 45% of a row pitch, so that only a sideways push (thesis Eq. 3.2) brings it back onto a
-row. A put-back that fits nowhere is not made (the customer keeps the product).
+row. A put-back that fits nowhere is not made (the customer keeps the product); nor is one
+that leaves no room for a hand beside it on the side away from the row's centre (against a
+side wall, or a neighbour): the push that brings it back starts there.
 """
 
 from __future__ import annotations
@@ -27,12 +29,14 @@ class CustomerModel:
     taken per interval, at most this share; uniform in between); ``misplace``: the chance that
     a customer who took one puts one back off a row centre; ``pose_margin``: the reasoner's pose
     error margin (a fraction of the object's width), which a misplaced product is off by more
-    than; ``interval``: simulated seconds from one visit to the next."""
+    than; ``interval``: simulated seconds from one visit to the next; ``hand_room``: the free space
+    a put-back product leaves beside it for the hand."""
 
     takes: float = 0.35
     misplace: float = 0.35
     pose_margin: float = 0.2
     interval: float = 3600.0
+    hand_room: float = 0.035  # m beside a put-back product for the hand that pushes it back (fingers 2.4 cm)
 
     def __post_init__(self) -> None:
         for name in ("takes", "misplace"):
@@ -84,8 +88,12 @@ def _put_back_off_centre(world: KinematicWorld, rng: random.Random, model: Custo
         for side in rng.sample((-1.0, 1.0), 2):
             x = shelf.row_centre(row) + side * rng.uniform(low, high)
             fits = w / 2 <= x <= shelf.width - w / 2 and not world.intersects(x, d / 2)
+            # the hand's room on the far side (from the row's centre), inside the shelf and free
+            hand = x + side * (w / 2 + model.hand_room / 2)
+            room = 0.0 <= hand - model.hand_room / 2 and hand + model.hand_room / 2 <= shelf.width and not any(
+                abs(ox - hand) < w / 2 + model.hand_room / 2 and abs(oy - d / 2) < d for ox, oy in world.objects)
             # the sideways push must find its way onto the row's centre free too
-            if fits and not world.intersects(shelf.row_centre(row), d / 2):
+            if fits and room and not world.intersects(shelf.row_centre(row), d / 2):
                 world.objects.append((x, d / 2))
                 return CustomerAction("misplace", row, x, d / 2)
     return None

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    from shared.recording import Recording
 
 from services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
 from services.arm.worlds.camera import CameraRenderer, PinholeCamera
@@ -66,7 +66,7 @@ class KinematicArm:
         return GroundTruth(tuple(self.world.objects), tuple(self.world.row_counts()), self.world.is_full(),
                            round(self.clock, 4), tuple(self.pushes))
 
-    def show(self, rec: rr.RecordingStream) -> None:
+    def show(self, rec: Recording) -> None:
         pass  # the world model view shows this world well enough
 
     def close(self) -> None:

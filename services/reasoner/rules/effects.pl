@@ -108,8 +108,12 @@ sideways_push_effect(X, Y, DX, Success, T) :-
     ;   throw(error(existence_error(object_at, [X, Y]),
                     context(sideways_push_effect/5, 'no known object within the pose error margin of the push start')))
     ),
-    (   Success == false -> true
-    ;   has_pose(O, XO, YO), X1 is XO + DX,
+    (   Success == false
+    ->  % something is in the way (say, a neighbour standing askew too): not suggested
+        % again until an action has moved or placed an object (shelf.pl)
+        assertz(failed_sideways(O, T))
+    ;   retractall(failed_sideways(O, _)),
+        has_pose(O, XO, YO), X1 is XO + DX,
         set_pose(O, X1, YO),
         add_detection(O, action, T),
         % its lane changed: what was known about pushing it back no longer holds

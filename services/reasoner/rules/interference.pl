@@ -27,12 +27,10 @@
 :- use_module(world_model).
 :- use_module(spatial).
 
-:- dynamic verdict/3.   % verdict(Object, Verdict, Reason) of the visit's reconciliation
-
 %!  begin_visit  every object of the (loaded) model is a remembered belief until the
 %   first observation of the visit has been reconciled.
 begin_visit :-
-    retractall(remembered(_, _, _)), retractall(verdict(_, _, _)),
+    retractall(remembered(_, _, _)), retractall(visit_verdict(_, _, _)),
     forall(has_pose(O, X, Y), assertz(remembered(O, X, Y))).
 
 reconciling :- remembered(_, _, _), !.
@@ -40,11 +38,11 @@ reconciling :- remembered(_, _, _), !.
 %!  reconcile_observed(+T)  after observe/2 at time T: rules 1 and 2.
 reconcile_observed(T) :-
     (   reconciling
-    ->  forall(( remembered(O, _, _), \+ has_pose(O, _, _) ), assertz(verdict(O, dropped, unseen))),
+    ->  forall(( remembered(O, _, _), \+ has_pose(O, _, _) ), assertz(visit_verdict(O, dropped, unseen))),
         findall(O-F, ( remembered(O, _, _), has_pose(O, _, _), \+ has_detection(O, sight, T),
                        once(( has_detection(F, sight, T), \+ remembered(F, _, _), behind(F, O) )) ),
                 Reached),
-        forall(member(O-F, Reached), ( remove_object(O), assertz(verdict(O, dropped, reached_into(F))) ))
+        forall(member(O-F, Reached), ( remove_object(O), assertz(visit_verdict(O, dropped, reached_into(F))) ))
     ;   true
     ).
 
@@ -52,29 +50,29 @@ reconcile_observed(T) :-
 %   the beliefs not decided yet; the visit's reconciliation is then over.
 reconciled(T) :-
     (   reconciling
-    ->  forall(( remembered(O, X, Y), \+ verdict(O, _, _) ), settle(O, X, Y, T)),
+    ->  forall(( remembered(O, X, Y), \+ visit_verdict(O, _, _) ), settle(O, X, Y, T)),
         retractall(remembered(_, _, _))
     ;   true
     ).
 
-settle(O, _, _, _) :- \+ has_pose(O, _, _), !, assertz(verdict(O, dropped, conflict)).
+settle(O, _, _, _) :- \+ has_pose(O, _, _), !, assertz(visit_verdict(O, dropped, conflict)).
 settle(O, X, Y, T) :-
     has_detection(O, sight, T), !,
     has_pose(O, X1, Y1), margins(MX, MY),
     (   ( abs(X1 - X) > MX/2 ; abs(Y1 - Y) > MY/2 )
-    ->  assertz(verdict(O, revised, seen_elsewhere))
-    ;   assertz(verdict(O, confirmed, seen))
+    ->  assertz(visit_verdict(O, revised, seen_elsewhere))
+    ;   assertz(visit_verdict(O, confirmed, seen))
     ).
 settle(O, _, _, T) :-
     (   once(( remembered(F, _, _), behind(F, O), has_detection(F, sight, T) ))
-    ->  assertz(verdict(O, kept, behind_remembered(F)))
-    ;   assertz(verdict(O, kept, hidden))
+    ->  assertz(visit_verdict(O, kept, behind_remembered(F)))
+    ;   assertz(visit_verdict(O, kept, hidden))
     ).
 
 %!  verdicts(-L)  [[Object, Verdict, Reason, Other], ...] of the last reconciliation, by
 %   object id; Other is the object a reason names, or ''.
 verdicts(L) :-
-    findall(N-[O, V, R, F], ( verdict(O, V, Reason), object_number(O, N), reason_parts(Reason, R, F) ), L0),
+    findall(N-[O, V, R, F], ( visit_verdict(O, V, Reason), object_number(O, N), reason_parts(Reason, R, F) ), L0),
     keysort(L0, L1), pairs_values(L1, L).
 
 reason_parts(Reason, R, F) :-

@@ -139,7 +139,9 @@ model_predicate(asserted_manipulability/2).
 model_predicate(has_manipulability/2).
 model_predicate(next_object_id/1).
 model_predicate(failed_place/2).
+model_predicate(failed_sideways/2).
 model_predicate(remembered/3).
+model_predicate(visit_verdict/3).
 
 %!  model_facts(-Text)  the world model's facts as Prolog text; ~q writes floats so that
 %   they read back as the same float.

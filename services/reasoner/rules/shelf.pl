@@ -48,10 +48,17 @@ shelf_done :-
 
 %!  sideways_suggestions(-S)  [push_sideways(O, X, Y, DX)]
 %   Eq. (3.2): an object that is not in a row (beyond the pose error margin) is
-%   to be pushed to the nearest row centre x = (N + 0.5)(w + G).
+%   to be pushed to the nearest row centre x = (N + 0.5)(w + G); unless a sideways
+%   push of it failed and no action has moved or placed an object since (what was in
+%   its way is still there: the same push would fail again).
 sideways_suggestions(S) :-
     margins(MX, _),
     findall(push_sideways(O, X, Y, DX),
             ( has_pose(O, X, Y), row_of_x(X, R), row_centre(R, XE),
-              DX is XE - X, abs(DX) > MX ),
+              DX is XE - X, abs(DX) > MX,
+              \+ sideways_refused(O) ),
             S).
+
+sideways_refused(O) :-
+    failed_sideways(O, TF),
+    \+ ( has_detection(_, action, T), T > TF ).

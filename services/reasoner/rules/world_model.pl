@@ -15,7 +15,7 @@
 :- module(world_model,
           [ shelf/4, object_type/4, pose_margin/1,
             has_pose/3, has_detection/3, asserted_manipulability/2,
-            has_manipulability/2, failed_place/2, remembered/3,
+            has_manipulability/2, failed_place/2, failed_sideways/2, remembered/3, visit_verdict/3,
             configure/7, clear_objects/0,
             object_dims/2, margins/2, shelf_rows/1, row_capacity/1, row_pitch/1,
             new_object/5, remove_object/1, set_pose/3, add_detection/3,
@@ -32,7 +32,9 @@
 :- dynamic has_manipulability/2.       % has_manipulability(Object, true|false|unknown)
 :- dynamic next_object_id/1.
 :- dynamic failed_place/2.              % failed_place(X, Time): a place at x = X found its slot taken
+:- dynamic failed_sideways/2.           % failed_sideways(Object, Time): a sideways push of it did not move it
 :- dynamic remembered/3.                % remembered(Object, X, Y): a stored belief not yet reconciled (interference.pl)
+:- dynamic visit_verdict/3.             % visit_verdict(Object, Verdict, Reason): what the reconciliation decided
 
 %!  configure(+W, +D, +Capacity, +Gap, +TypeName, +ObjW-ObjD-ObjH, +Margin)
 %   Starts a new world model for a shelf: the thesis keeps no memory of
@@ -48,7 +50,8 @@ configure(W, D, C, G, Type, OW-OD-OH, Margin) :-
 clear_objects :-
     retractall(has_pose(_,_,_)), retractall(has_detection(_,_,_)),
     retractall(asserted_manipulability(_,_)), retractall(has_manipulability(_,_)),
-    retractall(failed_place(_,_)), retractall(remembered(_,_,_)),
+    retractall(failed_place(_,_)), retractall(failed_sideways(_,_)),
+    retractall(remembered(_,_,_)), retractall(visit_verdict(_,_,_)),
     retractall(next_object_id(_)), assertz(next_object_id(1)).
 
 object_dims(W, D) :- object_type(_, W, D, _).
@@ -69,7 +72,7 @@ new_object(X, Y, Method, T, O) :-
     assertz(has_manipulability(O, unknown)).
 
 remove_object(O) :-
-    retractall(has_pose(O,_,_)), retractall(has_detection(O,_,_)),
+    retractall(has_pose(O,_,_)), retractall(has_detection(O,_,_)), retractall(failed_sideways(O,_)),
     retractall(asserted_manipulability(O,_)), retractall(has_manipulability(O,_)).
 
 set_pose(O, X, Y) :- retract(has_pose(O,_,_)), !, assertz(has_pose(O, X, Y)).

@@ -15,7 +15,7 @@ from services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
 from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    from shared.recording import Recording
 
 
 class PyBulletArm:
@@ -27,8 +27,9 @@ class PyBulletArm:
         self.shelf: ShelfSpec = config.world_shelf()
         self.rng = random.Random(config.seed)
         start = config.start_world(self.rng)
-        if self.shelf.location is not None:  # the knowledge base's shelf pose: front and floor
-            s = replace(s, shelf_front=self.shelf.location[0], shelf_floor=self.shelf.location[2])
+        if self.shelf.location is not None:  # the knowledge base's shelf pose: its floor's height. Where it
+            # stands in the store is the mobile base's business: the robot parks its standoff in front of it
+            s = replace(s, shelf_floor=self.shelf.location[2])
         self.settings = s
         self.pushes: list[PushRecord] = []
         self.scene = Scene(self.shelf, s)
@@ -133,7 +134,7 @@ class PyBulletArm:
     def frame(self, action_id: int) -> CameraFrame:
         return self.camera.frame(action_id, self.rng)
 
-    def show(self, rec: rr.RecordingStream) -> None:
+    def show(self, rec: Recording) -> None:
         """The scene in 3D: shelf panels, objects, the Panda's links, the current action's target."""
         import rerun as rr
 

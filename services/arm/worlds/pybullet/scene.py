@@ -26,7 +26,7 @@ from shared.markers import SHELF_MARKER_ID, MarkerLayout
 from shared.messages import ShelfSpec
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    import rerun as rr
+    from shared.recording import Recording
 
 __all__ = ["PyBulletSettings", "Scene", "SceneObject", "pb"]
 
@@ -228,7 +228,7 @@ class Scene:
 
     # --- the 3D view --------------------------------------------------------------------------
 
-    def show(self, rec: rr.RecordingStream) -> None:
+    def show(self, rec: Recording) -> None:
         """The shelf panels and the true objects (wireframes) in 3D, and the shelf's frame, in which
         the reasoner shows its model (``scene/shelf_frame``: x right, y into the shelf, z up)."""
         import rerun as rr

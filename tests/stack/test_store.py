@@ -1,0 +1,134 @@
+"""A store run through the real processes (router + five services over Zenoh on loopback, the
+services started without a shelf): every shelf visited in turn, customers in between, sideways
+pushes executed in both worlds, the stored models in the database and in one recording."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rerun.chunk import RrdReader
+
+from shared.bus import open_client
+from shared.keys import Keys
+from shared.messages import ReasonerState
+from shared.wire import decode
+from tests.processes import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+PLANOGRAM = ROOT / "examples" / "store" / "planogram.csv"
+
+
+def _syrepoe(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "syrepoe.cli", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="module")
+def kb(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("store") / "kb.ttl"
+    p = _syrepoe("store", "import", str(PLANOGRAM), "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    return out
+
+
+def store_run(kb: Path, log_dir: Path, *args: str) -> tuple[int, list[dict[str, Any]], str]:
+    p = _syrepoe("store", "run", "--store", str(kb), "--json", "--log-dir", str(log_dir), "--timeout", "120", *args)
+    return p.returncode, [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")], p.stderr
+
+
+def _exact(r: dict[str, Any]) -> bool:
+    return bool(r["world_model"] == r["ground_truth"] and r["objects_known"] == r["objects_present"])
+
+
+def test_a_store_run_visits_every_shelf_in_turn_and_stocks_each(kb: Path, tmp_path: Path) -> None:
+    shelves = ["real_shelf", "dairy_butter", "simulated_shelf"]
+    code, reports, err = store_run(kb, tmp_path / "a", "--visits", "3", "--seed", "1", "--shelves", ",".join(shelves))
+    assert code == 0, err
+    assert [(r["shelf"], r["visit"]) for r in reports] == [(s, v) for v in range(3) for s in shelves]
+    assert all(r["success"] and _exact(r) for r in reports), [r["error"] for r in reports]
+    revisits = [r for r in reports if r["visit"] > 0]
+    # customers came between the visits, and the reasoner reconciled its stored beliefs with what it saw
+    assert all(r["customers"] and sum(r["reconciled"].values()) > 0 for r in revisits)
+    assert all(r["customers"] == [] and r["reconciled"] == {} for r in reports if r["visit"] == 0)
+    sideways = [a for r in revisits for a in r["actions"] if a["action"] == "push_sideways"]
+    assert sideways and all(a["result"] == "success" for a in sideways)
+    misplaced = sum(c["kind"] == "misplace" for r in revisits for c in r["customers"])
+    assert misplaced >= len(sideways)  # every sideways push is for a product a customer put back askew
+    # one recording, each shelf under its own entity path
+    paths = {str(ch.entity_path) for ch in RrdReader(tmp_path / "a" / "store.rrd").stream().to_chunks()}
+    for s in shelves:
+        assert f"/shelves/{s}/world_model/objects/fill" in paths and f"/shelves/{s}/camera/image" in paths
+    # the stored models, queried with SPARQL: every shelf full at the end
+    p = _syrepoe("store", "query", str(tmp_path / "a" / "world_models"), "not_full")
+    assert p.returncode == 0 and p.stdout == "", p.stderr
+    # the same seed, the same run
+    code, again, err = store_run(kb, tmp_path / "b", "--visits", "3", "--seed", "1", "--shelves", ",".join(shelves),
+                                 "--no-record")
+    volatile = ("decision_ms", "seconds", "episode_seconds", "recording")
+    assert code == 0 and [{k: v for k, v in r.items() if k not in volatile} for r in again] == [
+        {k: v for k, v in r.items() if k not in volatile} for r in reports]
+
+
+def test_memory_pays_the_same_revisits_from_an_empty_model_take_more_actions(kb: Path, tmp_path: Path) -> None:
+    args = ("--visits", "2", "--seed", "3", "--shelves", "dairy_yoghurt,snacks_crisps", "--no-record")
+    code, stored, err = store_run(kb, tmp_path / "m", *args)
+    assert code == 0, err
+    code, empty, err = store_run(kb, tmp_path / "e", *args, "--no-memory")
+    assert code == 0, err
+    assert all(_exact(r) for r in stored + empty)
+    actions = [sum(len(r["actions"]) for r in run if r["visit"] == 1) for run in (stored, empty)]
+    assert actions[0] < actions[1], actions
+    assert all(r["reconciled"] == {} for r in empty)
+
+
+def test_a_store_run_in_pybullet_executes_sideways_pushes(kb: Path, tmp_path: Path) -> None:
+    code, reports, err = store_run(kb, tmp_path, "--world", "pybullet", "--visits", "2", "--seed", "1",
+                                   "--shelves", "simulated_shelf", "--no-record")
+    assert code == 0, err
+    assert [r["success"] for r in reports] == [True, True] and all(_exact(r) for r in reports)
+    sideways = [a for a in reports[1]["actions"] if a["action"] == "push_sideways"]
+    assert sideways and all(a["result"] == "success" for a in sideways)
+
+
+def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: Path) -> None:
+    log_dir, port = tmp_path / "k", free_port()
+    states: queue.Queue[ReasonerState] = queue.Queue()
+    run = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "store", "run", "--store", str(kb), "--json",
+                            "--log-dir", str(log_dir), "--port", str(port), "--timeout", "120", "--visits", "3",
+                            "--seed", "2", "--shelves", "real_shelf,simulated_shelf", "--no-record"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    session = None
+    try:  # an observer beside the stack (a peer: the run's services are peers too)
+        session = open_client(f"tcp/127.0.0.1:{port}", timeout=60.0, peer_listen="tcp/127.0.0.1:0")
+        session.declare_subscriber(Keys().reasoner_state, lambda s: states.put(
+            decode(s.payload.to_bytes(), ReasonerState)))
+        while not states.get(timeout=120).reconciled:  # the first revisit is under way
+            pass
+        os.kill(json.loads((log_dir / "pids.json").read_text())["reasoner"], signal.SIGKILL)
+        out, err = run.communicate(timeout=300)
+    finally:
+        if session is not None:
+            session.close()
+        if run.poll() is None:
+            run.kill()
+    reports = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    assert run.returncode == 0, err
+    assert len(reports) == 6 and all(r["success"] and _exact(r) for r in reports)
+    assert [r["process"] for r in reports[-1]["restarts"]] == ["reasoner"]
+    # what was saved before the kill was there after it: the later revisits started from stored models
+    assert all(sum(r["reconciled"].values()) > 0 for r in reports[3:])
+
+
+def test_store_run_errors_name_the_cause(kb: Path, tmp_path: Path) -> None:
+    p = _syrepoe("store", "run", "--store", str(kb), "--shelves", "nowhere", "--log-dir", str(tmp_path))
+    assert p.returncode == 2 and "nowhere not in" in p.stderr
+    p = _syrepoe("store", "run", "--store", str(tmp_path / "missing.ttl"), "--log-dir", str(tmp_path))
+    assert p.returncode == 2 and "missing.ttl" in p.stderr
