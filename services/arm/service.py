@@ -78,8 +78,11 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     node.requests(keys.reset("arm"), EpisodeReset, commands)
     verdicts = node.subscribe(keys.verdict, HapticVerdict)
     node.subscribe(keys.verdicts, HapticVerdicts, verdicts)
+    def ground_truth(world: ArmBackend) -> bytes:
+        return encode(msgspec.structs.replace(world.ground_truth(), customers=current.customers))
+
     no_world = "the arm has no world yet: it was started without a shelf, and no work order has named one"
-    truth: list[bytes | str] = [no_world if arm is None else encode(arm.ground_truth())]
+    truth: list[bytes | str] = [no_world if arm is None else ground_truth(arm)]
     node.serve(keys.ground_truth, lambda: truth[0])
     efforts, batches, results, camera = (node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result,
                                                                       keys.camera))
@@ -100,12 +103,6 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
     node.ready()
     last_result: float | None = None
 
-    def ground_truth(world: ArmBackend) -> bytes:
-        return encode(msgspec.structs.replace(world.ground_truth(), customers=current.customers))
-
-    if arm is not None:
-        truth[0] = ground_truth(arm)
-
     def handle(received: Received[ArmCommand | EpisodeReset]) -> None:
         nonlocal arm, last_result, current
         cmd = received.message
@@ -120,6 +117,13 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
             results.put(answer)
             return
         if isinstance(cmd, EpisodeReset):
+            if cmd.visit is not None and not executed and (current.episode, current.seed, current.visit,
+                                                           current.shelf) == (cmd.episode, cmd.seed, cmd.visit,
+                                                                              cmd.shelf):
+                # the same visit's order again (its asker restarted before it heard the answer): the
+                # customers came once; the world stays as it is
+                log.info("episode %d: the work order again, the visit's world kept", cmd.episode)
+                return
             left = dict(current.left)
             if arm is not None and current.visit is not None:  # the shelf as the robot leaves it, for its next visit
                 assert current.shelf is not None

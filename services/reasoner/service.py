@@ -295,8 +295,15 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--snapshot-every must be at least 1, got {args.snapshot_every}")
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
-        if args.world_models is not None and args.world_models.exists() and not args.world_models.is_dir():
-            raise ValueError(f"--world-models {args.world_models}: not a folder (the database is a folder)")
+        if args.world_models is not None:
+            if args.world_models.exists() and not args.world_models.is_dir():
+                raise ValueError(f"--world-models {args.world_models}: not a folder (the database is a folder)")
+            from services.reasoner.memory import StoreError, WorldModelStore
+
+            try:  # before connecting: a database another process holds is a usage error, said at once
+                WorldModelStore(args.world_models).close()
+            except StoreError as e:
+                raise ValueError(f"--world-models: {e}") from None
         return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args), args.journal,
                               args.snapshot_every, args.world_models)
 

@@ -85,3 +85,14 @@ def test_a_restarted_arm_rebuilds_a_visits_world(tmp_path: Path) -> None:
         later = _truth(h)
     assert (after.objects, after.customers, after.sim_time) == (before.objects, before.customers, before.sim_time)
     assert later.sim_time > after.sim_time  # visit 2 goes on from visit 1's shelf, not from a new world
+
+
+def test_a_visits_work_order_sent_again_does_not_bring_the_customers_twice() -> None:
+    with in_process("arm", run, ArmConfig(None)) as h:
+        h.ask(h.keys.reset("arm"), EpisodeReset(0, 11, shelf=REAL, visit=0))
+        order = EpisodeReset(1, 12, shelf=REAL, visit=1)
+        h.ask(h.keys.reset("arm"), order)
+        once = _truth(h)
+        h.ask(h.keys.reset("arm"), order)  # a planner restarted before it heard the answer
+        again = _truth(h)
+    assert once == again and once.customers

@@ -96,3 +96,17 @@ def test_a_reasoner_that_stops_saves_the_shelf_it_is_at(tmp_path: Path) -> None:
         assert [r.values["inferred"] for r in store.query("inferred_only")] == [4]
     finally:
         store.close()
+
+
+def test_a_database_another_process_holds_is_a_usage_error(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    held = WorldModelStore(tmp_path / "db")
+    try:
+        p = subprocess.run([sys.executable, "-m", "services.reasoner.service", "--world-models", str(tmp_path / "db")],
+                           capture_output=True, text=True, timeout=60, check=False)
+    finally:
+        held.close()
+    assert p.returncode == 2 and "cannot open the world-model database" in p.stderr
+    assert "LOCK" in p.stderr  # Oxigraph's own reason

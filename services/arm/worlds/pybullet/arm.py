@@ -46,7 +46,7 @@ class PyBulletArm:
         self.panda.park()
         self.scene.run(0.3)  # settle
         self.target: tuple[float, float, float] | None = None  # of the current action, for the 3D view
-        self.camera = Camera(self.scene)
+        self.camera = Camera(self.scene, self.panda.body)
 
     @property
     def clock(self) -> float:

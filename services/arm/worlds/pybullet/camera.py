@@ -3,8 +3,9 @@ something moved.
 
 TinyRenderer's cost is per pixel (0.12 s for 640 x 480) plus the meshes it draws (the
 Panda's: 15 ms an image). So:
-- the robot is not drawn (it is loaded without its meshes): frames are taken with the arm
-  parked out of the shelf's view;
+- the robot is not drawn (it is loaded without its meshes, and its base is moved under the
+  floor while an image is rendered: the camera before a wide shelf stands behind the robot);
+  frames are taken with the arm parked out of the shelf's view;
 - the first image is rendered whole; each later one renders only the rectangle of the image
   that the objects which moved since the last image cover, at their old and their new poses
   (an off-axis projection of the same camera, pixel for pixel the same as a whole image's
@@ -36,9 +37,10 @@ MARGIN = 0.003  # m around an object's box that a redraw covers as well (its mar
 class Camera:
     """The camera of ``scene``: its matrices, the last image and the poses it showed."""
 
-    def __init__(self, scene: Scene) -> None:
+    def __init__(self, scene: Scene, robot: int | None = None) -> None:
         s, sh = scene.settings, scene.shelf
         self.scene = scene
+        self.robot = robot  # the body that is not drawn
         scale = max(1.0, (sh.width + 0.1) / 0.4)
         self.width, self.height = round(s.image_width * scale / 16) * 16, round(s.image_height * scale / 16) * 16
         cx = sh.width / 2
@@ -68,8 +70,16 @@ class Camera:
     def _render(self, proj: Sequence[float], width: int, height: int) -> np.ndarray:
         from services.arm.worlds.pybullet.scene import pb
 
-        img = self.scene.p.getCameraImage(width, height, self.view, list(proj), renderer=pb.ER_TINY_RENDERER,
-                                          flags=pb.ER_NO_SEGMENTATION_MASK)
+        p = self.scene.p
+        base = None if self.robot is None else p.getBasePositionAndOrientation(self.robot)
+        if self.robot is not None:  # out of the picture (no physics step runs meanwhile: nothing else moves)
+            p.resetBasePositionAndOrientation(self.robot, (0.0, 0.0, -10.0), (0.0, 0.0, 0.0, 1.0))
+        try:
+            img = p.getCameraImage(width, height, self.view, list(proj), renderer=pb.ER_TINY_RENDERER,
+                                   flags=pb.ER_NO_SEGMENTATION_MASK)
+        finally:
+            if self.robot is not None and base is not None:
+                p.resetBasePositionAndOrientation(self.robot, base[0], base[1])
         rgb = np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
         return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
 
