@@ -57,11 +57,13 @@ def run_store(args: argparse.Namespace) -> int:
     import uuid
 
     from services.planner.service import store_shelves
+    from shared.keys import Keys
     from syrepoe import launch
 
     try:
         if args.visits < 1:
             raise ValueError(f"--visits must be at least 1, got {args.visits}")
+        Keys(args.robot)  # a name the key expressions can carry
         shelves = store_shelves(args.store, args.shelves)
         if args.port is not None:
             launch.check_port_free(args.port)
@@ -82,7 +84,7 @@ def run_store(args: argparse.Namespace) -> int:
             old.unlink()
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
     router = f"tcp/127.0.0.1:{args.port or launch.free_port()}"
-    cmds = launch.commands(router, "robot1", "shelf1", None, None, None, args.seed,
+    cmds = launch.commands(router, args.robot, "shelf1", None, None, None, args.seed,
                            recording=(recording_id, parts) if record is not None else None,
                            peer_listen="tcp/127.0.0.1:0", world=args.world, journal_dir=log_dir)
     cmds["reasoner"] += ["--world-models", str(db)]
@@ -157,6 +159,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     run.add_argument("--world-models", metavar="DIR",
                      help="the world-model database (kept, and used from where it is); default "
                           "<log-dir>/world_models, emptied at the start")
+    run.add_argument("--robot", default="robot1",
+                     help="the robot (its key expressions' name; default robot1): several robots share a store "
+                          "by each running its own shelves (--shelves) with its own --log-dir")
     run.add_argument("--json", action="store_true", help="one JSON line per shelf visit")
     run.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default: a free one)")
     run.add_argument("--log-dir", default="out/store", help="where the services' logs go (default out/store)")

@@ -16,6 +16,7 @@ from typing import Any
 import pytest
 from rerun.chunk import RrdReader
 
+from services.reasoner.memory import WorldModelStore
 from shared.bus import open_client
 from shared.keys import Keys
 from shared.messages import ReasonerState
@@ -127,8 +128,33 @@ def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: 
     assert all(sum(r["reconciled"].values()) > 0 for r in reports[3:])
 
 
+def test_two_robots_share_a_store_each_on_its_own_shelves(kb: Path, tmp_path: Path) -> None:
+    runs = {robot: subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "store", "run", "--store", str(kb),
+                                     "--json", "--no-record", "--robot", robot, "--log-dir", str(tmp_path / robot),
+                                     "--visits", "2", "--seed", "4", "--shelves", shelves],
+                                    cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for robot, shelves in (("robot1", "real_shelf,dairy_butter"), ("robot2", "simulated_shelf,snacks_nuts"))}
+    done = {robot: p.communicate(timeout=300) for robot, p in runs.items()}
+    for robot, p in runs.items():
+        assert p.returncode == 0, done[robot][1]
+    reports = {robot: [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+               for robot, (out, _) in done.items()}
+    assert {r["shelf"] for r in reports["robot1"]} == {"real_shelf", "dairy_butter"}
+    assert {r["shelf"] for r in reports["robot2"]} == {"simulated_shelf", "snacks_nuts"}
+    assert all(r["success"] and _exact(r) for rs in reports.values() for r in rs)
+    # each its own database, of the shelves it works
+    for robot, shelves in (("robot1", ["dairy_butter", "real_shelf"]), ("robot2", ["simulated_shelf", "snacks_nuts"])):
+        store = WorldModelStore(tmp_path / robot / "world_models")
+        try:
+            assert store.shelves() == shelves
+        finally:
+            store.close()
+
+
 def test_store_run_errors_name_the_cause(kb: Path, tmp_path: Path) -> None:
     p = _syrepoe("store", "run", "--store", str(kb), "--shelves", "nowhere", "--log-dir", str(tmp_path))
     assert p.returncode == 2 and "nowhere not in" in p.stderr
     p = _syrepoe("store", "run", "--store", str(tmp_path / "missing.ttl"), "--log-dir", str(tmp_path))
     assert p.returncode == 2 and "missing.ttl" in p.stderr
+    p = _syrepoe("store", "run", "--store", str(kb), "--robot", "Robot 1", "--log-dir", str(tmp_path))
+    assert p.returncode == 2 and "robot" in p.stderr
