@@ -73,8 +73,10 @@ def run_store(args: argparse.Namespace) -> int:
     except ValueError as e:  # KnowledgeBaseError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
-    db = Path(args.world_models) if args.world_models else log_dir / "world_models"
-    if args.world_models is None and db.exists():  # the run's own database starts empty; one named is kept
+    # the run's database starts empty, as its simulated worlds do (a database of another run's worlds
+    # would be reconciled with worlds it never saw)
+    db = log_dir / "world_models"
+    if db.exists():
         shutil.rmtree(db)
     visits = len(shelves) * args.visits
     record = None if args.no_record else Path(args.record or log_dir / "store.rrd")
@@ -156,15 +158,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     run.add_argument("--shelves", metavar="NAMES", help="only these shelves, comma-separated, in this order")
     run.add_argument("--no-memory", action="store_true",
                      help="every visit starts from an empty world model (the baseline of the stored one)")
-    run.add_argument("--world-models", metavar="DIR",
-                     help="the world-model database (kept, and used from where it is); default "
-                          "<log-dir>/world_models, emptied at the start")
     run.add_argument("--robot", default="robot1",
                      help="the robot (its key expressions' name; default robot1): several robots share a store "
                           "by each running its own shelves (--shelves) with its own --log-dir")
     run.add_argument("--json", action="store_true", help="one JSON line per shelf visit")
     run.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default: a free one)")
-    run.add_argument("--log-dir", default="out/store", help="where the services' logs go (default out/store)")
+    run.add_argument("--log-dir", default="out/store",
+                     help="where the services' logs, the recording and the run's world-model database "
+                          "(<log-dir>/world_models, emptied at the start) go (default out/store)")
     run.add_argument("--record", help="the merged Rerun recording (default <log-dir>/store.rrd)")
     run.add_argument("--no-record", action="store_true", help="record nothing")
     run.add_argument("--timeout", type=argtypes.seconds, default=300.0, help="seconds per visit (default 300)")
