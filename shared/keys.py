@@ -18,7 +18,7 @@ Zenoh network: ``syrepoe/<robot>/<shelf>/<service>/<topic>``.
 | reasoner/state                       | queryable | ReasonerState      | reasoner -> planner    |
 | <service>/stats                      | queryable | ServiceStats       | any service -> anyone  |
 | arm/reset, reasoner/reset,           | queryable | EpisodeReset: the work order | planner -> arm, reasoner, |
-| perception/reset                     |           | (echoed back when done) | perception             |
+| perception/reset, haptics/reset      |           | (echoed back when done) | perception, haptics    |
 | alive/<service>                      | liveliness token   |           | each service           |
 
 Who may do what is :data:`ACCESS`, one row per role: the services' nodes refuse a declaration
@@ -177,14 +177,15 @@ ACCESS: dict[str, Access] = {
                   subscribes=("arm/command", "haptics/verdict", "haptics/verdicts"),
                   serves=("arm/ground_truth", "arm/reset", "arm/stats")),
     "haptics": Access(publishes=("haptics/verdict", "haptics/verdicts", "haptics/blocked"),
-                      subscribes=("arm/efforts", "arm/efforts_batch"), serves=("haptics/stats",)),
+                      subscribes=("arm/efforts", "arm/efforts_batch"), serves=("haptics/reset", "haptics/stats")),
     "perception": Access(publishes=("perception/observation",), subscribes=("arm/camera",),
                          serves=("perception/reset", "perception/stats")),
     "reasoner": Access(publishes=("reasoner/state",), subscribes=("arm/result", "perception/observation"),
                        serves=("reasoner/state", "reasoner/reset", "reasoner/stats")),
     "planner": Access(publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"),
                       serves=("planner/stats",),
-                      queries=("arm/ground_truth", "arm/reset", "reasoner/reset", "perception/reset", "*/stats")),
+                      queries=("arm/ground_truth", "arm/reset", "reasoner/reset", "perception/reset",
+                               "haptics/reset", "*/stats")),
     # a Rerun bridge, a dashboard: sees everything, commands nothing (no reset either: that is a query)
     "observer": Access(subscribes=("**",), queries=("reasoner/state", "arm/ground_truth", "*/stats"), token=False),
 }

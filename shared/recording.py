@@ -12,8 +12,8 @@ id), ``haptics/*`` (the effort signal, in Nm), ``world_model/*`` (the reasoner's
 from above, with a legend and the rows' counts), ``log`` (the planner's decisions, the
 arm's results, warnings for blocked and failed actions), ``plan`` (the whole plan of
 each decision), ``scene/*`` (PyBullet: the scene in 3D, and the reasoner's model in it).
-A store run puts each shelf's under ``shelves/<name>/`` (all but haptics': it judges
-efforts, whichever shelf they come from), and stamps the ``episode`` timeline too.
+A store run puts each shelf's under ``shelves/<name>/``, and stamps the ``episode``
+timeline too.
 """
 
 from __future__ import annotations
@@ -140,14 +140,15 @@ def send_blueprint(url: str, recording_id: str, scene: bool) -> None:
 
 def store_blueprint(shelves: list[str], scene: bool = False) -> rrb.Blueprint:
     """A store run's blueprint: a tab per shelf with :func:`blueprint`'s views of it (under
-    ``shelves/<name>/``), and the effort signal (haptics records no shelf: it judges efforts)."""
+    ``shelves/<name>/``)."""
     import rerun.blueprint as rrb
 
     tabs = [rrb.Horizontal(*_columns(scene, f"{SHELVES}/{name}/"), name=name) for name in shelves]
-    effort = rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's time (s)")
-    time_panel = rrb.TimePanel(state="expanded", timeline="episode", play_state="following")
-    return rrb.Blueprint(rrb.Vertical(rrb.Tabs(*tabs), effort, row_shares=[4, 1]), time_panel,
-                         rrb.BlueprintPanel(state="expanded"), rrb.SelectionPanel(state="expanded"))
+    # the episode's clock: a shelf's goes on from visit to visit (an hour between), so that each
+    # tab's views, the effort signal too, show that shelf's visits one after the other
+    time_panel = rrb.TimePanel(state="expanded", timeline=CLOCK, play_state="following")
+    return rrb.Blueprint(rrb.Tabs(*tabs), time_panel, rrb.BlueprintPanel(state="expanded"),
+                         rrb.SelectionPanel(state="expanded"))
 
 
 def blueprint(scene: bool = False) -> rrb.Blueprint:
@@ -174,12 +175,10 @@ def _columns(scene: bool, root: str = "") -> list[rrb.Vertical]:
         rrb.encodings.TextLogColumn("EntityPath", visible=False), rrb.encodings.TextLogColumn("LogLevel"),
         rrb.encodings.TextLogColumn("Body")])
     log = rrb.TextLogView(origin=f"{root}log", name="decisions and results", columns=columns_shown)
-    camera = rrb.Spatial2DView(origin=f"{root}camera", name="camera: markers found (m = marker id)")
     columns: list[rrb.Vertical] = [
-        rrb.Vertical(camera, rrb.TimeSeriesView(origin="haptics", name="joint effort norm (Nm) over the episode's "
-                                                "time (s)", plot_legend=rrb.PlotLegend(corner="LeftTop",
-                                                                                       visible=True)))
-        if not root else rrb.Vertical(camera),
+        rrb.Vertical(rrb.Spatial2DView(origin=f"{root}camera", name="camera: markers found (m = marker id)"),
+                     rrb.TimeSeriesView(origin=f"{root}haptics", name="joint effort norm (Nm) over the episode's "
+                                        "time (s)", plot_legend=rrb.PlotLegend(corner="LeftTop", visible=True))),
         rrb.Vertical(rrb.Spatial2DView(origin=f"{root}world_model", name="world model from above (front at the "
                                                                           "bottom)"),
                      rrb.TextDocumentView(origin=f"{root}world_model/legend", name="legend"),

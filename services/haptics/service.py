@@ -6,7 +6,8 @@ first blocked sample; the first blocked sample of an action is also announced on
 ``haptics/blocked``. One detector per push: a new ``action_id`` (or sample 0) starts it
 afresh. A push that the arm's world can foresee (the kinematic one) comes as one batch
 (``arm/efforts_batch``): the same verdicts, sample by sample, up to and including the first
-blocked one, go back in one message (``haptics/verdicts``).
+blocked one, go back in one message (``haptics/verdicts``). A work order (``haptics/reset``)
+starts the filter afresh and, at a store visit, puts the signal under the shelf's entity path.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
 from services.haptics.detector import BlockDetector, DetectorConfig, DetectorSample
 from shared.messages import (
     BlockedEvent,
+    EpisodeReset,
     HapticVerdict,
     HapticVerdicts,
     JointEfforts,
@@ -41,15 +43,23 @@ def run(node: Node, config: DetectorConfig) -> Stats:
     keys, rec = node.keys, node.rec
     efforts = node.subscribe(keys.efforts, JointEfforts)
     node.subscribe(keys.efforts_batch, JointEffortsBatch, efforts)  # one inbox: samples and batches in order
+    node.requests(keys.reset("haptics"), EpisodeReset, efforts)  # the work order: where the signal is recorded
     blocked_events = node.publisher(keys.blocked)
     verdicts = node.publisher(keys.verdict)
     batch_verdicts = node.publisher(keys.verdicts)
-    if rec is not None:  # what the three series are, once: names with units, the thesis' colours
+    def name_the_series() -> None:
+        """What the three series are (static): names with units, the thesis' colours."""
         import rerun as rr
+
+        assert rec is not None
         for entity, name, colour in (("effort", "effort norm (Nm)", (120, 120, 120)),
                                      ("filtered", "filtered, 4 Hz low-pass (Nm)", (30, 110, 220)),
                                      ("threshold", "threshold: window mean + 2.0 Nm (Nm)", (220, 30, 30))):
             rec.log(f"haptics/{entity}", rr.SeriesLines(names=name, colors=colour), static=True)
+
+    if rec is not None:
+        import rerun as rr
+    named: set[str] = set()  # the entity paths (a store run's shelves) whose series are named
     node.ready()
     detector = BlockDetector(config)
     action: int | None = None
@@ -66,6 +76,9 @@ def run(node: Node, config: DetectorConfig) -> Stats:
             action, reported = action_id, False
         out = detector.update(joint_efforts)  # ValueError for a bad sample: rejected, the filter unchanged
         if rec is not None:
+            if rec.root not in named:  # the first sample under this path
+                name_the_series()
+                named.add(rec.root)
             if seq == 0 and samples:  # a gap before a new push: no line joins two pushes
                 at(rec, action_id, max(0.0, t - 1e-3))
                 for entity in ("effort", "filtered", "threshold"):
@@ -83,8 +96,15 @@ def run(node: Node, config: DetectorConfig) -> Stats:
             reported = True
         return out
 
-    def handle(received: Received[JointEfforts | JointEffortsBatch]) -> None:
+    def handle(received: Received[JointEfforts | JointEffortsBatch | EpisodeReset]) -> None:
+        nonlocal action
         m = received.message
+        if isinstance(m, EpisodeReset):  # a new episode: a new filter; at a store visit, the shelf's path
+            detector.reset()
+            action = None
+            if rec is not None:
+                rec.at_shelf(None if m.visit is None or m.shelf is None else m.shelf.name, m.episode)
+            return
         if isinstance(m, JointEfforts):
             out = judge(m.action_id, m.seq, m.t, m.efforts)
             verdicts.put(HapticVerdict(m.action_id, m.seq, out.effort, out.filtered, out.threshold, out.blocked))

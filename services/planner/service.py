@@ -269,6 +269,9 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
         started = time.monotonic()
         send(cmd)
         state = await_state(cmd)
+        if rec is not None and order is not None:
+            at(rec, cmd.action_id, state.t)
+            rec.log("log", rr.TextLog(f"episode {order.episode}: " + describe_order(order)))
         while not state.state.done:
             if stop.is_set():
                 raise EpisodeFailed("stopped")
@@ -349,7 +352,7 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
             try:
                 if first:  # later, a service that went away fails the episode or its reset
                     wait_alive(session, keys, REQUIRED, 30.0)
-                reset_services(session, keys, reset, ("arm", "reasoner", "perception"))
+                reset_services(session, keys, reset, ("arm", "reasoner", "perception", "haptics"))
             except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
                 failed = EpisodeReport(error=str(e))
                 if reset.visit is not None and reset.shelf is not None:
@@ -360,12 +363,8 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
                     journal.write(Started(n))
                     journal.write(Reported(n, False))
                 continue
-            if rec is not None:
-                import rerun as rr
-
+            if rec is not None:  # its line in the log comes with the first image (on the world's clock)
                 rec.at_shelf(None if reset.visit is None or reset.shelf is None else reset.shelf.name, reset.episode)
-                at(rec, 0, 0.0)
-                rec.log("log", rr.TextLog(f"episode {reset.episode}: " + describe_order(reset)))
         if journal is not None and under_way is None:
             journal.write(Started(n))
         elif under_way is not None:

@@ -199,7 +199,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
                 last_seen[0] = seen
                 if not reconciled and (verdicts := model.reconciliation()):
                     reconciled = tuple(verdicts)
-                    show_reconciliation(verdicts)
+                    show_reconciliation(verdicts, aid, seen.t)
                 if journal is not None:
                     journal.append(replace(seen, action_id=aid))
         except ReasonerError:
@@ -223,7 +223,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             publish()
             unpublished = False
 
-    def show_reconciliation(verdicts: list[Reconciled]) -> None:
+    def show_reconciliation(verdicts: list[Reconciled], action_id: int, t: float) -> None:
         counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
         log.info("the stored beliefs against what is seen now: %s", ", ".join(f"{n} {v}" for v, n in counts.items()))
         for r in verdicts:
@@ -232,7 +232,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
         if rec is not None:
             from services.reasoner.view import show_reconciliation as show
 
-            show(rec, verdicts)
+            show(rec, verdicts, action_id, t)
 
     try:
         with node:

@@ -70,9 +70,11 @@ def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, a
         labels=[o.id for o in state.objects], show_labels=False))
 
 
-def show_reconciliation(rec: Recording, verdicts: list[Reconciled]) -> None:
-    """A store visit's reconciliation in the log: what became of the stored beliefs (a warning
-    for each dropped one, with the rule's reason)."""
+def show_reconciliation(rec: Recording, verdicts: list[Reconciled], action_id: int, t: float) -> None:
+    """A store visit's reconciliation in the log, when the observation after action ``action_id``
+    (at ``t``) made it: what became of the stored beliefs (a warning for each dropped one, with
+    the rule's reason)."""
+    at(rec, action_id, t)
     counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
     rec.log("log", rr.TextLog("stored beliefs against what is seen now: "
                               + ", ".join(f"{n} {v}" for v, n in counts.items()), level=rr.TextLogLevel.INFO))

@@ -66,7 +66,9 @@ def test_a_store_run_visits_every_shelf_in_turn_and_stocks_each(kb: Path, tmp_pa
     # one recording, each shelf under its own entity path
     paths = {str(ch.entity_path) for ch in RrdReader(tmp_path / "a" / "store.rrd").stream().to_chunks()}
     for s in shelves:
-        assert f"/shelves/{s}/world_model/objects/fill" in paths and f"/shelves/{s}/camera/image" in paths
+        assert {f"/shelves/{s}/world_model/objects/fill", f"/shelves/{s}/camera/image",
+                f"/shelves/{s}/haptics/filtered", f"/shelves/{s}/log"} <= paths
+    assert not any(p.startswith(("/world_model", "/camera", "/haptics")) for p in paths)  # nothing outside a shelf
     # the stored models, queried with SPARQL: every shelf full at the end
     p = _syrepoe("store", "query", str(tmp_path / "a" / "world_models"), "not_full")
     assert p.returncode == 0 and p.stdout == "", p.stderr
