@@ -105,7 +105,7 @@ def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: 
     log_dir, port = tmp_path / "k", free_port()
     states: queue.Queue[ReasonerState] = queue.Queue()
     run = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "store", "run", "--store", str(kb), "--json",
-                            "--log-dir", str(log_dir), "--port", str(port), "--timeout", "120", "--visits", "3",
+                            "--log-dir", str(log_dir), "--port", str(port), "--timeout", "120", "--visits", "4",
                             "--seed", "2", "--shelves", "real_shelf,simulated_shelf", "--no-record"],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     session = None
@@ -124,7 +124,7 @@ def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: 
             run.kill()
     reports = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     assert run.returncode == 0, err
-    assert len(reports) == 6 and all(r["success"] and _exact(r) for r in reports)
+    assert len(reports) == 8 and all(r["success"] and _exact(r) for r in reports)
     assert [r["process"] for r in reports[-1]["restarts"]] == ["reasoner"]
     # what was saved before the kill was there after it: the later revisits started from stored models
     assert all(sum(r["reconciled"].values()) > 0 for r in reports[3:])
