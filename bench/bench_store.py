@@ -27,6 +27,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from shared.messages import RECONCILED_VERDICTS
+
 ROOT = Path(__file__).resolve().parents[1]
 PLANOGRAM = ROOT / "examples" / "store" / "planogram.csv"
 
@@ -64,8 +66,7 @@ def summary(reports: list[dict[str, Any]]) -> dict[str, Any]:
     """The figures of one mode over its runs' reports."""
     revisits = [r for r in reports if r["visit"] > 0]
     sideways = [a for r in reports for a in r["actions"] if a["action"] == "push_sideways"]
-    verdicts = {v: sum(r.get("reconciled", {}).get(v, 0) for r in revisits)
-                for v in ("confirmed", "revised", "kept", "dropped")}
+    verdicts = {v: sum(r.get("reconciled", {}).get(v, 0) for r in revisits) for v in RECONCILED_VERDICTS}
     per_revisit = [len(r["actions"]) for r in revisits]
     return {
         "visits": len(reports),
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             ("actions: first visits / revisits, total",
              lambda f: f"{f['actions_first_visits_total']} / {f['actions_revisits_total']}"),
             ("stored beliefs: confirmed / revised / kept / dropped",
-             lambda f: "/".join(str(f["reconciled"][v]) for v in ("confirmed", "revised", "kept", "dropped"))),
+             lambda f: "/".join(str(f["reconciled"][v]) for v in RECONCILED_VERDICTS)),
             ("run wall time (s), per seed", lambda f: ", ".join(f"{s:g}" for s in f["run_seconds"]))]
     for name, cell in rows:
         print(f"| {name} | {cell(figures['stored model'])} | {cell(figures['empty model'])} |")

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Annotated, Any, Literal, TypeAlias, TypeVar
 
 import msgspec
@@ -32,6 +32,8 @@ SCHEMA_VERSION = 1
 DetectionMethod: TypeAlias = Literal["sight", "inference", "action"]
 DETECTION_METHODS: tuple[DetectionMethod, ...] = ("sight", "inference", "action")
 ArmAction: TypeAlias = Literal["observe", "place", "push", "push_sideways"]
+ReconciledVerdict: TypeAlias = Literal["confirmed", "revised", "kept", "dropped"]
+RECONCILED_VERDICTS: tuple[ReconciledVerdict, ...] = ("confirmed", "revised", "kept", "dropped")
 ARM_ACTIONS: tuple[ArmAction, ...] = ("observe", "place", "push", "push_sideways")
 
 # msgspec has no switch that rejects NaN and infinities: bounds do (NaN fails every comparison).
@@ -461,8 +463,14 @@ class Reconciled(Part, frozen=True):
     dropped (contradicted); ``reason`` says which rule decided."""
 
     object_id: Name = field(name="object")
-    verdict: Literal["confirmed", "revised", "kept", "dropped"]
+    verdict: ReconciledVerdict
     reason: Name
+
+    @staticmethod
+    def tally(reconciled: Iterable[Reconciled]) -> dict[str, int]:
+        """How many beliefs got each verdict, in :data:`RECONCILED_VERDICTS`' order."""
+        verdicts = [r.verdict for r in reconciled]
+        return {v: verdicts.count(v) for v in RECONCILED_VERDICTS}
 
 
 class ReasonerState(Typed, frozen=True, tag="reasoner_state"):
@@ -531,6 +539,11 @@ class EpisodeReset(Typed, frozen=True, tag="episode_reset"):
     shelf: ShelfSpec | None = None
     visit: Count | None = None
     memory: bool = True
+
+    @property
+    def store_shelf(self) -> str | None:
+        """The shelf's name at a store visit (where its entities go in the recording), else None."""
+        return self.shelf.name if self.visit is not None and self.shelf is not None else None
 
     def __post_init__(self) -> None:
         super().__post_init__()

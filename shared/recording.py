@@ -28,6 +28,8 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
     import rerun.blueprint as rrb
 
+    from shared.messages import EpisodeReset
+
 APP_ID = "syrepoe"
 CLOCK = "episode_time"
 """The episode's clock (a duration timeline, seconds): simulated time in the simulated worlds."""
@@ -50,7 +52,7 @@ LEGEND = """**World model** (from above, the open front at the bottom), the thes
 
 
 class Recording:
-    """A service's recording stream. At a store run (:meth:`at_shelf`) what it logs goes under
+    """A service's recording stream. At a store run (:meth:`at_order`) what it logs goes under
     the shelf's entity path, ``shelves/<name>/...``, so that one recording holds every shelf
     apart; and every time stamp (:func:`at`) carries the ``episode`` timeline too (a shelf
     visit's action ids start at 0 again)."""
@@ -60,10 +62,10 @@ class Recording:
         self.root = ""
         self.episode = 0
 
-    def at_shelf(self, shelf: str | None, episode: int) -> None:
-        """From now on: the shelf ``shelf`` (None: no shelf path) in episode ``episode``."""
-        self.root = "" if shelf is None else f"{SHELVES}/{shelf}/"
-        self.episode = episode
+    def at_order(self, order: EpisodeReset) -> None:
+        """From now on: the work order's episode, under its shelf's path at a store visit."""
+        self.root = "" if order.store_shelf is None else f"{SHELVES}/{order.store_shelf}/"
+        self.episode = order.episode
 
     def log(self, entity: str, what: Any, *, static: bool = False) -> None:
         """Logs ``what`` at ``entity`` (under the shelf's path)."""

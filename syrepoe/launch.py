@@ -342,10 +342,7 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
         return 2
     router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}"
     record = None if args.no_record else Path(args.record or log_dir / "episode.rrd")
-    parts = log_dir / "rrd-parts"
-    if parts.is_dir():  # an earlier run's (a restarted service's part goes beside its first: see part_path)
-        for old in parts.glob("*.rrd"):
-            old.unlink()
+    parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-{uuid.uuid4()}"
     if connect is not None:
         from shared.recording import send_blueprint
@@ -384,6 +381,16 @@ def _run_episodes(args: argparse.Namespace, shelf: ShelfSpec, log_dir: Path, con
               f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
               f"--port 9876 --web-viewer-port 9090 {recording})")
     return 0 if all(r["success"] for r in reports) and problem is None else 1
+
+
+def fresh_parts(log_dir: Path) -> Path:
+    """``<log-dir>/rrd-parts``, without an earlier run's parts (a restarted service's part goes
+    beside its first: see ``shared.recording.part_path``)."""
+    parts = log_dir / "rrd-parts"
+    if parts.is_dir():
+        for old in parts.glob("*.rrd"):
+            old.unlink()
+    return parts
 
 
 def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: float, record: Path | None,

@@ -58,6 +58,7 @@ def run_store(args: argparse.Namespace) -> int:
 
     from services.planner.service import store_shelves
     from shared.keys import Keys
+    from shared.messages import RECONCILED_VERDICTS
     from syrepoe import launch
 
     try:
@@ -80,10 +81,7 @@ def run_store(args: argparse.Namespace) -> int:
         shutil.rmtree(db)
     visits = len(shelves) * args.visits
     record = None if args.no_record else Path(args.record or log_dir / "store.rrd")
-    parts = log_dir / "rrd-parts"
-    if parts.is_dir():
-        for old in parts.glob("*.rrd"):
-            old.unlink()
+    parts = launch.fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
     router = f"tcp/127.0.0.1:{args.port or launch.free_port()}"
     cmds = launch.commands(router, args.robot, "shelf1", None, None, None, args.seed,
@@ -115,14 +113,13 @@ def run_store(args: argparse.Namespace) -> int:
                   f"{'success' if report['success'] else 'FAILED'}, {len(report['actions'])} actions"
                   + (f" ({sideways} sideways)" if sideways else "")
                   + f", {report['objects_known']}/{report['objects_present']} objects known"
-                  + (f"; stored beliefs: {r.get('confirmed', 0)} confirmed, {r.get('revised', 0)} revised, "
-                     f"{r.get('kept', 0)} kept, {r.get('dropped', 0)} dropped" if r else "")
+                  + ("; stored beliefs: " + ", ".join(f"{r[v]} {v}" for v in RECONCILED_VERDICTS) if r else "")
                   + (f"; error: {report['error']}" if report["error"] else ""))
     if not args.json:
         ok = sum(bool(r["success"]) for r in reports)
         print(f"{ok}/{len(reports)} shelf visits succeeded in {seconds:.1f} s; world models in {db}"
               + (f"; recording: {recording}" if recording else ""))
-    return 0 if all(r["success"] for r in reports) and problem is None and len(reports) == visits else 1
+    return 0 if all(r["success"] for r in reports) and problem is None else 1  # drive fails a missing visit
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

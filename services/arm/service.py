@@ -134,7 +134,7 @@ def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats
                 arm.close()
             arm, current = fresh, start
             if rec is not None:
-                rec.at_shelf(None if cmd.visit is None else start.shelf.name if start.shelf else None, cmd.episode)
+                rec.at_order(cmd)
             if journal is not None:
                 journal.start(current)
             where = "" if start.shelf is None else f" at {start.shelf.name}"

@@ -15,10 +15,6 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    pass
 
 from services.haptics.detector import BlockDetector, DetectorConfig, DetectorSample
 from shared.messages import (
@@ -103,7 +99,7 @@ def run(node: Node, config: DetectorConfig) -> Stats:
             detector.reset()
             action = None
             if rec is not None:
-                rec.at_shelf(None if m.visit is None or m.shelf is None else m.shelf.name, m.episode)
+                rec.at_order(m)
             return
         if isinstance(m, JointEfforts):
             out = judge(m.action_id, m.seq, m.t, m.efforts)

@@ -7,12 +7,8 @@ from __future__ import annotations
 import argparse
 import logging
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    pass
 
 from services.perception.aruco import MarkerPerception
 from shared.markers import SHELF_MARKER_ID
@@ -54,8 +50,7 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
         nonlocal perception
         if isinstance(received.message, EpisodeReset):  # the work order: its shelf's object type, if it names one
             if rec is not None:
-                rec.at_shelf(None if received.message.visit is None or received.message.shelf is None
-                             else received.message.shelf.name, received.message.episode)
+                rec.at_order(received.message)
             if received.message.shelf is not None:
                 perception = MarkerPerception(received.message.shelf.object_type)
                 log.info("episode %d: the markers of %s", received.message.episode,

@@ -24,12 +24,8 @@ import zlib
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import zenoh
-
-if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    pass
 
 from planning.grounding import ground
 from planning.pddl import parse_domain, parse_problem
@@ -47,6 +43,7 @@ from shared.messages import (
     GroundTruth,
     ObjectState,
     ReasonerState,
+    Reconciled,
     RowState,
     ShelfSpec,
     WorldModelState,
@@ -222,10 +219,8 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     session, keys, stop, rec = node.session, node.keys, node.stop, node.rec
     if rec is not None:
         import rerun as rr
-    report = EpisodeReport()
+    report = _report_of(order)
     shelf = order.shelf if order is not None and order.shelf is not None else config.shelf
-    if order is not None and order.visit is not None:
-        report.shelf, report.visit, report.memory = order.shelf.name if order.shelf else "", order.visit, order.memory
     episode = node.child()  # what this episode declares, undeclared when it ends
     states = episode.subscribe(keys.reasoner_state, ReasonerState)
     results = episode.subscribe(keys.result, ArmResult)
@@ -303,8 +298,7 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
             report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
             report.objects_known = len(state.state.objects)
             if state.reconciled:
-                report.reconciled = {v: sum(r.verdict == v for r in state.reconciled)
-                                     for v in ("confirmed", "revised", "kept", "dropped")}
+                report.reconciled = Reconciled.tally(state.reconciled)
         if started is not None:
             _take_results(results, report, heard, journal, wait_for=cmd.action_id)
         truth = _ground_truth(session, keys)
@@ -354,9 +348,8 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
                     wait_alive(session, keys, REQUIRED, 30.0)
                 reset_services(session, keys, reset, ("arm", "reasoner", "perception", "haptics"))
             except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
-                failed = EpisodeReport(error=str(e))
-                if reset.visit is not None and reset.shelf is not None:
-                    failed.shelf, failed.visit, failed.memory = reset.shelf.name, reset.visit, reset.memory
+                failed = _report_of(reset)
+                failed.error = str(e)
                 first = False
                 yield failed
                 if journal is not None:
@@ -364,7 +357,7 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
                     journal.write(Reported(n, False))
                 continue
             if rec is not None:  # its line in the log comes with the first image (on the world's clock)
-                rec.at_shelf(None if reset.visit is None or reset.shelf is None else reset.shelf.name, reset.episode)
+                rec.at_order(reset)
         if journal is not None and under_way is None:
             journal.write(Started(n))
         elif under_way is not None:
@@ -376,6 +369,14 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
         yield report
         if journal is not None:
             journal.write(Reported(n, report.success))
+
+
+def _report_of(order: EpisodeReset | None) -> EpisodeReport:
+    """An episode's report before it runs: at a store visit, with the shelf, the visit and memory."""
+    report = EpisodeReport()
+    if order is not None and order.store_shelf is not None:
+        report.shelf, report.visit, report.memory = order.store_shelf, order.visit, order.memory
+    return report
 
 
 def describe_order(order: EpisodeReset) -> str:

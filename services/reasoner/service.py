@@ -154,7 +154,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             leave()
             model, how = start_model(shelf, message, db, margin, config.limits)
             if rec is not None:
-                rec.at_shelf(None if message.visit is None else shelf.name, message.episode)
+                rec.at_order(message)
                 show_legend(rec)
             log.info("episode %d at %s: %s", message.episode, shelf.name, how)
             applied, observed, errors, unpublished, reconciled, saved = -1, -1, 0, False, (), False
@@ -224,7 +224,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
             unpublished = False
 
     def show_reconciliation(verdicts: list[Reconciled], action_id: int, t: float) -> None:
-        counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
+        counts = Reconciled.tally(verdicts)
         log.info("the stored beliefs against what is seen now: %s", ", ".join(f"{n} {v}" for v, n in counts.items()))
         for r in verdicts:
             if r.verdict in ("dropped", "revised"):
@@ -236,7 +236,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
 
     try:
         with node:
-            node.run(inbox, handle, idle, rejects=(ReasonerError, ValueError))
+            node.run(inbox, handle, idle, rejects=(ValueError,))  # ReasonerError is one
     finally:
         try:
             leave()
@@ -253,13 +253,10 @@ def start_model(shelf: ShelfSpec, order: EpisodeReset, db: WorldModelStore | Non
     """The world model an episode starts from, and how it came: at a store visit with memory,
     the shelf's stored model (its beliefs to be reconciled with what the robot sees now); else
     an empty one."""
-    stored = None
-    if order.visit is not None and order.memory and db is not None:
-        stored = db.load(shelf.name, margin)
-        if stored is not None and stored.shelf != shelf:
-            log.warning("the stored model of %s is of another shelf than the work order's: not used", shelf.name)
-            stored = WorldModel(shelf, margin, limits)  # the stored one was superseded by loading it
-            return stored, "an empty world model (the stored one is of another shelf)"
+    stored = db.load(shelf.name, margin) if order.visit is not None and order.memory and db is not None else None
+    if stored is not None and stored.shelf != shelf:
+        log.warning("the stored model of %s is of another shelf than the work order's: not used", shelf.name)
+        return WorldModel(shelf, margin, limits), "an empty world model (the stored one is of another shelf)"
     if stored is None:
         return WorldModel(shelf, margin, limits), "an empty world model"
     stored.limits = limits

@@ -75,7 +75,7 @@ def show_reconciliation(rec: Recording, verdicts: list[Reconciled], action_id: i
     (at ``t``) made it: what became of the stored beliefs (a warning for each dropped one, with
     the rule's reason)."""
     at(rec, action_id, t)
-    counts = {v: sum(r.verdict == v for r in verdicts) for v in ("confirmed", "revised", "kept", "dropped")}
+    counts = Reconciled.tally(verdicts)
     rec.log("log", rr.TextLog("stored beliefs against what is seen now: "
                               + ", ".join(f"{n} {v}" for v, n in counts.items()), level=rr.TextLogLevel.INFO))
     for r in verdicts:
