@@ -31,14 +31,14 @@ import numpy as np
 from tqdm import tqdm
 
 from bench.stats import ROOT, percentile, run_episodes
-from services.arm.worlds import ArmConfig
-from services.arm.worlds.kinematic import KinematicArm
-from services.haptics.detector import BlockDetector, DetectorConfig
-from services.perception.aruco import MarkerPerception
-from services.planner.service import next_command
-from services.reasoner.world_model import WorldModel
-from shared.messages import ActionResult, Observation, PlaceResult, SidewaysPushResult
-from shared.shelves import grid_shelf
+from syrepoe.services.arm.worlds import ArmConfig
+from syrepoe.services.arm.worlds.kinematic import KinematicArm
+from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
+from syrepoe.services.perception.aruco import MarkerPerception
+from syrepoe.services.planner.policy import next_command
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import ActionResult, Observation, PlaceResult, SidewaysPushResult
+from syrepoe.shared.shelves import grid_shelf
 
 
 def in_process(rows: int, depth: int, seeds: range) -> list[float]:

@@ -28,13 +28,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.stats import ROOT, percentile
-from services.arm.journal import ArmJournal
-from shared.bus import open_client
-from shared.keys import Keys
-from shared.messages import ArmResult
-from shared.security import Credentials
-from shared.wire import decode
-from syrepoe.launch import ORDER, free_port, prepare_tls
+from syrepoe.processes import free_port, prepare_tls
+from syrepoe.services.arm.journal import ArmJournal
+from syrepoe.shared.bus import open_client
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ArmResult
+from syrepoe.shared.security import Credentials
+from syrepoe.shared.stack import SERVICES as ORDER
+from syrepoe.shared.wire import decode
 
 LOGS = ROOT / "out" / "bench-faults"
 

@@ -1,7 +1,7 @@
 """Benchmark: the general planner beside Fast Downward on the planning competitions' instances.
 
 The fixed set of :mod:`bench.ipc` (extract it first), the same limits for every planner, one
-run each, every plan replayed by the lifted validator (``planning.validate``, which does not use
+run each, every plan replayed by the lifted validator (``syrepoe.planning.validate``, which does not use
 the planner's grounding) before it counts. Optimal: ``syrepoe plan`` A* with LM-cut against Fast
 Downward's ``astar(lmcut())``, and the costs compared where both solved. Satisficing: ``syrepoe
 plan --search lama`` and GBFS with h^FF against Fast Downward's ``lama-first``. Wall time of the
@@ -31,8 +31,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from bench.ipc import DOMAINS, domain_of
-from planning.pddl import PddlError, parse_domain, parse_problem
-from planning.validate import validate
+from syrepoe.planning.pddl import PddlError, parse_domain, parse_problem
+from syrepoe.planning.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ("syrepoe A* LM-cut", "FD astar(lmcut())", "syrepoe lama", "syrepoe GBFS h^FF", "FD lama-first")

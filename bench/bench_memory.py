@@ -1,6 +1,6 @@
 """Benchmark: saving and loading a shelf's world model as the store grows.
 
-The store of :mod:`services.reasoner.memory` (Oxigraph on disk) is filled with N shelves' world
+The store of :mod:`syrepoe.services.reasoner.memory` (Oxigraph on disk) is filled with N shelves' world
 models (copies of the paper's stocked real shelf, 6 objects with their detections, renamed
 shelf_0000 ...), then one shelf's model is saved (replaced) and loaded back, each timed
 (median of --repeats), and each shipped SPARQL query run over the whole store.
@@ -19,10 +19,10 @@ from pathlib import Path
 
 from rdflib import URIRef
 
-from services.reasoner.memory import SAVED_AT, WorldModelStore
-from services.reasoner.replay import replay
-from services.reasoner.snapshot import export_graph
-from shared.ontology import KB
+from syrepoe.services.reasoner.memory import SAVED_AT, WorldModelStore
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.snapshot import export_graph
+from syrepoe.shared.ontology import KB
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Benchmark: decode + validate time per message (``shared.wire.decode``), by message type.
+"""Benchmark: decode + validate time per message (``syrepoe.shared.wire.decode``), by message type.
 
 Each message is encoded once; the figure is the median and p99 of one ``decode`` of
 its bytes (msgpack parse, type and version check, every field validated), in
@@ -17,7 +17,7 @@ import time
 from tqdm import tqdm
 
 from bench.stats import percentile
-from shared.messages import (
+from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
     CameraFrame,
@@ -30,7 +30,7 @@ from shared.messages import (
     RowState,
     WorldModelState,
 )
-from shared.wire import decode, encode
+from syrepoe.shared.wire import decode, encode
 
 
 def _world_model(objects: int) -> WorldModelState:

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.stats import ROOT, percentile
-from shared.security import create_certificates
-from syrepoe.launch import BIN, commands, stop_processes
+from syrepoe.processes import Wiring, commands
+from syrepoe.shared.security import create_certificates
+from syrepoe.supervisor import BIN, stop_processes
 
 NS = ("syr-router", "syr-robot", "syr-server")
 ROBOT_LINK, SERVER_LINK = ("10.77.1.1", "10.77.1.2"), ("10.77.2.1", "10.77.2.2")
@@ -131,8 +132,9 @@ def run_condition(name: str, episodes: int, rows: int, depth: int, tls: Path, lo
     robot_router = f"tls/{ROBOT_LINK[0]}:{RELAY_PORT if delay else PORT}"
     server_router = f"tls/{SERVER_LINK[0]}:{PORT}"
     try:
-        robot = commands(robot_router, "robot1", "shelf1", rows, depth, None, 0, tls=tls, listen="tls/0.0.0.0:7447")
-        server = commands(server_router, "robot1", "shelf1", rows, depth, None, 0, tls=tls)
+        robot = commands(Wiring(robot_router, listen="tls/0.0.0.0:7447", rows=rows, depth=depth, tls=tls),
+                         {"arm": ["--seed", "0"]})
+        server = commands(Wiring(server_router, rows=rows, depth=depth, tls=tls))
         spawn("syr-router", [str(BIN / robot["router"][0]), *robot["router"][1:]], "router.log")
         if delay:
             spawn("syr-router", [sys.executable, "-m", "bench.bench_netns", "--relay", ROBOT_LINK[0], str(RELAY_PORT),

@@ -30,10 +30,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bench import plots
-from planning.pddl import parse_domain, parse_problem
-from planning.solver import ROWS_HEURISTIC, solve
-from planning.validate import validate
-from services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.solver import ROWS_HEURISTIC, solve
+from syrepoe.planning.validate import validate
+from syrepoe.services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
 
 SIZES = [(k, m) for k in (2, 5, 10, 20, 50) for m in (3, 5, 10)]
 ROOT = Path(__file__).resolve().parents[1]

@@ -27,10 +27,10 @@ import numpy as np
 
 from bench import plots
 from bench.stats import ROOT, percentile, run_episodes
-from services.arm.worlds import ArmConfig
-from services.arm.worlds.pybullet import GRAZING, PyBulletArm
-from services.perception.aruco import MarkerPerception, NoShelfMarker
-from shared.shelves import grid_shelf
+from syrepoe.services.arm.worlds import ArmConfig
+from syrepoe.services.arm.worlds.pybullet import GRAZING, PyBulletArm
+from syrepoe.services.perception.aruco import MarkerPerception, NoShelfMarker
+from syrepoe.shared.shelves import grid_shelf
 
 
 def _spread(xs: list[float]) -> str:

@@ -23,9 +23,9 @@ from collections.abc import Callable
 from tqdm import tqdm
 
 from bench.stats import percentile
-from services.reasoner.world_model import WorldModel
-from shared.messages import ObjectType, Observation, PushResult, ShelfSpec
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import ObjectType, Observation, PushResult, ShelfSpec
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 
 def _grid_shelf(rows: int, depth: int) -> ShelfSpec:

@@ -22,10 +22,12 @@ import time
 from pathlib import Path
 
 from bench.stats import ROOT, percentile
-from shared.security import create_certificates
-from syrepoe.launch import BIN, commands, free_port, stop_processes
+from syrepoe.processes import Wiring, commands, free_port
+from syrepoe.shared.security import create_certificates
+from syrepoe.shared.stack import STACK
+from syrepoe.supervisor import BIN, stop_processes
 
-SERVICES = ("haptics", "perception", "reasoner", "arm", "planner")
+SERVICES = STACK.where(router=False)
 
 
 def fleet(n: int, episodes: int, rows: int, depth: int, logs: Path, tls: Path,
@@ -47,13 +49,14 @@ def fleet(n: int, episodes: int, rows: int, depth: int, logs: Path, tls: Path,
 
     start = time.monotonic()
     try:
-        first = commands(router, robots[0], "shelf1", rows, depth, None, 0, tls=tls)
+        first = commands(Wiring(router, robots[0], rows=rows, depth=depth, tls=tls))
         spawn([*first["router"], "--robots", ",".join(robots)], logs / "router.log")
         planners = []
         for k, robot in enumerate(robots, start=1):
-            cmds = commands(router, robot, "shelf1", rows, depth, None, k * 1000, tls=tls)
-            cmds["planner"] += ["--episodes", str(episodes), "--seed", str(k * 1000),
-                                "--max-actions", str(8 * rows * depth + 10)]
+            seed = ["--seed", str(k * 1000)]
+            cmds = commands(Wiring(router, robot, rows=rows, depth=depth, tls=tls), {
+                "arm": seed, "planner": ["--episodes", str(episodes), *seed,
+                                         "--set", f"planner.max_actions={8 * rows * depth + 10}"]})
             for name in SERVICES:
                 p = spawn(cmds[name], logs / f"{robot}-{name}.log", capture=name == "planner")
                 if name == "planner":

@@ -16,7 +16,7 @@ import platform
 import time
 
 from bench.stats import ROOT, percentile, run_episodes
-from syrepoe.launch import prepare_tls
+from syrepoe.processes import prepare_tls
 
 MODES = {"peers": (), "via router": ("--via-router",), "secure (mTLS + ACL)": ("--secure",)}
 

@@ -27,9 +27,9 @@ from pathlib import Path
 
 from bench import plots
 from bench.stats import ROOT, percentile, run_episodes
-from services.arm.worlds.geometry import KinematicWorld, generate
-from shared.messages import ShelfSpec
-from shared.shelves import grid_shelf
+from syrepoe.services.arm.worlds.geometry import KinematicWorld, generate
+from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.shelves import grid_shelf
 
 LOGS = ROOT / "out" / "bench-stack"
 

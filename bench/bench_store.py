@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from shared.messages import RECONCILED_VERDICTS
+from syrepoe.shared.messages import RECONCILED_VERDICTS
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANOGRAM = ROOT / "examples" / "store" / "planogram.csv"

@@ -15,9 +15,9 @@ import time
 from pathlib import Path
 
 from bench.ipc import domain_of
-from planning.grounding import Task, ground
-from planning.pddl import parse_domain, parse_problem
-from planning.successors import SuccessorGenerator
+from syrepoe.planning.grounding import Task, ground
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.successors import SuccessorGenerator
 
 CASES = [("logistics98", 3), ("grid98", 5), ("parking11", 3), ("tidybot11", 1), ("freecell00", 1),
          ("nomystery11", 5), ("gripper98", 5)]

@@ -33,10 +33,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from planning import returncodes
+from syrepoe.planning import returncodes
 
 if TYPE_CHECKING:
-    from planning.solver import PlanResult
+    from syrepoe.planning.solver import PlanResult
 
 SEARCHES = ("astar", "gbfs", "lazy-gbfs", "lama", "bfs")
 HEURISTICS = ("lmcut", "hmax", "blind", "hadd", "hff")
@@ -97,10 +97,10 @@ def _solve(args: argparse.Namespace, texts: list[str], start: float,
            entering: Callable[[str], None] | None = None) -> PlanResult | tuple[int, str]:
     """Parses, grounds and solves within the time limit: the result, or (exit code, message).
     ``entering(phase)`` is told when the search begins."""
-    from planning.grounding import ground
-    from planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
-    from planning.search import SearchTimeout
-    from planning.solver import solve_task
+    from syrepoe.planning.grounding import ground
+    from syrepoe.planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
+    from syrepoe.planning.search import SearchTimeout
+    from syrepoe.planning.solver import solve_task
 
     phase = "translate"
 

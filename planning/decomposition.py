@@ -11,7 +11,7 @@ exponential in the rows into one search per row.
 
 from __future__ import annotations
 
-from planning.grounding import GroundAction, Task, bits, to_mask
+from syrepoe.planning.grounding import GroundAction, Task, bits, to_mask
 
 
 def _find(parent: list[int], x: int) -> int:

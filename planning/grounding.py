@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
 
-from planning.pddl import Action, Atom, Domain, Problem, either_parts
+from syrepoe.planning.pddl import Action, Atom, Domain, Problem, either_parts
 
 Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import heapq
 from collections.abc import Callable
 
-from planning.grounding import Task, bits
+from syrepoe.planning.grounding import Task, bits
 
 Heuristic = Callable[[int], float | None]
 ADMISSIBLE = frozenset({"blind", "hmax", "lmcut"})

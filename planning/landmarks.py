@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planning.grounding import Task, bits
-from planning.heuristics import Relaxed
+from syrepoe.planning.grounding import Task, bits
+from syrepoe.planning.heuristics import Relaxed
 
 
 def landmarks(task: Task) -> int:

@@ -10,10 +10,10 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from planning import heuristics
-from planning.grounding import Task
-from planning.landmarks import LandmarkCount, PreferredFF
-from planning.successors import SuccessorGenerator
+from syrepoe.planning import heuristics
+from syrepoe.planning.grounding import Task
+from syrepoe.planning.landmarks import LandmarkCount, PreferredFF
+from syrepoe.planning.successors import SuccessorGenerator
 
 Successors = Callable[[int], list[tuple[int, int]]]
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from planning.decomposition import decompose
-from planning.grounding import Task, ground
-from planning.pddl import parse_domain, parse_problem
-from planning.search import SearchResult, search
+from syrepoe.planning.decomposition import decompose
+from syrepoe.planning.grounding import Task, ground
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.search import SearchResult, search
 
 DEFAULT_SEARCH = "astar"
 DEFAULT_HEURISTIC = "lmcut"  # admissible: the default search proves its plan optimal

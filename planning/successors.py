@@ -12,7 +12,7 @@ costs more than it saves.
 
 from __future__ import annotations
 
-from planning.grounding import Task
+from syrepoe.planning.grounding import Task
 
 
 class _Node:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planning.pddl import Atom, Domain, Problem
+from syrepoe.planning.pddl import Atom, Domain, Problem
 
 
 @dataclass

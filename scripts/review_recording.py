@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from syrepoe.launch import spawn_viewer, stop_viewer
+from syrepoe.viewer import spawn_viewer, stop_viewer
 
 ROOT = Path(__file__).resolve().parents[1]
 

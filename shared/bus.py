@@ -15,17 +15,19 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import zenoh
 
-from shared import argtypes
-from shared.helptext import HelpFormatter
-from shared.keys import SERVICES, Keys
-from shared.messages import EpisodeReset, ServiceStats
-from shared.security import Credentials, identity, secure_client, secure_router
-from shared.wire import decode, encode
+from syrepoe.shared import argtypes
+from syrepoe.shared.helptext import HelpFormatter
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import EpisodeReset, ServiceStats
+from syrepoe.shared.options import add_key_names
+from syrepoe.shared.security import Credentials, identity, read_access, secure_client, secure_router
+from syrepoe.shared.stack import ACCESS, SERVICES, Access
+from syrepoe.shared.wire import decode, encode
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 log = logging.getLogger("syrepoe.bus")
@@ -45,14 +47,14 @@ def _base_config(mode: str) -> zenoh.Config:
 
 
 def router_config(listen: str, robots: Iterable[str] = (), tls_dir: Path | None = None,
-                  passwords: Path | None = None) -> zenoh.Config:
+                  passwords: Path | None = None, access: Mapping[str, Access] = ACCESS) -> zenoh.Config:
     """A router that listens on ``listen`` only; with ``tls_dir`` or ``passwords``, one that lets
     in only authenticated identities of ``robots`` and allows each its row of the access table
-    (:func:`shared.security.secure_router`)."""
+    (:func:`syrepoe.shared.security.secure_router`)."""
     c = _base_config("router")
     c.insert_json5("listen/endpoints", f'["{listen}"]')
     if tls_dir is not None or passwords is not None:
-        secure_router(c, robots, tls_dir, passwords)
+        secure_router(c, robots, tls_dir, passwords, access)
     return c
 
 
@@ -224,12 +226,13 @@ def stop_on_signals(stop: threading.Event) -> None:
 
 
 def run_router(listen: str, keys: Keys, stop: threading.Event, robots: Iterable[str] = (),
-               tls_dir: Path | None = None, passwords: Path | None = None) -> None:
+               tls_dir: Path | None = None, passwords: Path | None = None,
+               access: Mapping[str, Access] = ACCESS) -> None:
     """The Zenoh router of a deployment: routes between the services until ``stop`` (with
     ``tls_dir`` / ``passwords``, only between authenticated identities of ``robots``, each as
     the access table allows). ConnectionError (saying why) if it cannot listen on ``listen``."""
     try:
-        session = zenoh.open(router_config(listen, robots or (keys.robot,), tls_dir, passwords))
+        session = zenoh.open(router_config(listen, robots or (keys.robot,), tls_dir, passwords, access))
     except zenoh.ZError as e:
         raise ConnectionError(f"cannot listen on {listen}: {_reason(e)}") from None
     token = session.liveliness().declare_token(keys.alive("router"))
@@ -246,8 +249,7 @@ def router_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="syrepoe-router", description="The Zenoh router of a syrepoe deployment.",
                                  formatter_class=HelpFormatter)
     ap.add_argument("--listen", default=DEFAULT_ROUTER, help="endpoint to listen on")
-    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    add_key_names(ap)
     ap.add_argument("--tls", type=Path, metavar="DIR",
                     help="mutual TLS with the certificates in DIR (ca.crt, router.crt, router.key: `syrepoe certs "
                          "DIR`) and access control by certificate common name; listen on a tls/ endpoint")
@@ -256,6 +258,9 @@ def router_parser() -> argparse.ArgumentParser:
                          "and access control by user name")
     ap.add_argument("--robots", help="with --tls or --passwords: the robots whose services may connect, "
                                      "comma-separated (default: --robot)")
+    ap.add_argument("--access", type=Path, metavar="FILE",
+                    help="with --tls or --passwords: the roles' rows of access (JSON, written by the launcher for "
+                         "a stack other than the built-in one); default: the table of shared/stack.py")
     return ap
 
 
@@ -272,7 +277,8 @@ def router_main(argv: list[str] | None = None) -> int:
         robots = tuple(args.robots.split(",")) if args.robots else (args.robot,)
         for robot in robots:
             Keys(robot, args.shelf)  # ValueError for a name that cannot be in a key
-        run_router(args.listen, Keys(args.robot, args.shelf), stop, robots, args.tls, args.passwords)
+        access = ACCESS if args.access is None else read_access(args.access)
+        run_router(args.listen, Keys(args.robot, args.shelf), stop, robots, args.tls, args.passwords, access)
     except (ConnectionError, ValueError) as e:
         log.error("%s", e)
         print(f"syrepoe-router: error: {e}", file=sys.stderr)
@@ -287,8 +293,7 @@ def alive_parser() -> argparse.ArgumentParser:
                                              "up (compose's health checks), 1 if not.")
     ap.add_argument("service", choices=SERVICES, help="the service: " + ", ".join(SERVICES))
     ap.add_argument("--router", default=DEFAULT_ROUTER, help="the Zenoh router")
-    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
-    ap.add_argument("--shelf", default="shelf1", help="shelf name in the key expressions")
+    add_key_names(ap)
     ap.add_argument("--timeout", type=argtypes.seconds, default=2.0,
                     help="seconds to wait for the router and the token")
     ap.add_argument("--tls", type=Path, metavar="DIR", help="connect with the robot's observer certificate in DIR")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shared.messages import ObjectType
+from syrepoe.shared.messages import ObjectType
 
 SHELF_MARKER_ID = 0
 

@@ -9,7 +9,7 @@ fields are rejected; ``schema_version`` (default: this version) must match.
 Top-level messages are tagged by ``type``; the three action results by ``action``
 (they also carry ``"type": "action"``, the event log's line type). ``to_dict`` gives
 the plain JSON/MessagePack shape, ``from_dict`` validates one (event logs, tests);
-the wire format is in :mod:`shared.wire`.
+the wire format is in :mod:`syrepoe.shared.wire`.
 
 Units are metres and seconds; the shelf frame has its origin at the shelf's
 front-left corner, x to the right, y from the open front towards the back; an
@@ -389,6 +389,14 @@ class ServiceStats(Typed, frozen=True, tag="service_stats"):
     accepted: dict[str, Count]
     rejected: dict[str, Count]
     last_error: str = ""
+
+
+class ServiceConfig(Typed, frozen=True, tag="service_config"):
+    """The configuration a service runs with (``section.key`` -> value; an unset one left out):
+    what ``--config``, ``--set`` and its options made of the stack's settings."""
+
+    service: Name
+    settings: dict[str, Finite | int | bool | str]
 
 
 class ArmCommand(Typed, frozen=True, tag="arm_command"):

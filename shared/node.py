@@ -7,7 +7,8 @@ it, so a malformed one is logged, counted as rejected and never reaches the serv
 Its publishers block rather than drop. :meth:`Node.ready` declares the liveliness token
 (last: alive means ready), :meth:`Node.run` is a server's loop (take a message, handle
 it, count it accepted or rejected, answer a query), and :meth:`Node.close` undeclares
-everything. Every node serves its counters on ``<service>/stats``.
+everything. Every node serves its counters on ``<service>/stats`` and the configuration it
+runs with on ``<service>/config``.
 
 A test double: :func:`local_session` opens a Zenoh session with no endpoints, which
 delivers its own puts, queries and liveliness tokens, so that a service's ``run`` can be
@@ -29,12 +30,14 @@ from typing import TYPE_CHECKING, Any, Generic, TypeVar
 import zenoh
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    from shared.recording import Recording
+    from syrepoe.shared.recording import Recording
 
-from shared.bus import answer, publisher
-from shared.keys import ACCESS, Keys, Use
-from shared.messages import Message, ServiceStats
-from shared.wire import WireError, decode, encode
+from syrepoe.shared.bus import answer, publisher
+from syrepoe.shared.config import StackConfig, flat
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import Message, ServiceConfig, ServiceStats
+from syrepoe.shared.stack import STACK, Stack, Use
+from syrepoe.shared.wire import WireError, decode, encode
 
 log = logging.getLogger("syrepoe.node")
 M = TypeVar("M", bound=Message)
@@ -147,30 +150,41 @@ class Node:
     """A service's connection to the bus (see the module docstring)."""
 
     def __init__(self, service: str, session: zenoh.Session, keys: Keys, stop: threading.Event,
-                 rec: Recording | None = None, *, _stats: Stats | None = None,
-                 _waker: _Waker | None = None) -> None:
+                 rec: Recording | None = None, *, stack: Stack = STACK, settings: StackConfig | None = None,
+                 _stats: Stats | None = None, _waker: _Waker | None = None) -> None:
         self.service, self.session, self.keys, self.stop, self.rec = service, session, keys, stop, rec
+        self.stack = stack  # the table of services (shared.stack): this node's row and its topics' messages
         self._declared: list[Any] = []  # undeclared in reverse order on close
-        if service not in ACCESS:
-            raise ValueError(f"no row for {service!r} in shared.keys.ACCESS: a node is one of its roles")
-        self.access = ACCESS[service]
+        if service not in stack.access:
+            raise ValueError(f"no row for {service!r} in the table of services (shared/stack.py): a node is one "
+                             "of its roles")
+        self.access = stack.access[service]
         self.stats = _stats or Stats(service)
         self._waker = _waker or _Waker(stop)
         if _stats is None:
             self.serve(keys.stats(service), lambda: encode(self.stats.snapshot()))
+            # the configuration it runs with, read back by anyone who wants to know (the planner's report)
+            config = "no configuration: this node was made without the stack's settings" if settings is None else \
+                encode(ServiceConfig(service, {k: v for k, v in flat(settings).items() if v is not None}))
+            self.serve(keys.config(service), lambda: config)
 
     def child(self) -> Node:
         """A node on the same session, stop event, recording and counters whose declarations are
         its own: closing it undeclares only them (say, what one episode of the planner declares)."""
-        return Node(self.service, self.session, self.keys, self.stop, self.rec, _stats=self.stats,
-                    _waker=self._waker)
+        return Node(self.service, self.session, self.keys, self.stop, self.rec, stack=self.stack,
+                    _stats=self.stats, _waker=self._waker)
 
-    def _allowed(self, use: Use, key: str) -> None:
-        """PermissionError unless ``service``'s row of :data:`~shared.keys.ACCESS` allows ``use`` of
-        ``key``: the router would deny it (in a secure deployment), so the code must not need it."""
+    def _allowed(self, use: Use, key: str, kind: type[Message] | None = None) -> None:
+        """PermissionError unless ``service``'s row of the table (shared/stack.py) allows ``use`` of
+        ``key`` (the router would deny it in a secure deployment, so the code must not need it),
+        and ``kind`` is a message type the table says travels on it."""
         topic = key.removeprefix(self.keys.prefix + "/")
         if topic == key or not self.access.allows(use, topic):
-            raise PermissionError(f"{self.service} {use} {key}: not in its row of shared.keys.ACCESS")
+            raise PermissionError(f"{self.service} {use} {key}: not in its row of the table of services "
+                                  "(shared/stack.py)")
+        if kind is not None and kind not in self.stack.messages(topic):
+            raise TypeError(f"{self.service} {use} {key} as {kind.__name__}: the table (shared/stack.py) has "
+                            f"{', '.join(m.__name__ for m in self.stack.messages(topic))} there")
 
     def wake_on_stop(self, inbox: Inbox[Any]) -> None:
         """A wait on ``inbox`` ends (returns None) when ``stop`` is set: a SIGTERM ends it at once,
@@ -185,7 +199,7 @@ class Node:
 
     def subscribe(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
-        self._allowed("subscribes", key)
+        self._allowed("subscribes", key, kind)
         box = inbox or self.inbox()
         self._declared.append(self.session.declare_subscriber(
             key, lambda s: box.deliver(key, kind, s.payload.to_bytes())))
@@ -193,7 +207,7 @@ class Node:
 
     def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
-        self._allowed("serves", key)
+        self._allowed("serves", key, kind)
         box = inbox or self.inbox()
         self._declared.append(self.session.declare_queryable(key, lambda q: box.deliver(
             key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
@@ -236,13 +250,13 @@ class Node:
             callback(str(sample.key_expr).rsplit("/", 1)[-1], sample.kind == zenoh.SampleKind.PUT)
 
         if not self.access.watches:
-            raise PermissionError(f"{self.service} may not watch liveliness tokens (shared.keys.ACCESS)")
+            raise PermissionError(f"{self.service} may not watch liveliness tokens (shared/stack.py)")
         self._declared.append(self.session.liveliness().declare_subscriber(self.keys.alive_all, on_token))
 
     def ready(self) -> None:
         """Declares the liveliness token: the service is ready (declare it after everything else)."""
         if not self.access.token:
-            raise PermissionError(f"{self.service} has no liveliness token (shared.keys.ACCESS)")
+            raise PermissionError(f"{self.service} has no liveliness token (shared/stack.py)")
         self._declared.append(self.session.liveliness().declare_token(self.keys.alive(self.service)))
         log.info("%s: ready", self.service)
 

@@ -1,7 +1,7 @@
 """The ontology's namespaces, and the shelf and object type as individuals, for what reads or
 writes RDF (the reasoner's snapshots and stored world models, the planogram import, the tests
 of the ontology). The ontology files and the knowledge base's shelves (which most processes
-read without rdflib) are in :mod:`shared.shelves`."""
+read without rdflib) are in :mod:`syrepoe.shared.shelves`."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from typing import Any
 from rdflib import Graph, Literal, Namespace, URIRef
 from rdflib.namespace import OWL, RDF, XSD
 
-from shared.messages import ShelfSpec
-from shared.shelves import SYR_IRI
+from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.shelves import SYR_IRI
 
 SYR = Namespace(SYR_IRI)
 KB = Namespace("https://w3id.org/syrepoe/kb#")

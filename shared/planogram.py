@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from shared.messages import MessageError, ObjectType, ShelfSpec
-from shared.shelves import ONTOLOGY_DIR, ONTOLOGY_FILE
+from syrepoe.shared.messages import MessageError, ObjectType, ShelfSpec
+from syrepoe.shared.shelves import ONTOLOGY_DIR, ONTOLOGY_FILE
 
 if TYPE_CHECKING:
     from rdflib import Graph
@@ -166,10 +166,10 @@ def read_planogram(path: Path) -> list[PlanogramShelf]:
 
 def knowledge_base(shelves: list[PlanogramShelf], label: str = "a store") -> Graph:
     """The knowledge base of ``shelves``: the ontology's individuals (as a snapshot writes a shelf,
-    :func:`shared.ontology.shelf_graph`), with the planogram's aisle, shelf height and product."""
+    :func:`syrepoe.shared.ontology.shelf_graph`), with the planogram's aisle, shelf height and product."""
     from rdflib import OWL, RDF, RDFS, Graph, Literal, URIRef
 
-    from shared.ontology import KB, SYR, exact_double, shelf_graph
+    from syrepoe.shared.ontology import KB, SYR, exact_double, shelf_graph
 
     g = Graph()
     g.bind("", KB)
@@ -200,7 +200,7 @@ def check_shapes(kb: Graph, lines: dict[str, int] | None = None, source: str = "
     from rdflib import Graph
     from rdflib.namespace import SH
 
-    from shared.ontology import KB
+    from syrepoe.shared.ontology import KB
 
     shapes = Graph().parse(SHAPES_FILE)
     data = Graph().parse(ONTOLOGY_FILE)

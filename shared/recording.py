@@ -28,7 +28,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     import rerun as rr
     import rerun.blueprint as rrb
 
-    from shared.messages import EpisodeReset
+    from syrepoe.shared.messages import EpisodeReset
 
 APP_ID = "syrepoe"
 CLOCK = "episode_time"

@@ -1,10 +1,10 @@
 """Who may connect and what each may do: mutual TLS identities from a local CA, the router's
-access control derived from :data:`shared.keys.ACCESS`, user/password as the alternative.
+access control derived from :data:`syrepoe.shared.stack.ACCESS`, user/password as the alternative.
 
 Every process of a secure deployment has a certificate whose common name is its identity,
 ``<robot>.<role>`` (``robot1.arm``; the router's is ``router``), signed by the deployment's
 CA; the router lets in only certificates of that CA and allows each identity exactly the
-rows of its role in :data:`~shared.keys.ACCESS`, on its own robot's keys
+rows of its role in :data:`~syrepoe.shared.stack.ACCESS`, on its own robot's keys
 (``default_permission: deny``). :func:`create_certificates` makes the CA and the
 certificates with openssl (``syrepoe certs``); to use your own CA, put its certificate in
 the folder as ``ca.crt`` and a certificate and key per identity as ``<identity>.crt`` and
@@ -17,14 +17,15 @@ import json
 import os
 import subprocess
 import tempfile
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
-from shared.keys import ACCESS, Keys
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.stack import ACCESS, Access
 
 CA = "ca"
 ROUTER = "router"
@@ -68,10 +69,10 @@ def secure_client(config: zenoh.Config, credentials: Credentials) -> None:
 
 
 def secure_router(config: zenoh.Config, robots: Iterable[str], tls_dir: Path | None = None,
-                  passwords: Path | None = None) -> None:
+                  passwords: Path | None = None, access: Mapping[str, Access] = ACCESS) -> None:
     """The router's side: mTLS with its certificate (``tls_dir``) and/or a ``user:password``
     dictionary file (``passwords``), and access control: deny by default, each identity of each
-    of ``robots`` allowed its role's rows of :data:`~shared.keys.ACCESS`."""
+    of ``robots`` allowed its role's rows of :data:`~syrepoe.shared.stack.ACCESS`."""
     if tls_dir is not None:
         config.insert_json5("transport/link/tls", json.dumps({
             "root_ca_certificate": str(tls_dir / f"{CA}.crt"), "enable_mtls": True,
@@ -79,23 +80,25 @@ def secure_router(config: zenoh.Config, robots: Iterable[str], tls_dir: Path | N
             "listen_private_key": str(tls_dir / f"{ROUTER}.key")}))
     if passwords is not None:
         config.insert_json5("transport/auth/usrpwd", json.dumps({"dictionary_file": str(passwords)}))
-    config.insert_json5("access_control", json.dumps(access_control(robots, by_certificate=tls_dir is not None)))
+    config.insert_json5("access_control", json.dumps(access_control(robots, by_certificate=tls_dir is not None,
+                                                                    access=access)))
 
 
-def access_control(robots: Iterable[str], by_certificate: bool = True) -> dict[str, Any]:
+def access_control(robots: Iterable[str], by_certificate: bool = True,
+                   access: Mapping[str, Access] = ACCESS) -> dict[str, Any]:
     """Zenoh's ``access_control`` section for ``robots``: per robot and role a subject (its
-    identity as certificate common name or user name) and the rules its :class:`~shared.keys.Access`
+    identity as certificate common name or user name) and the rules its :class:`~syrepoe.shared.stack.Access`
     row gives, on that robot's keys only."""
     rules: list[dict[str, object]] = []
     subjects: list[dict[str, object]] = []
     policies: list[dict[str, object]] = []
     for robot in robots:
         prefix = f"{Keys(robot).prefix.rsplit('/', 1)[0]}/*"  # every shelf of the robot
-        for role, access in ACCESS.items():
+        for role, row in access.items():
             who = identity(robot, role)
             subjects.append({"id": who, "cert_common_names" if by_certificate else "usernames": [who]})
             mine = []
-            for n, (messages, flow, key_exprs) in enumerate(access.zenoh_rules(prefix, role)):
+            for n, (messages, flow, key_exprs) in enumerate(row.zenoh_rules(prefix, role)):
                 rule_id = f"{who}/{n}"
                 rules.append({"id": rule_id, "messages": messages, "flows": [flow], "permission": "allow",
                               "key_exprs": key_exprs})
@@ -106,11 +109,11 @@ def access_control(robots: Iterable[str], by_certificate: bool = True) -> dict[s
 
 
 def create_certificates(folder: Path, robots: Iterable[str], hosts: Iterable[str] = ("127.0.0.1", "localhost"),
-                        days: int = 825) -> list[Path]:
+                        days: int = 825, roles: Iterable[str] = tuple(ACCESS)) -> list[Path]:
     """A local CA (if ``folder`` has none), the router's certificate with ``hosts`` as its subject
     alternative names (the addresses clients dial), and one per identity of ``robots`` (every
-    role of :data:`~shared.keys.ACCESS`). Keys are readable by their owner only; existing
-    certificates are kept. The files made."""
+    role of ``roles``: by default those of :data:`~syrepoe.shared.stack.ACCESS`). Keys are
+    readable by their owner only; existing certificates are kept. The files made."""
     folder.mkdir(parents=True, exist_ok=True)
     os.chmod(folder, 0o700)
     made: list[Path] = []
@@ -120,7 +123,8 @@ def create_certificates(folder: Path, robots: Iterable[str], hosts: Iterable[str
                  "-keyout", str(ca_key), "-out", str(ca_crt), "-days", str(days), "-subj", "/CN=syrepoe local CA")
         os.chmod(ca_key, 0o600)
         made += [ca_key, ca_crt]
-    for who in [ROUTER, *(identity(robot, role) for robot in robots for role in ACCESS)]:
+    roles = tuple(roles)
+    for who in [ROUTER, *(identity(robot, role) for robot in robots for role in roles)]:
         key, crt = folder / f"{who}.key", folder / f"{who}.crt"
         if crt.exists():
             continue
@@ -137,6 +141,23 @@ def create_certificates(folder: Path, robots: Iterable[str], hosts: Iterable[str
                      "-out", str(crt), "-days", str(days), "-extfile", str(ext))
         made += [key, crt]
     return made
+
+
+def write_access(path: Path, access: Mapping[str, Access]) -> Path:
+    """The rows of ``access`` as a JSON file, for ``syrepoe-router --access`` (a stack other than
+    the built-in one: its router allows its own rows)."""
+    path.write_text(json.dumps({role: asdict(row) for role, row in access.items()}, indent=1), encoding="utf-8")
+    return path
+
+
+def read_access(path: Path) -> dict[str, Access]:
+    """The rows of a file :func:`write_access` wrote; ValueError naming the file and what is wrong."""
+    import msgspec
+
+    try:
+        return msgspec.json.decode(path.read_bytes(), type=dict[str, Access])
+    except (OSError, msgspec.DecodeError, msgspec.ValidationError) as e:
+        raise ValueError(f"--access {path}: not a file of access rows ({e})") from None
 
 
 def _openssl(*args: str) -> None:

@@ -1,6 +1,7 @@
-"""What every service's ``main()`` does: common options, logging, the Zenoh session, the stop
-signal and the Rerun recording, and the service's :class:`~shared.node.Node` built from them,
-around the service's own ``run(node, config)``."""
+"""What every service's ``main()`` does: common options (and those of its section of the stack's
+configuration, :mod:`syrepoe.shared.config`), logging, the Zenoh session, the stop signal and the
+Rerun recording, and the service's :class:`~syrepoe.shared.node.Node` built from them, around the
+service's own ``run(node, config)``."""
 
 from __future__ import annotations
 
@@ -12,31 +13,36 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
-from shared.helptext import HelpFormatter, plain
-from shared.keys import Keys
-from shared.messages import ShelfSpec
-from shared.node import Node
-from shared.recording import add_args, open_recording
-from shared.security import Credentials, identity
-from shared.shelves import KnowledgeBaseError, grid_shelf
+from syrepoe.shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
+from syrepoe.shared.config import StackConfig, add_config_options, add_options, flat, from_args
+from syrepoe.shared.helptext import HelpFormatter, plain
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.node import Node
+from syrepoe.shared.options import add_key_names
+from syrepoe.shared.recording import add_args, open_recording
+from syrepoe.shared.security import Credentials, identity
+from syrepoe.shared.shelves import KnowledgeBaseError, grid_shelf
+from syrepoe.shared.stack import STACK, Stack
 
 C = TypeVar("C")
+log = logging.getLogger("syrepoe.service")
 
 
-def service_parser(service: str, description: str | None, shelf: bool = True) -> argparse.ArgumentParser:
-    """The options every service takes (router, robot and shelf names, shelf size, recording).
+def service_parser(service: str, description: str | None, stack: Stack = STACK) -> argparse.ArgumentParser:
+    """The options every service takes (router, robot and shelf names, shelf size, recording, the
+    configuration) and those of its section of the configuration, as its entry in ``stack`` says.
     ``--shelf`` names the keys' shelf segment (the stack's place in the key space); the shelf a
     service works on is ``--rows``/``--depth``, or the one the work order names."""
-    ap = argparse.ArgumentParser(prog=f"syrepoe-{service}", description=plain(description),
+    entry = stack[service]
+    shelf = entry.shelf
+    ap = argparse.ArgumentParser(prog=entry.script or f"python -m {entry.module}", description=plain(description),
                                  formatter_class=HelpFormatter)
     ap.add_argument("--router", default=DEFAULT_ROUTER, help=f"the Zenoh router (default {DEFAULT_ROUTER})")
     ap.add_argument("--peer-listen", metavar="ENDPOINT",
                     help="run as a Zenoh peer listening here (e.g. tcp/127.0.0.1:0) and talk to the other "
                          "services directly; default: a client, everything through the router")
-    ap.add_argument("--robot", default="robot1", help="robot name in the key expressions")
-    ap.add_argument("--shelf", default="shelf1", help="the shelf segment of the key expressions (default shelf1); "
-                                                      "the shelf stocked is --rows/--depth or the work order's")
+    add_key_names(ap, " (default shelf1); the shelf stocked is --rows/--depth or the work order's")
     if shelf:
         ap.add_argument("--rows", type=int, help="rows of the shelf (2: the real shelf); with --depth. Without "
                                                  "them the service starts without a shelf and takes it from the "
@@ -49,22 +55,30 @@ def service_parser(service: str, description: str | None, shelf: bool = True) ->
                     help="authenticate with user/password instead: the user is <robot>.<service>, the password "
                          "the first line of FILE")
     add_args(ap)
+    settings = ap.add_argument_group("settings", "the stack's configuration (--config, --set) and this service's "
+                                                 "settings; an option given here goes over the file")
+    add_config_options(settings)
+    if entry.settings is not None:
+        add_options(settings, entry.settings)
     return ap
 
 
 def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
-          configure: Callable[[argparse.Namespace, ShelfSpec | None], C],
-          run: Callable[[Node, C], object]) -> int:
+          configure: Callable[[argparse.Namespace, ShelfSpec | None, StackConfig], C],
+          run: Callable[[Node, C], object], stack: Stack = STACK) -> int:
     """Parses ``argv``, checks the configuration before connecting (a bad one is a usage
     error), then calls ``run(node, config)`` with a node on a session, the stop event and the
-    recording; closes both. The exit status is what ``run`` returns if it is an int, else 0."""
+    recording; closes both. ``configure(args, shelf, settings)`` makes the service's config from
+    its options, the shelf of ``--rows``/``--depth`` and the stack's configuration. The exit
+    status is what ``run`` returns if it is an int, else 0."""
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if getattr(args, "verbose", False) else logging.INFO,
                         format=f"%(asctime)s {service} %(levelname)s %(message)s")
     try:
         keys = Keys(args.robot, args.shelf)
         shelf = _shelf(args) if hasattr(args, "rows") else None
-        config = configure(args, shelf)
+        settings = from_args(args)
+        config = configure(args, shelf, settings)
         credentials = _credentials(args, service)
     except (ValueError, KnowledgeBaseError) as e:
         ap.error(str(e))
@@ -79,7 +93,8 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         return 1
     rec = open_recording(service, args)
     try:
-        status = run(Node(service, session, keys, stop, rec), config)
+        log.info("settings: %s", " ".join(f"{k}={v}" for k, v in flat(settings).items()))
+        status = run(Node(service, session, keys, stop, rec, stack=stack, settings=settings), config)
         return status if isinstance(status, int) else 0
     finally:
         session.close()

@@ -1,5 +1,5 @@
 """The shelves and object types of the knowledge base (``ontology/knowledge_base.ttl``) as
-:class:`~shared.messages.ShelfSpec` messages.
+:class:`~syrepoe.shared.messages.ShelfSpec` messages.
 
 Every process of the stack reads its shelf from the knowledge base when it starts, but only
 the reasoner needs rdflib for anything else (importing it costs ~0.15 s). So the shelves read
@@ -19,12 +19,13 @@ from typing import TYPE_CHECKING
 
 import msgspec
 
-from shared.messages import MessageError, ObjectType, ShelfSpec
+from syrepoe.shared.messages import MessageError, ObjectType, ShelfSpec
 
 if TYPE_CHECKING:  # rdflib is imported when a graph is read
     from rdflib import Graph, URIRef
 
-ONTOLOGY_DIR = Path(__file__).resolve().parents[1] / "ontology"
+# syrepoe/ontology: in a checkout a link to ontology/, installed a copy (the package data)
+ONTOLOGY_DIR = Path(__file__).parents[1] / "ontology"
 ONTOLOGY_FILE = ONTOLOGY_DIR / "syrepoe.ttl"
 KNOWLEDGE_BASE_FILE = ONTOLOGY_DIR / "knowledge_base.ttl"
 SYR_IRI = "https://w3id.org/syrepoe/ontology#"

@@ -1,6 +1,6 @@
 """The wire format: each message a MessagePack map with its ``type`` and ``schema_version``.
 
-``encode`` writes a message (:mod:`shared.messages`) as MessagePack; ``decode`` checks the
+``encode`` writes a message (:mod:`syrepoe.shared.messages`) as MessagePack; ``decode`` checks the
 bytes, the type and the version, then validates every field while it decodes (msgspec,
 one cached decoder per message type), and raises :class:`WireError` saying what is wrong,
 so that a service can log it, count it and go on with its state untouched. The maps are
@@ -14,28 +14,16 @@ from typing import Any, TypeVar
 
 import msgspec
 
-from shared.messages import (
+from syrepoe.shared.messages import (
     ACTION_RESULTS,
     SCHEMA_VERSION,
     ActionResult,
-    ArmCommand,
-    ArmResult,
-    BlockedEvent,
-    CameraFrame,
-    EpisodeReset,
-    GroundTruth,
-    HapticVerdict,
-    HapticVerdicts,
-    JointEfforts,
-    JointEffortsBatch,
     Message,
-    Observation,
-    ReasonerState,
-    ServiceStats,
     ShelfSpec,
     explain,
     type_name,
 )
+from syrepoe.shared.stack import STACK
 
 
 class WireError(ValueError):
@@ -44,12 +32,11 @@ class WireError(ValueError):
 
 M = TypeVar("M", bound=Message)
 
-# every message type by the ``type`` it carries ("action": the three action results)
-MESSAGE_TYPES: dict[str, tuple[type[Message], ...]] = {
-    type_name(kind): (kind,) for kind in (ShelfSpec, Observation, JointEfforts, JointEffortsBatch, BlockedEvent,
-                                          ServiceStats, ArmCommand, ArmResult, CameraFrame, HapticVerdict,
-                                          HapticVerdicts, ReasonerState, GroundTruth, EpisodeReset)
-} | {"action": ACTION_RESULTS}
+# every message type by the ``type`` it carries: those of the stack's topics (shared/stack.py), the
+# shelf of an event log, and "action": the three action results (an event log's lines)
+_KINDS: list[type[Message]] = [ShelfSpec, *STACK.message_types()]
+MESSAGE_TYPES: dict[str, tuple[type[Message], ...]] = {type_name(kind): (kind,) for kind in _KINDS} | {
+    "action": ACTION_RESULTS}
 
 
 class _Header(msgspec.Struct):

@@ -6,8 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from shared.helptext import HelpFormatter
-from shared.prolog import PrologUnavailable
+from syrepoe.shared.config import add_config_options
+from syrepoe.shared.helptext import HelpFormatter
+from syrepoe.shared.prolog import PrologUnavailable
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 DEMO_LOG = EXAMPLES / "real_robot_partly_full.jsonl"
@@ -17,17 +18,19 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     # Sub-command modules import their heavy dependencies (rdflib, janus) only when run,
     # so that a quick command such as `syrepoe plan` starts fast.
-    from planning import cli as planner_cli
-    from services.reasoner import cli as reasoner_cli
-    from syrepoe import compose, launch, store
+    from syrepoe import __version__, compose, episode, store, up
+    from syrepoe.planning import cli as planner_cli
+    from syrepoe.services.reasoner import cli as reasoner_cli
 
     parser = argparse.ArgumentParser(prog="syrepoe", formatter_class=HelpFormatter,
                                      description="SyRePOE: symbolic reasoning about unseen objects "
                                      "on a shelf, from what a robot sees and feels.")
+    parser.add_argument("--version", action="version", version=f"syrepoe {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     reasoner_cli.add_parser(sub)
     planner_cli.add_parser(sub)
-    launch.add_parser(sub)
+    up.add_parser(sub)
+    episode.add_parser(sub)
     compose.add_parser(sub)
     store.add_parser(sub)
     certs = sub.add_parser("certs", help="make a local CA and a certificate per process (mutual TLS)",
@@ -51,13 +54,35 @@ def build_parser() -> argparse.ArgumentParser:
                           "world model", formatter_class=HelpFormatter)
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")
     demo.set_defaults(func=run_demo)
+    config = sub.add_parser("config", help="print the effective configuration: every setting of every service",
+                            formatter_class=HelpFormatter,
+                            description="The stack's configuration as every process of a run would get it: the "
+                                        "defaults, then --config FILE, then each --set. As TOML (a file "
+                                        "--config takes), or one JSON object.")
+    add_config_options(config)
+    config.add_argument("--json", action="store_true", help="one JSON object: section.key -> value")
+    config.set_defaults(func=run_config)
     return parser
+
+
+def run_config(args: argparse.Namespace) -> int:
+    """``syrepoe config [--config FILE] [--set K=V ...]``: the effective configuration."""
+    from syrepoe.shared import config, jsonout
+
+    try:
+        settings = config.from_args(args)
+    except config.ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(jsonout.dumps(config.flat(settings)) if args.json else config.to_toml(settings), end="\n" if args.json
+          else "")
+    return 0
 
 
 def run_certs(args: argparse.Namespace) -> int:
     """``syrepoe certs DIR``: the certificates of a secure deployment."""
-    from shared.keys import Keys
-    from shared.security import create_certificates
+    from syrepoe.shared.keys import Keys
+    from syrepoe.shared.security import create_certificates
 
     try:
         robots = [Keys(r).robot for r in args.robots.split(",")]
@@ -73,7 +98,7 @@ def run_merge(args: argparse.Namespace) -> int:
     """``syrepoe merge PARTS --out FILE``: one recording from the services' parts."""
     import subprocess
 
-    from shared.recording import merge
+    from syrepoe.shared.recording import merge
 
     parts = sorted(p for p in args.parts.glob("*.rrd") if p.resolve() != args.out.resolve())
     if not parts:
@@ -89,16 +114,12 @@ def run_merge(args: argparse.Namespace) -> int:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """The main job until the stack exists: the paper's real-robot run, replayed through the reasoner."""
-    from services.reasoner import DEFAULT_POSE_MARGIN
-    from services.reasoner import cli as reasoner_cli
-    from services.reasoner.world_model import DEFAULT_LIMITS
+    """``syrepoe demo``: the paper's real-robot run, replayed through the reasoner (no stack needed)."""
+    from syrepoe.services.reasoner import cli as reasoner_cli
 
     print(f"Replaying {DEMO_LOG.name}: the paper's partly full shelf (three cartons, two visible; the third is "
           "inferred after a blocked push).", file=sys.stderr)
-    ns = argparse.Namespace(events=DEMO_LOG, json=args.json, pose_margin=DEFAULT_POSE_MARGIN,
-                            snapshot=None, max_poses=None, max_time=DEFAULT_LIMITS.max_time,
-                            max_line=DEFAULT_LIMITS.max_line)
+    ns = argparse.Namespace(events=DEMO_LOG, json=args.json, snapshot=None)  # the default settings
     return reasoner_cli.run_replay(ns)
 
 

@@ -1,4 +1,4 @@
-"""``syrepoe store``: a store's knowledge base from its planogram (:mod:`shared.planogram`), the
+"""``syrepoe store``: a store's knowledge base from its planogram (:mod:`syrepoe.shared.planogram`), the
 queries over its stored world models, and a store run: the robot visits every shelf in turn,
 with customers in between (``syrepoe store run``)."""
 
@@ -8,8 +8,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from shared import argtypes, planogram
-from shared.helptext import HelpFormatter
+from syrepoe.run import add_run_options
+from syrepoe.shared import planogram
+from syrepoe.shared.helptext import HelpFormatter
+from syrepoe.shared.options import add_seed, add_store_visits
 
 
 def run_import(args: argparse.Namespace) -> int:
@@ -28,9 +30,9 @@ def run_import(args: argparse.Namespace) -> int:
 
 def run_query(args: argparse.Namespace) -> int:
     """``syrepoe store query DB NAME``: one JSON line per answer of a shipped SPARQL query."""
-    from services.reasoner import QUERY_PARAMETERS
-    from services.reasoner.memory import StoreError, WorldModelStore
-    from shared import jsonout
+    from syrepoe.services.reasoner import QUERY_PARAMETERS
+    from syrepoe.services.reasoner.memory import StoreError, WorldModelStore
+    from syrepoe.shared import jsonout
 
     numbers = {"before": args.before} if args.before is not None else {}
     if args.name in QUERY_PARAMETERS and not numbers:
@@ -56,22 +58,26 @@ def run_store(args: argparse.Namespace) -> int:
     import shutil
     import uuid
 
-    from services.planner.service import store_shelves
-    from shared.keys import Keys
-    from shared.messages import RECONCILED_VERDICTS
-    from syrepoe import launch
+    from syrepoe.processes import Wiring, check_port_free, check_record_path, commands, free_port, make_log_dir
+    from syrepoe.run import drive, settings_of, write_settings
+    from syrepoe.services.planner.orders import store_shelves
+    from syrepoe.shared import jsonout
+    from syrepoe.shared.keys import Keys
+    from syrepoe.shared.messages import RECONCILED_VERDICTS
+    from syrepoe.viewer import fresh_parts
 
     try:
         if args.visits < 1:
             raise ValueError(f"--visits must be at least 1, got {args.visits}")
+        settings = settings_of(args)
         Keys(args.robot)  # a name the key expressions can carry
         shelves = store_shelves(args.store, args.shelves)
         if args.port is not None:
-            launch.check_port_free(args.port)
-        log_dir = launch.make_log_dir(Path(args.log_dir))
+            check_port_free(args.port)
+        log_dir = make_log_dir(Path(args.log_dir))
         if args.record is not None:
-            launch.check_record_path(Path(args.record))
-    except ValueError as e:  # KnowledgeBaseError is one
+            check_record_path(Path(args.record))
+    except ValueError as e:  # KnowledgeBaseError and ConfigError are ones
         print(f"error: {e}", file=sys.stderr)
         return 2
     # the run's database starts empty, as its simulated worlds do (a database of another run's worlds
@@ -81,29 +87,25 @@ def run_store(args: argparse.Namespace) -> int:
         shutil.rmtree(db)
     visits = len(shelves) * args.visits
     record = None if args.no_record else Path(args.record or log_dir / "store.rrd")
-    parts = launch.fresh_parts(log_dir)
+    parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
-    router = f"tcp/127.0.0.1:{args.port or launch.free_port()}"
-    cmds = launch.commands(router, args.robot, "shelf1", None, None, None, args.seed,
-                           recording=(recording_id, parts) if record is not None else None,
-                           peer_listen="tcp/127.0.0.1:0", world=args.world, journal_dir=log_dir)
-    cmds["reasoner"] += ["--world-models", str(db)]
-    cmds["planner"] += ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed),
-                        "--max-actions", str(args.max_actions)]
+    wiring = Wiring(f"tcp/127.0.0.1:{args.port or free_port()}", robot=args.robot, peer_listen="tcp/127.0.0.1:0",
+                    config=write_settings(settings, log_dir), journal_dir=log_dir,
+                    recording=(recording_id, parts) if record is not None else None)
+    planner = ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed)]
     if args.shelves is not None:
-        cmds["planner"] += ["--shelves", ",".join(s.name for s in shelves)]
+        planner += ["--shelves", ",".join(s.name for s in shelves)]
     if args.no_memory:
-        cmds["planner"] += ["--no-memory"]
-    ran = launch.drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, args.world,
-                       [s.name for s in shelves])
+        planner += ["--no-memory"]
+    cmds = commands(wiring, {"arm": ["--seed", str(args.seed)], "reasoner": ["--world-models", str(db)],
+                             "planner": planner})
+    ran = drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, settings.arm.world,
+                [s.name for s in shelves])
     if isinstance(ran, int):
         return ran
-    reports, recording, problem, seconds, restarts = ran
-    from shared import jsonout
-
-    for report in reports:
-        report["recording"] = recording
-        report["restarts"] = restarts
+    for report in ran.reports:
+        report["recording"] = ran.recording
+        report["restarts"] = ran.restarts
         if args.json:
             print(jsonout.dumps(report))
         else:
@@ -116,10 +118,10 @@ def run_store(args: argparse.Namespace) -> int:
                   + ("; stored beliefs: " + ", ".join(f"{r[v]} {v}" for v in RECONCILED_VERDICTS) if r else "")
                   + (f"; error: {report['error']}" if report["error"] else ""))
     if not args.json:
-        ok = sum(bool(r["success"]) for r in reports)
-        print(f"{ok}/{len(reports)} shelf visits succeeded in {seconds:.1f} s; world models in {db}"
-              + (f"; recording: {recording}" if recording else ""))
-    return 0 if all(r["success"] for r in reports) and problem is None else 1  # drive fails a missing visit
+        ok = sum(bool(r["success"]) for r in ran.reports)
+        print(f"{ok}/{len(ran.reports)} shelf visits succeeded in {ran.seconds:.1f} s; world models in {db}"
+              + (f"; recording: {ran.recording}" if ran.recording else ""))
+    return 0 if all(r["success"] for r in ran.reports) and ran.problem is None else 1  # drive fails a missing visit
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -133,7 +135,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     imp.add_argument("planogram", type=Path, help="the CSV: a header line, then one line per shelf")
     imp.add_argument("--out", type=Path, required=True, help="the knowledge base to write (Turtle)")
     imp.set_defaults(func=run_import)
-    from services.reasoner import QUERIES
+    from syrepoe.services.reasoner import QUERIES
 
     query = commands.add_parser("query", help="answer a shipped SPARQL query over the stored world models",
                                 formatter_class=HelpFormatter)
@@ -148,23 +150,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                                           "the shelf, starting from its stored world model (the reasoner's "
                                           "database); between two visits to a shelf, seeded customers take "
                                           "products and put some back off a row's centre.")
-    run.add_argument("--store", type=Path, required=True, help="the knowledge base (Turtle; `syrepoe store import`)")
-    run.add_argument("--visits", type=int, default=1, help="visits to every shelf (default 1)")
-    run.add_argument("--seed", type=argtypes.seed, default=0, help="the run's seed (worlds and customers)")
-    run.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic", help="the arm's world")
-    run.add_argument("--shelves", metavar="NAMES", help="only these shelves, comma-separated, in this order")
-    run.add_argument("--no-memory", action="store_true",
-                     help="every visit starts from an empty world model (the baseline of the stored one)")
+    add_store_visits(run, required=True)
+    add_seed(run, "the run's seed (worlds and customers)")
     run.add_argument("--robot", default="robot1",
                      help="the robot (its key expressions' name; default robot1): several robots share a store "
                           "by each running its own shelves (--shelves) with its own --log-dir")
-    run.add_argument("--json", action="store_true", help="one JSON line per shelf visit")
-    run.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default: a free one)")
-    run.add_argument("--log-dir", default="out/store",
-                     help="where the services' logs, the recording and the run's world-model database "
-                          "(<log-dir>/world_models, emptied at the start) go (default out/store)")
-    run.add_argument("--record", help="the merged Rerun recording (default <log-dir>/store.rrd)")
-    run.add_argument("--no-record", action="store_true", help="record nothing")
-    run.add_argument("--timeout", type=argtypes.seconds, default=300.0, help="seconds per visit (default 300)")
-    run.add_argument("--max-actions", type=int, default=200, help="a visit fails after this many (default 200)")
+    add_run_options(run, "out/store", "store.rrd", "shelf visit")
     run.set_defaults(func=run_store)

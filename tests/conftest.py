@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from services.reasoner.world_model import WorldModel
-from shared.messages import ObjectState, Observation, ShelfSpec
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import ObjectState, Observation, ShelfSpec
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 
 @pytest.fixture

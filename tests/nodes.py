@@ -1,5 +1,5 @@
 """A service's ``run(node, config)`` in this process, on a Zenoh session without endpoints
-(:func:`shared.node.local_session`): its unit tests talk to it through the same session, with
+(:func:`syrepoe.shared.node.local_session`): its unit tests talk to it through the same session, with
 no router and no other process."""
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from typing import Any, TypeVar
 
 import zenoh
 
-from shared.keys import Keys
-from shared.messages import Message, ServiceStats
-from shared.node import Node, local_session
-from shared.wire import decode, encode
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import Message, ServiceStats
+from syrepoe.shared.node import Node, local_session
+from syrepoe.shared.wire import decode, encode
 
 M = TypeVar("M", bound=Message)
 C = TypeVar("C")

@@ -10,7 +10,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from syrepoe.launch import BIN, free_port, stop_processes
+from syrepoe.processes import free_port
+from syrepoe.supervisor import BIN, stop_processes
 
 ROOT = Path(__file__).resolve().parents[1]
 __all__ = ["ROOT", "Stack", "free_port", "router"]
@@ -26,8 +27,8 @@ class Stack:
         return self._popen(name, [sys.executable, "-m", module, *args])
 
     def start_command(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
-        """Runs a command of syrepoe.launch.commands (an installed console script)."""
-        return self._popen(name, [str(BIN / argv[0]), *argv[1:]])
+        """Runs a command of syrepoe.processes.commands (an installed console script, or python -m)."""
+        return self._popen(name, [sys.executable if argv[0] == "python" else str(BIN / argv[0]), *argv[1:]])
 
     def _popen(self, name: str, argv: list[str]) -> subprocess.Popen[str]:
         p = subprocess.Popen(argv, cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -4,17 +4,14 @@ docstring markup shows."""
 from __future__ import annotations
 
 import argparse
+import importlib
 from collections.abc import Iterator
 
 import pytest
 
-import services.arm.service as arm
-import services.haptics.service as haptics
-import services.perception.service as perception
-import services.planner.service as planner
-import services.reasoner.service as reasoner
-from shared.bus import alive_parser, router_parser
 from syrepoe.cli import build_parser
+from syrepoe.shared.bus import alive_parser, router_parser
+from syrepoe.shared.stack import STACK
 
 
 def _commands(name: str, parser: argparse.ArgumentParser) -> Iterator[tuple[str, argparse.ArgumentParser]]:
@@ -28,7 +25,7 @@ def _commands(name: str, parser: argparse.ArgumentParser) -> Iterator[tuple[str,
 
 PARSERS = dict(_commands("syrepoe", build_parser()))
 PARSERS |= {"syrepoe-router": router_parser(), "syrepoe-alive": alive_parser()}
-PARSERS |= {f"syrepoe-{m.__name__.split('.')[1]}": m.parser() for m in (arm, haptics, perception, planner, reasoner)}
+PARSERS |= {s.script or s.name: importlib.import_module(s.module).parser() for s in STACK.services if not s.router}
 
 
 def test_every_command_is_walked() -> None:

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import msgspec
 
-from shared.journal import Appender, read_lines, rewrite
-from shared.messages import XY, ArmCommand, ArmResult, Count, CustomerAction, Name, ShelfSpec
+from syrepoe.shared.journal import Appender, read_lines, rewrite
+from syrepoe.shared.messages import XY, ArmCommand, ArmResult, Count, CustomerAction, Name, ShelfSpec
 
 
 class ShelfLeft(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

@@ -4,7 +4,7 @@ The thesis' event detection: a total effort signal from the joints, a 4 Hz low-p
 filter, and a threshold 2.0 Nm above the mean of the last 10 filtered samples; a
 sample above the threshold means the push is blocked. The total effort here is the
 norm of the joint efforts (square root of the sum of squares): on the plain sum of
-squares the same threshold fires at the start of a free push (FIELD-NOTES: a free
+squares the same threshold fires at the start of a free push (measured with the Panda in PyBullet: a free
 push rises by at most 0.33 Nm in norm, a blocked one by 3.5-6.5 Nm).
 
 The low-pass is a causal first-order filter (exponential smoothing with the 4 Hz
@@ -25,16 +25,24 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from syrepoe.shared.config import DEFAULTS, StackConfig
+
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """The filter's settings; the defaults are the thesis'."""
+    """The filter's settings; the defaults are the stack configuration's (the thesis')."""
 
-    sample_rate_hz: float = 240.0
-    cutoff_hz: float = 4.0
-    threshold: float = 2.0          # Nm above the mean of the window
-    window: int = 10                # samples
+    sample_rate_hz: float = DEFAULTS.arm.sample_rate_hz
+    cutoff_hz: float = DEFAULTS.haptics.cutoff_hz
+    threshold: float = DEFAULTS.haptics.threshold  # Nm above the mean of the window
+    window: int = DEFAULTS.haptics.window          # samples
     signal: Literal["norm", "squared_sum"] = "norm"
+
+    @classmethod
+    def of(cls, settings: StackConfig) -> DetectorConfig:
+        """The filter the stack's configuration gives (its rate is the arm's sample rate)."""
+        h = settings.haptics
+        return cls(settings.arm.sample_rate_hz, h.cutoff_hz, h.threshold, h.window)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):

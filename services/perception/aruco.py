@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from shared.markers import MARKER_TO_SHELF, SHELF_MARKER_ID, MarkerLayout
-from shared.messages import ObjectType
+from syrepoe.shared.markers import MARKER_TO_SHELF, SHELF_MARKER_ID, MarkerLayout
+from syrepoe.shared.messages import ObjectType
 
 
 class NoShelfMarker(ValueError):
@@ -48,7 +48,7 @@ class MarkerPerception:
 
     def __post_init__(self) -> None:
         params = cv2.aruco.DetectorParameters()
-        # sub-pixel corners: FIELD-NOTES measured 12.6 mm -> 1.6 mm camera-frame error
+        # sub-pixel corners: measured 12.6 mm -> 1.6 mm camera-frame error in the PyBullet world
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         # two adaptive-threshold passes (windows 3 and 13 px) instead of three (3, 13, 23): the
         # same markers at the same poses on the stack's images, in 60-70% of the time

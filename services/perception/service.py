@@ -10,15 +10,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.perception.aruco import MarkerPerception
-from shared.markers import SHELF_MARKER_ID
-from shared.messages import CameraFrame, EpisodeReset, ObjectType, Observation, ShelfSpec
-from shared.node import Inbox, Node, Received, Stats
-from shared.recording import at
-from shared.service import serve, service_parser
-from shared.wire import decode, encode
+from syrepoe.services.perception.aruco import Detection, MarkerPerception
+from syrepoe.shared.config import StackConfig
+from syrepoe.shared.markers import SHELF_MARKER_ID
+from syrepoe.shared.messages import CameraFrame, EpisodeReset, ObjectType, Observation, ShelfSpec
+from syrepoe.shared.node import Node, Received, Stats
+from syrepoe.shared.recording import at
+from syrepoe.shared.service import serve, service_parser
+from syrepoe.shared.wire import decode, encode
 
 log = logging.getLogger("syrepoe.perception")
+WARM_UP = 8  # rounds of the detection path before the first frame counts
 
 
 @dataclass(frozen=True)
@@ -30,60 +32,78 @@ class PerceptionConfig:
     object_type: ObjectType | None
 
 
-def run(node: Node, config: PerceptionConfig) -> Stats:
-    """Serves until ``node.stop``; returns the counters. ``node.rec``: where to show images and markers."""
-    keys, rec = node.keys, node.rec
-    perception = None if config.object_type is None else MarkerPerception(config.object_type)
-    frames: Inbox[CameraFrame | EpisodeReset] = node.subscribe(keys.camera, CameraFrame)
-    node.requests(keys.reset("perception"), EpisodeReset, frames)
-    observations = node.publisher(keys.observation)
-    if rec is not None:
-        import rerun as rr
-    blank = encode(CameraFrame(0, 0.0, 64, 48, 50.0, 50.0, 31.5, 23.5, bytes(64 * 48)))
-    for _ in range(8):  # before the first frame counts: Python specializes code that runs often
-        (perception or MarkerPerception(ObjectType("warm_up", 0.07, 0.07, 0.2))).warm_up()
-        frame = decode(blank, CameraFrame)  # and the frame's decoder, the observation's encoder
-        encode(Observation(t=frame.t, poses=((0.1, 0.1),), action_id=frame.action_id))
-    node.ready()
+class PerceptionService:
+    """Marker detection on the arm's images; its state is the detector of the shelf's object type."""
 
-    def handle(received: Received[CameraFrame | EpisodeReset]) -> None:
-        nonlocal perception
-        if isinstance(received.message, EpisodeReset):  # the work order: its shelf's object type, if it names one
-            if rec is not None:
-                rec.at_order(received.message)
-            if received.message.shelf is not None:
-                perception = MarkerPerception(received.message.shelf.object_type)
-                log.info("episode %d: the markers of %s", received.message.episode,
-                         received.message.shelf.object_type.name)
+    def __init__(self, node: Node, config: PerceptionConfig) -> None:
+        keys = node.keys
+        self.node, self.rec = node, node.rec
+        self.perception = None if config.object_type is None else MarkerPerception(config.object_type)
+        self.frames = node.subscribe(keys.camera, CameraFrame)
+        node.requests(keys.reset("perception"), EpisodeReset, self.frames)
+        self.observations = node.publisher(keys.observation)
+
+    def run(self) -> Stats:
+        """Serves until the node's stop; returns the counters."""
+        self.warm_up()
+        self.node.ready()
+        with self.node:
+            self.node.run(self.frames, self.handle)
+        return self.node.stats
+
+    def warm_up(self) -> None:
+        """Before the first frame counts: Python specializes code that runs often."""
+        blank = encode(CameraFrame(0, 0.0, 64, 48, 50.0, 50.0, 31.5, 23.5, bytes(64 * 48)))
+        for _ in range(WARM_UP):
+            (self.perception or MarkerPerception(ObjectType("warm_up", 0.07, 0.07, 0.2))).warm_up()
+            frame = decode(blank, CameraFrame)  # and the frame's decoder, the observation's encoder
+            encode(Observation(t=frame.t, poses=((0.1, 0.1),), action_id=frame.action_id))
+
+    def handle(self, received: Received[CameraFrame | EpisodeReset]) -> None:
+        """A work order (its shelf's object type, if it names one) or a frame (its poses published)."""
+        if isinstance(received.message, EpisodeReset):
+            order = received.message
+            if self.rec is not None:
+                self.rec.at_order(order)
+            if order.shelf is not None:
+                self.perception = MarkerPerception(order.shelf.object_type)
+                log.info("episode %d: the markers of %s", order.episode, order.shelf.object_type.name)
             return
-        if perception is None:
+        if self.perception is None:
             raise ValueError(f"{received.key}: perception has no shelf yet (started without one, and no work "
                              "order has named one): it cannot tell the markers' size")
         frame = received.message
         image = np.frombuffer(frame.pixels, dtype=np.uint8).reshape(frame.height, frame.width)
         k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
-        detection = perception.detect(image, k)  # NoShelfMarker (a ValueError): rejected
-        observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id,
-                                     markers=detection.pose_markers))
-        if rec is not None:
-            at(rec, frame.action_id, frame.t)
-            rec.log("camera/image", rr.Image(image))
-            rec.log("camera/markers", rr.LineStrips2D(
-                [np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]]) for c in detection.corners],
-                colors=[(0, 200, 255) if i == SHELF_MARKER_ID else (255, 230, 0) for i in detection.marker_ids],
-                radii=rr.Radius.ui_points(2.5),
-                labels=["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids],
-                show_labels=False))
-            # each marker's id at its centre, in dark text on the label's light box: readable on any image
-            rec.log("camera/marker_ids", rr.Points2D(
-                [c.reshape(4, 2).mean(axis=0) for c in detection.corners], radii=rr.Radius.ui_points(3.0),
-                colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],
-                labels=["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids],
-                show_labels=True))
+        detection = self.perception.detect(image, k)  # NoShelfMarker (a ValueError): rejected
+        self.observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id,
+                                          markers=detection.pose_markers))
+        if self.rec is not None:
+            self.show(frame, image, detection)
 
-    with node:
-        node.run(frames, handle)
-    return node.stats
+    def show(self, frame: CameraFrame, image: np.ndarray, detection: Detection) -> None:
+        """The image with the markers found, each with its id."""
+        import rerun as rr  # only a recorded run loads rerun (~0.4 s)
+
+        rec = self.rec
+        assert rec is not None
+        at(rec, frame.action_id, frame.t)
+        rec.log("camera/image", rr.Image(image))
+        labels = ["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids]
+        rec.log("camera/markers", rr.LineStrips2D(
+            [np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]]) for c in detection.corners],
+            colors=[(0, 200, 255) if i == SHELF_MARKER_ID else (255, 230, 0) for i in detection.marker_ids],
+            radii=rr.Radius.ui_points(2.5), labels=labels, show_labels=False))
+        # each marker's id at its centre, in dark text on the label's light box: readable on any image
+        rec.log("camera/marker_ids", rr.Points2D(
+            [c.reshape(4, 2).mean(axis=0) for c in detection.corners], radii=rr.Radius.ui_points(3.0),
+            colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],
+            labels=labels, show_labels=True))
+
+
+def run(node: Node, config: PerceptionConfig) -> Stats:
+    """Serves until ``node.stop``; returns the counters. ``node.rec``: where to show images and markers."""
+    return PerceptionService(node, config).run()
 
 
 def parser() -> argparse.ArgumentParser:
@@ -93,12 +113,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-perception``: the service as a process."""
-    ap = parser()
-
-    def configure(_: argparse.Namespace, shelf: ShelfSpec | None) -> PerceptionConfig:
+    def configure(_: argparse.Namespace, shelf: ShelfSpec | None, __: StackConfig) -> PerceptionConfig:
         return PerceptionConfig(None if shelf is None else shelf.object_type)
 
-    return serve("perception", ap, argv, configure, run)
+    return serve("perception", parser(), argv, configure, run)
 
 
 if __name__ == "__main__":

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import msgspec
 
-from shared.journal import Appender, read_lines
-from shared.messages import ArmCommand, ArmResult, Count
+from syrepoe.shared.journal import Appender, read_lines
+from syrepoe.shared.messages import ArmCommand, ArmResult, Count
 
 
 class Started(msgspec.Struct, frozen=True, tag_field="type", tag="started", forbid_unknown_fields=True):

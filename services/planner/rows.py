@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from shared.messages import RowState
+from syrepoe.shared.messages import RowState
 
 DOMAINS = Path(__file__).with_name("domains")
 DOMAIN_FILES = {"strips": DOMAINS / "rows.pddl", "plain": DOMAINS / "rows-plain.pddl",

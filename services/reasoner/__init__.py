@@ -9,11 +9,13 @@ SPARQL queries of ``queries/*.rq``.
 
 from pathlib import Path
 
+from syrepoe.shared.config import DEFAULTS
+
 QUERY_DIR = Path(__file__).with_name("queries")
 QUERIES = {p.stem: p for p in sorted(QUERY_DIR.glob("*.rq"))}
 """The shipped SPARQL queries over the stored world models: name -> file."""
 QUERY_PARAMETERS = {"older_than": ("before",)}
 """The numbers a query needs from its caller."""
 
-DEFAULT_POSE_MARGIN = 0.2
+DEFAULT_POSE_MARGIN = DEFAULTS.reasoner.pose_margin
 """Pose error margin as a fraction of the object dimensions (thesis Sec. 3.3: 20% in simulation)."""

@@ -4,28 +4,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from shared import jsonout
-from shared.helptext import HelpFormatter
-
-if TYPE_CHECKING:
-    from services.reasoner.world_model import InputLimits
-
-
-def pose_margin_arg(text: str) -> float:
-    """argparse type: a pose error margin fraction in (0, 0.5)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0 < v < 0.5:
-        raise argparse.ArgumentTypeError(f"the pose error margin is a fraction in (0, 0.5), got {v}")
-    return v
+from syrepoe.shared import jsonout
+from syrepoe.shared.config import add_config_options, add_options, from_args
+from syrepoe.shared.helptext import HelpFormatter
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -36,54 +20,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                       formatter_class=HelpFormatter)
     r.add_argument("events", type=Path, help="event log, one JSON object per line ('-' for standard input)")
     r.add_argument("--json", action="store_true", help="print the world model as JSON")
-    r.add_argument("--pose-margin", type=pose_margin_arg, default=DEFAULT_POSE_MARGIN,
-                   help=f"pose error margin, a fraction of the object dimensions (default {DEFAULT_POSE_MARGIN})")
     r.add_argument("--snapshot", type=Path, help="also write the final world model as OWL individuals (Turtle)")
-    add_limit_args(r, line=True)
+    settings = r.add_argument_group("settings", "the reasoner's settings of the stack's configuration")
+    add_config_options(settings)
+    add_options(settings, "reasoner", only=("pose_margin", "max_poses", "max_time", "max_line"))
     r.set_defaults(func=run_replay)
-
-
-def add_limit_args(ap: argparse.ArgumentParser, line: bool = False) -> None:
-    """The options of :class:`~services.reasoner.world_model.InputLimits` (an event beyond them is refused)."""
-    from services.reasoner.world_model import InputLimits
-
-    d = InputLimits()
-    ap.add_argument("--max-poses", type=int, default=None,
-                    help="the most poses one observation may hold (default: 4 x the shelf's capacity, at least 64)")
-    ap.add_argument("--max-time", type=float, default=d.max_time,
-                    help=f"the latest time an event may have, in seconds (default {d.max_time:g})")
-    if line:
-        ap.add_argument("--max-line", type=int, default=d.max_line,
-                        help=f"the longest line of the log, in bytes (default {d.max_line})")
-
-
-def limits_from(args: argparse.Namespace) -> InputLimits:
-    """The limits the options say."""
-    from services.reasoner.world_model import InputLimits
-
-    for name in ("max_poses", "max_time", "max_line"):
-        v = getattr(args, name, None)
-        if v is not None and not (v > 0 and math.isfinite(v)):
-            raise ValueError(f"--{name.replace('_', '-')} must be a positive number, got {v}")
-    return InputLimits(max_poses=args.max_poses, max_time=args.max_time,
-                       max_line=getattr(args, "max_line", InputLimits().max_line))
 
 
 def run_replay(args: argparse.Namespace) -> int:
     """Runs ``syrepoe reasoner replay``; exit 1 when any line was bad, 2 when nothing could be replayed."""
-    from services.reasoner.replay import format_table, replay_stream
-    from services.reasoner.snapshot import export_turtle
+    from syrepoe.services.reasoner.replay import format_table, replay_stream
+    from syrepoe.services.reasoner.snapshot import export_turtle
+    from syrepoe.services.reasoner.world_model import InputLimits
 
     path: Path = args.events
     try:
-        limits = limits_from(args)
+        settings = from_args(args).reasoner
+        limits = InputLimits.of(settings)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     try:
         with contextlib.ExitStack() as files:
             stream = sys.stdin.buffer if str(path) == "-" else files.enter_context(path.open("rb"))
-            result = replay_stream(stream, args.pose_margin, source=str(path), limits=limits)
+            result = replay_stream(stream, settings.pose_margin, source=str(path), limits=limits)
     except OSError as e:
         print(f"error: cannot read {path}: {e.strerror}", file=sys.stderr)
         return 2

@@ -18,11 +18,12 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.replay import WorldModelSnapshot, replay_stream
-from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, WorldModel
-from shared.journal import Appender, rewrite
-from shared.messages import ArmResult, Observation, ShelfSpec
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
+from syrepoe.services.reasoner.replay import WorldModelSnapshot, replay_stream
+from syrepoe.services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, WorldModel
+from syrepoe.shared.config import DEFAULTS
+from syrepoe.shared.journal import Appender, rewrite
+from syrepoe.shared.messages import ArmResult, Observation, ShelfSpec
 
 log = logging.getLogger("syrepoe.reasoner.journal")
 
@@ -43,7 +44,7 @@ class Recovered:
 class Journal:
     """The append-only journal at ``path`` (see the module docstring)."""
 
-    def __init__(self, path: Path, snapshot_every: int = 1000) -> None:
+    def __init__(self, path: Path, snapshot_every: int = DEFAULTS.reasoner.snapshot_every) -> None:
         if snapshot_every < 1:
             raise ValueError(f"snapshot_every must be at least 1, got {snapshot_every}")
         self.path, self.snapshot_every = path, snapshot_every

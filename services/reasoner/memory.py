@@ -2,7 +2,7 @@
 
 The store is Oxigraph (pyoxigraph, embedded, through rdflib's oxrdflib store): each shelf's
 world model is the named graph ``https://w3id.org/syrepoe/world/<shelf>``, holding what a
-snapshot holds (:mod:`services.reasoner.snapshot`: the shelf, its objects with their poses,
+snapshot holds (:mod:`syrepoe.services.reasoner.snapshot`: the shelf, its objects with their poses,
 manipulability, detections and times) and when it was saved. :meth:`WorldModelStore.save`
 replaces a shelf's graph in one transaction; :meth:`WorldModelStore.load` gives the model back
 exactly. The store's state is queryable with SPARQL: the queries shipped in ``queries/``
@@ -20,10 +20,10 @@ from rdflib import Dataset, Literal, URIRef
 from rdflib.namespace import XSD
 from rdflib.query import ResultRow
 
-from services.reasoner import DEFAULT_POSE_MARGIN, QUERIES, QUERY_PARAMETERS
-from services.reasoner.snapshot import export_graph, import_graph
-from services.reasoner.world_model import WorldModel
-from shared.ontology import SYR
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN, QUERIES, QUERY_PARAMETERS
+from syrepoe.services.reasoner.snapshot import export_graph, import_graph
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.ontology import SYR
 
 WORLD = "https://w3id.org/syrepoe/world/"
 SAVED_AT = SYR.savedAt  # the graph's own triple: <graph> syr:savedAt t

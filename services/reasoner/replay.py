@@ -1,12 +1,12 @@
 """``syrepoe reasoner replay``: feeds an event log through the reasoner.
 
 One JSON object per line (see README): a shelf first, then observations and action
-results. A reasoner's journal (:mod:`services.reasoner.journal`) is such a log too: its
+results. A reasoner's journal (:mod:`syrepoe.services.reasoner.journal`) is such a log too: its
 action results are ``arm_result`` lines (with their action id), and it may start with a
 ``world_model`` snapshot instead of a shelf. A bad line is reported with its number and
 what is wrong, and changes nothing (an event is applied whole or not at all); the rest of
 the log is still processed. The log is read a line at a time, within
-:class:`~services.reasoner.world_model.InputLimits`.
+:class:`~syrepoe.services.reasoner.world_model.InputLimits`.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import (
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
+from syrepoe.services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
+from syrepoe.shared.messages import (
     ArmResult,
     Count,
     Finite,
@@ -29,7 +29,7 @@ from shared.messages import (
     WorldModelState,
     event_from_dict,
 )
-from shared.shelves import KnowledgeBaseError, knowledge_base_shelf
+from syrepoe.shared.shelves import KnowledgeBaseError, knowledge_base_shelf
 
 
 class WorldModelSnapshot(Typed, frozen=True, tag="world_model"):

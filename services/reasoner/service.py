@@ -18,11 +18,10 @@ from typing import TYPE_CHECKING
 
 from msgspec.structs import replace
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.cli import add_limit_args, limits_from
-from services.reasoner.journal import Journal
-from services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
-from shared.messages import (
+from syrepoe.services.reasoner.journal import Journal
+from syrepoe.services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
+from syrepoe.shared.config import DEFAULTS, StackConfig
+from syrepoe.shared.messages import (
     ArmResult,
     EpisodeReset,
     Observation,
@@ -32,13 +31,13 @@ from shared.messages import (
     Reconciled,
     ShelfSpec,
 )
-from shared.node import Node, Received, Stats
-from shared.service import serve, service_parser
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode, encode
+from syrepoe.shared.node import Node, Received, Stats
+from syrepoe.shared.service import serve, service_parser
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode, encode
 
 if TYPE_CHECKING:  # rdflib and Oxigraph load only when a world-model database is used
-    from services.reasoner.memory import WorldModelStore
+    from syrepoe.services.reasoner.memory import WorldModelStore
 
 log = logging.getLogger("syrepoe.reasoner")
 WARM_UP = 8  # rounds of the decision path on a throwaway model before the real one starts
@@ -50,12 +49,238 @@ class ReasonerConfig:
     vision-only baseline (every push taken as successful: no haptic inference)."""
 
     shelf: ShelfSpec | None  # None: started without a shelf; the first work order names one
-    pose_margin: float = DEFAULT_POSE_MARGIN
-    vision_only: bool = False
+    pose_margin: float = DEFAULTS.reasoner.pose_margin
+    vision_only: bool = DEFAULTS.reasoner.vision_only
     limits: InputLimits = DEFAULT_LIMITS  # what one event may hold
-    journal: Path | None = None  # the journal (see services.reasoner.journal); None: keep none
-    snapshot_every: int = 1000   # events between the journal's snapshots
-    world_models: Path | None = None  # the store's world-model database (services.reasoner.memory); None: none
+    journal: Path | None = None  # the journal (see syrepoe.services.reasoner.journal); None: keep none
+    snapshot_every: int = DEFAULTS.reasoner.snapshot_every  # events between the journal's snapshots
+    world_models: Path | None = None  # the store's world-model database (syrepoe.services.reasoner.memory); None: none
+
+
+NO_SHELF = "the reasoner has no shelf yet: it was started without one, and no work order has named one"
+
+
+class ReasonerService:
+    """The world model between the arm's results, perception's observations and the planner.
+
+    Its state: the model (None until a shelf is known), the last action applied and the last
+    observation applied (by the action it follows), the observations that came before their
+    action's result, and the state last encoded (what the queryable answers)."""
+
+    def __init__(self, node: Node, config: ReasonerConfig) -> None:
+        keys = node.keys
+        self.node, self.rec, self.config, self.margin = node, node.rec, config, config.pose_margin
+        warm_up(config)
+        self.model = None if config.shelf is None else WorldModel(config.shelf, self.margin, config.limits)
+        self.applied, self.observed, self.errors, self.last_t = -1, -1, 0, 0.0
+        self.reconciled: tuple[Reconciled, ...] = ()  # the visit's, on every state after its first observation
+        self.saved = False  # the model as it is now is in the database
+        self.db: WorldModelStore | None = None
+        if config.world_models is not None:
+            from syrepoe.services.reasoner.memory import WorldModelStore
+
+            self.db = WorldModelStore(config.world_models)
+        self.journal = None if config.journal is None else Journal(config.journal, config.snapshot_every)
+        if self.journal is not None:
+            self.recover(self.journal)
+        # results, observations and resets in the order they came
+        self.inbox = node.subscribe(keys.result, ArmResult)
+        node.subscribe(keys.observation, Observation, self.inbox)
+        node.requests(keys.reset("reasoner"), EpisodeReset, self.inbox)
+        self.states = node.publisher(keys.reasoner_state)
+        self.markers: dict[str, int] = {}  # object id -> the marker it was last seen by (for the recording)
+        self.last_seen: Observation | None = None  # the observation applied since the last publish
+        self.current: bytes | str = NO_SHELF if self.model is None else self.encoded()
+        node.serve(keys.reasoner_state, lambda: self.current)
+        self.waiting: dict[int, Observation] = {}  # observations that came before their action's result
+        self.unpublished = False  # a result applied whose observation has not come (yet)
+
+    def recover(self, journal: Journal) -> None:
+        """A restart: the model as it was, from the journal (or a new journal for the model)."""
+        recovered = journal.recover(self.margin, self.config.limits, self.config.shelf)
+        if recovered is None:
+            if self.model is not None:
+                journal.start(self.model.shelf)
+            return
+        self.model, self.applied, self.observed = recovered.model, recovered.applied, recovered.observed
+        self.last_t = recovered.last_t
+        for problem in recovered.errors:
+            log.error("journal: %s (the line was not applied)", problem)
+        log.info("rebuilt the world model from %s: %d events, action %d applied, observation after %d",
+                 self.config.journal, recovered.events, self.applied, self.observed)
+
+    def run(self) -> Stats:
+        """Serves until the node's stop; returns the counters."""
+        self.node.ready()
+        if self.rec is not None and self.model is not None:  # else the work order's shelf has it, under its path
+            from syrepoe.services.reasoner.view import show_legend
+
+            show_legend(self.rec)
+        try:
+            with self.node:
+                self.node.run(self.inbox, self.handle, self.idle, rejects=(ValueError,))  # ReasonerError is one
+        finally:
+            try:
+                self.leave()
+            finally:
+                if self.db is not None:
+                    self.db.close()
+                if self.journal is not None:
+                    self.journal.close()
+        return self.node.stats
+
+    def encoded(self) -> bytes:
+        assert self.model is not None
+        return encode(ReasonerState(self.applied, self.observed, self.model.state(), self.errors, self.last_t,
+                                    self.reconciled))
+
+    def publish(self) -> None:
+        """The state after an action's result and the observation after it; a shelf done is saved."""
+        model = self.model
+        assert model is not None
+        state = model.state()
+        encoded = encode(ReasonerState(self.applied, self.observed, state, self.errors, self.last_t, self.reconciled))
+        self.current = encoded
+        self.states.put(encoded)
+        if self.db is not None and state.done and not self.saved:  # the visit's result, kept at once
+            self.db.save(model, self.last_t)
+            self.saved = True
+            log.info("%s done: its world model saved to %s", model.shelf.name, self.db.path)
+        if self.rec is not None:
+            from syrepoe.services.reasoner.view import markers_seen, show_world_model
+
+            ot = model.shelf.object_type
+            if self.last_seen is not None and self.last_seen.markers:
+                self.markers.update(markers_seen(state, self.last_seen, self.margin * min(ot.width, ot.depth)))
+            self.last_seen = None
+            show_world_model(self.rec, model.shelf, state, max(self.applied, self.observed), self.last_t, self.markers)
+
+    def leave(self) -> None:
+        """The robot leaves the shelf: its model goes to the database (if there is one)."""
+        if self.db is not None and self.model is not None and not self.saved:
+            self.db.save(self.model, self.last_t)
+            log.info("left %s: its world model saved to %s", self.model.shelf.name, self.db.path)
+
+    def handle(self, received: Received[ArmResult | Observation | EpisodeReset]) -> None:
+        """A work order, an action's result or an observation (applied after its action's result)."""
+        message = received.message
+        if isinstance(message, EpisodeReset):
+            self.start(message, received.key)
+            return
+        model = self.model
+        if model is None:
+            raise ValueError(f"{received.key}: {NO_SHELF}")
+        if (message.action_id is not None and message.action_id <= (
+                self.applied if isinstance(message, ArmResult) else self.observed)):
+            # applied already: sent again after a restart somewhere (the arm answers a repeated
+            # command with its stored result); the asker is waiting for the state: send it again
+            log.info("%s of action %d again: applied already", type(message).__name__, message.action_id)
+            if isinstance(self.current, bytes):
+                self.states.put(self.current)
+            return
+        try:
+            if isinstance(message, ArmResult):
+                self.apply(model, message)
+            else:
+                model.check_observation(message)  # now, not when its action's result has come
+                self.waiting[message.action_id if message.action_id is not None else self.applied] = message
+            for aid in sorted(a for a in self.waiting if a <= self.applied):
+                self.observe(model, aid, self.waiting.pop(aid))
+        except ReasonerError:
+            # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
+            self.errors += 1
+            raise
+        log.info("applied action %d, observation after %d", self.applied, self.observed)
+        # The planner waits for the state after an action's result *and* the observation
+        # after it; the state in between is published only if the observation is late, so
+        # it is never computed on the decision path.
+        self.saved = False
+        self.unpublished = self.observed < self.applied
+        if not self.unpublished:
+            self.publish()
+        if self.journal is not None and self.journal.due():
+            self.journal.snapshot(model, self.applied, self.observed, model.last_t)
+
+    def start(self, order: EpisodeReset, key: str) -> None:
+        """A work order: the model the episode starts from (the stored one at a store visit)."""
+        shelf = order.shelf or (None if self.model is None else self.model.shelf) or self.config.shelf
+        if shelf is None:
+            raise ValueError(f"{key}: the work order names no shelf, and the reasoner has none")
+        self.leave()
+        model, how = start_model(shelf, order, self.db, self.margin, self.config.limits)
+        self.model = model
+        if self.rec is not None:
+            from syrepoe.services.reasoner.view import show_legend
+
+            self.rec.at_order(order)
+            show_legend(self.rec)
+        log.info("episode %d at %s: %s", order.episode, shelf.name, how)
+        self.applied, self.observed, self.errors, self.unpublished, self.reconciled, self.saved = (
+            -1, -1, 0, False, (), False)
+        self.last_t = model.last_t or 0.0
+        self.waiting.clear()
+        self.markers.clear()
+        if self.journal is not None:
+            self.journal.start(shelf)
+            if model.last_t is not None:  # a stored model: the journal starts from it
+                self.journal.snapshot(model, self.applied, self.observed, model.last_t)
+        self.current = encode(ReasonerState(self.applied, self.observed, model.state(), t=self.last_t))
+
+    def apply(self, model: WorldModel, message: ArmResult) -> None:
+        """An action's result (the vision-only baseline takes every push as successful)."""
+        if message.result is not None:
+            result = message.result
+            if self.config.vision_only and isinstance(result, PushResult):
+                result = replace(result, success=True)
+            model.apply_action(result)
+            self.last_t = max(self.last_t, result.t)
+            message = replace(message, result=result)  # the journal holds what was applied
+        self.applied = max(self.applied, message.action_id)
+        if self.journal is not None:
+            self.journal.append(message)
+
+    def observe(self, model: WorldModel, action_id: int, seen: Observation) -> None:
+        """The observation after action ``action_id``; the visit's first is reconciled with the stored beliefs."""
+        model.observe(seen)
+        self.observed, self.last_t = max(self.observed, action_id), max(self.last_t, seen.t)
+        self.last_seen = seen
+        if not self.reconciled and (verdicts := model.reconciliation()):
+            self.reconciled = tuple(verdicts)
+            self.show_reconciliation(verdicts, action_id, seen.t)
+        if self.journal is not None:
+            self.journal.append(replace(seen, action_id=action_id))
+
+    def idle(self) -> None:
+        """Nothing came for a while: an action's result whose observation has not come is shown anyway."""
+        if self.unpublished:
+            self.publish()
+            self.unpublished = False
+
+    def show_reconciliation(self, verdicts: list[Reconciled], action_id: int, t: float) -> None:
+        counts = Reconciled.tally(verdicts)
+        log.info("the stored beliefs against what is seen now: %s", ", ".join(f"{n} {v}" for v, n in counts.items()))
+        for r in verdicts:
+            if r.verdict in ("dropped", "revised"):
+                log.info("  %s %s: %s", r.object_id, r.verdict, r.reason)
+        if self.rec is not None:
+            from syrepoe.services.reasoner.view import show_reconciliation as show
+
+            show(self.rec, verdicts, action_id, t)
+
+
+def warm_up(config: ReasonerConfig) -> None:
+    """The rules on a throwaway model (the first analysis is several times slower) and the
+    decision path a few times: Python specializes code that runs often. janus holds one world
+    model per process: the real one starts afresh after this."""
+    warm_shelf = config.shelf or knowledge_base_shelf("real_shelf")
+    warm = WorldModel(warm_shelf, config.pose_margin)
+    front = (warm_shelf.row_centre(0), warm_shelf.object_type.depth / 2)
+    for i in range(WARM_UP):
+        warm.observe(Observation(2.0 * i, (front,)))
+        warm.apply_action(PlaceResult(2.0 * i + 1.0, *front, success=False))
+        decode(encode(ReasonerState(i, i, warm.state())), ReasonerState)
+        decode(encode(ArmResult(i, "place", 0, PlaceResult(1.0, *front))), ArmResult)  # what comes in, too
+        decode(encode(Observation(1.0, (front,), i)), Observation)
 
 
 def run(node: Node, config: ReasonerConfig) -> Stats:
@@ -65,187 +290,7 @@ def run(node: Node, config: ReasonerConfig) -> Stats:
     successful (the arm still stops at a block), so nothing is found non-manipulable
     and no hidden object is inferred.
     """
-    keys, rec, margin = node.keys, node.rec, config.pose_margin
-    # warm up the rules on a throwaway model (the first analysis is several times slower),
-    # then start the real one afresh: janus holds one world model per process
-    warm_shelf = config.shelf or knowledge_base_shelf("real_shelf")
-    warm = WorldModel(warm_shelf, margin)
-    front = (warm_shelf.row_centre(0), warm_shelf.object_type.depth / 2)
-    for i in range(WARM_UP):  # the decision path a few times: Python specializes code that runs often
-        warm.observe(Observation(2.0 * i, (front,)))
-        warm.apply_action(PlaceResult(2.0 * i + 1.0, *front, success=False))
-        decode(encode(ReasonerState(i, i, warm.state())), ReasonerState)
-        decode(encode(ArmResult(i, "place", 0, PlaceResult(1.0, *front))), ArmResult)  # what comes in, too
-        decode(encode(Observation(1.0, (front,), i)), Observation)
-    model = None if config.shelf is None else WorldModel(config.shelf, margin, config.limits)
-    applied, observed, errors, last_t = -1, -1, 0, 0.0
-    reconciled: tuple[Reconciled, ...] = ()  # the visit's, on every state after its first observation
-    saved = False  # the model as it is now is in the database
-    db = None
-    if config.world_models is not None:
-        from services.reasoner.memory import WorldModelStore
-
-        db = WorldModelStore(config.world_models)
-    journal = None if config.journal is None else Journal(config.journal, config.snapshot_every)
-    if journal is not None:  # a restart: the model as it was, from the journal
-        recovered = journal.recover(margin, config.limits, config.shelf)
-        if recovered is None:
-            if model is not None:
-                journal.start(model.shelf)
-        else:
-            model, applied, observed, last_t = recovered.model, recovered.applied, recovered.observed, recovered.last_t
-            for problem in recovered.errors:
-                log.error("journal: %s (the line was not applied)", problem)
-            log.info("rebuilt the world model from %s: %d events, action %d applied, observation after %d",
-                     config.journal, recovered.events, applied, observed)
-    # results, observations and resets in the order they came
-    inbox = node.subscribe(keys.result, ArmResult)
-    node.subscribe(keys.observation, Observation, inbox)
-    node.requests(keys.reset("reasoner"), EpisodeReset, inbox)
-    states = node.publisher(keys.reasoner_state)
-    markers: dict[str, int] = {}  # object id -> the marker it was last seen by (for the recording)
-    last_seen: list[Observation | None] = [None]  # the observation applied since the last publish
-    no_shelf = "the reasoner has no shelf yet: it was started without one, and no work order has named one"
-    current: list[bytes | str] = [no_shelf if model is None else
-                                  encode(ReasonerState(applied, observed, model.state(), errors, last_t))]
-    node.serve(keys.reasoner_state, lambda: current[0])
-    node.ready()
-    waiting: dict[int, Observation] = {}  # observations that came before their action's result
-    unpublished = False
-
-    if rec is not None:  # the view imports rerun (~0.4 s): only a recorded run loads it
-        from services.reasoner.view import markers_seen, show_legend, show_world_model
-
-        if model is not None:  # else the work order's shelf has it, under its path
-            show_legend(rec)
-
-    def publish() -> None:
-        nonlocal saved
-        assert model is not None
-        shelf = model.shelf
-        state = model.state()
-        encoded = encode(ReasonerState(applied, observed, state, errors, last_t, reconciled))
-        current[0] = encoded
-        states.put(encoded)
-        if db is not None and state.done and not saved:  # the visit's result, kept at once
-            db.save(model, last_t)
-            saved = True
-            log.info("%s done: its world model saved to %s", shelf.name, db.path)
-        if rec is not None:
-            if last_seen[0] is not None and last_seen[0].markers:
-                markers.update(markers_seen(state, last_seen[0], margin * min(shelf.object_type.width,
-                                                                              shelf.object_type.depth)))
-            last_seen[0] = None
-            show_world_model(rec, shelf, state, max(applied, observed), last_t, markers)
-
-    def leave() -> None:
-        """The robot leaves the shelf: its model goes to the database (if there is one)."""
-        if db is not None and model is not None and not saved:
-            db.save(model, last_t)
-            log.info("left %s: its world model saved to %s", model.shelf.name, db.path)
-
-    def handle(received: Received[ArmResult | Observation | EpisodeReset]) -> None:
-        nonlocal model, applied, observed, errors, unpublished, last_t, reconciled, saved
-        message = received.message
-        if isinstance(message, EpisodeReset):
-            shelf = message.shelf or (None if model is None else model.shelf) or config.shelf
-            if shelf is None:
-                raise ValueError(f"{received.key}: the work order names no shelf, and the reasoner has none")
-            leave()
-            model, how = start_model(shelf, message, db, margin, config.limits)
-            if rec is not None:
-                rec.at_order(message)
-                show_legend(rec)
-            log.info("episode %d at %s: %s", message.episode, shelf.name, how)
-            applied, observed, errors, unpublished, reconciled, saved = -1, -1, 0, False, (), False
-            last_t = model.last_t or 0.0
-            waiting.clear()
-            markers.clear()
-            if journal is not None:
-                journal.start(shelf)
-                if model.last_t is not None:  # a stored model: the journal starts from it
-                    journal.snapshot(model, applied, observed, model.last_t)
-            current[0] = encode(ReasonerState(applied, observed, model.state(), t=last_t))
-            return
-        if model is None:
-            raise ValueError(f"{received.key}: {no_shelf}")
-        if (message.action_id is not None and message.action_id <= (
-                applied if isinstance(message, ArmResult) else observed)):
-            # applied already: sent again after a restart somewhere (the arm answers a repeated
-            # command with its stored result); the asker is waiting for the state: send it again
-            log.info("%s of action %d again: applied already", type(message).__name__, message.action_id)
-            if isinstance(current[0], bytes):
-                states.put(current[0])
-            return
-        try:
-            if isinstance(message, ArmResult):
-                if message.result is not None:
-                    result = message.result
-                    if config.vision_only and isinstance(result, PushResult):
-                        result = replace(result, success=True)
-                    model.apply_action(result)
-                    last_t = max(last_t, result.t)
-                    message = replace(message, result=result)  # the journal holds what was applied
-                applied = max(applied, message.action_id)
-                if journal is not None:
-                    journal.append(message)
-            else:
-                model.check_observation(message)  # now, not when its action's result has come
-                waiting[message.action_id if message.action_id is not None else applied] = message
-            for aid in sorted(a for a in waiting if a <= applied):
-                seen = waiting.pop(aid)
-                model.observe(seen)
-                observed, last_t = max(observed, aid), max(last_t, seen.t)
-                last_seen[0] = seen
-                if not reconciled and (verdicts := model.reconciliation()):
-                    reconciled = tuple(verdicts)
-                    show_reconciliation(verdicts, aid, seen.t)
-                if journal is not None:
-                    journal.append(replace(seen, action_id=aid))
-        except ReasonerError:
-            # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
-            errors += 1
-            raise
-        log.info("applied action %d, observation after %d", applied, observed)
-        # The planner waits for the state after an action's result *and* the observation
-        # after it; the state in between is published only if the observation is late, so
-        # it is never computed on the decision path.
-        saved = False
-        unpublished = observed < applied
-        if not unpublished:
-            publish()
-        if journal is not None and journal.due():
-            journal.snapshot(model, applied, observed, model.last_t)
-
-    def idle() -> None:
-        nonlocal unpublished
-        if unpublished:  # an action's result whose observation has not come (yet): show it anyway
-            publish()
-            unpublished = False
-
-    def show_reconciliation(verdicts: list[Reconciled], action_id: int, t: float) -> None:
-        counts = Reconciled.tally(verdicts)
-        log.info("the stored beliefs against what is seen now: %s", ", ".join(f"{n} {v}" for v, n in counts.items()))
-        for r in verdicts:
-            if r.verdict in ("dropped", "revised"):
-                log.info("  %s %s: %s", r.object_id, r.verdict, r.reason)
-        if rec is not None:
-            from services.reasoner.view import show_reconciliation as show
-
-            show(rec, verdicts, action_id, t)
-
-    try:
-        with node:
-            node.run(inbox, handle, idle, rejects=(ValueError,))  # ReasonerError is one
-    finally:
-        try:
-            leave()
-        finally:
-            if db is not None:
-                db.close()
-            if journal is not None:
-                journal.close()
-    return node.stats
+    return ReasonerService(node, config).run()
 
 
 def start_model(shelf: ShelfSpec, order: EpisodeReset, db: WorldModelStore | None, margin: float,
@@ -267,44 +312,36 @@ def start_model(shelf: ShelfSpec, order: EpisodeReset, db: WorldModelStore | Non
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-reasoner``."""
     ap = service_parser("reasoner", __doc__)
-    ap.add_argument("--pose-margin", type=float, default=DEFAULT_POSE_MARGIN,
-                    help="the pose error margin, a fraction of the object's width and depth (thesis: 0.2)")
-    ap.add_argument("--vision-only", action="store_true", help="baseline: ignore the haptic result of pushes")
     ap.add_argument("--journal", type=Path, metavar="FILE",
                     help="journal every applied event to FILE and, at start, rebuild the world model from it (a "
                          "restart loses nothing); default: no journal")
-    ap.add_argument("--snapshot-every", type=int, default=1000, metavar="N",
-                    help="compact the journal to a snapshot every N events (bounds the time to rebuild)")
     ap.add_argument("--world-models", type=Path, metavar="DIR",
                     help="the store's world-model database (Oxigraph, a folder; made if missing): at a store visit "
                          "the shelf's stored model is loaded, and every shelf's model is saved when it is done, "
                          "when the robot leaves it and when the reasoner stops; default: none")
-    add_limit_args(ap)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-reasoner``: the service as a process."""
-    ap = parser()
-
-    def configure(args: argparse.Namespace, shelf: ShelfSpec | None) -> ReasonerConfig:
-        if args.snapshot_every < 1:
-            raise ValueError(f"--snapshot-every must be at least 1, got {args.snapshot_every}")
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None, settings: StackConfig) -> ReasonerConfig:
         if args.journal is not None and not args.journal.parent.is_dir():
             raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         if args.world_models is not None:
             if args.world_models.exists() and not args.world_models.is_dir():
                 raise ValueError(f"--world-models {args.world_models}: not a folder (the database is a folder)")
-            from services.reasoner.memory import StoreError, WorldModelStore
+            from syrepoe.services.reasoner.memory import StoreError, WorldModelStore
 
             try:  # before connecting: a database another process holds is a usage error, said at once
                 WorldModelStore(args.world_models).close()
             except StoreError as e:
                 raise ValueError(f"--world-models: {e}") from None
-        return ReasonerConfig(shelf, args.pose_margin, args.vision_only, limits_from(args), args.journal,
-                              args.snapshot_every, args.world_models)
+        r = settings.reasoner
+        return ReasonerConfig(shelf, r.pose_margin, r.vision_only, InputLimits.of(r), args.journal, r.snapshot_every,
+                              args.world_models)
 
-    return serve("reasoner", ap, argv, configure, run)
+    return serve("reasoner", parser(), argv, configure, run)
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

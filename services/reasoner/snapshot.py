@@ -13,11 +13,11 @@ from pathlib import Path
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.world_model import StoredObject, WorldModel
-from shared.messages import DETECTION_METHODS, Detection, ObjectState
-from shared.ontology import KB, SYR, WM, exact_double, shelf_graph
-from shared.shelves import KnowledgeBaseError, load_graph, local_name, shelf_from_graph
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
+from syrepoe.services.reasoner.world_model import StoredObject, WorldModel
+from syrepoe.shared.messages import DETECTION_METHODS, Detection, ObjectState
+from syrepoe.shared.ontology import KB, SYR, WM, exact_double, shelf_graph
+from syrepoe.shared.shelves import KnowledgeBaseError, load_graph, local_name, shelf_from_graph
 
 SNAPSHOT_IRI = URIRef("https://w3id.org/syrepoe/world")
 

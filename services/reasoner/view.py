@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import rerun as rr
 
-from shared.messages import Observation, Reconciled, ShelfSpec, WorldModelState
-from shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, Recording, at
+from syrepoe.shared.messages import Observation, Reconciled, ShelfSpec, WorldModelState
+from syrepoe.shared.recording import BORDER_BLOCKED, BORDER_FREE, DETECTION_WORDS, FILL, LEGEND, Recording, at
 
 GAP = 0.003  # m between the drawn outlines of two objects that touch, so that each border shows
 

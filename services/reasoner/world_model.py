@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, cast
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from shared.messages import (
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
+from syrepoe.shared.config import DEFAULTS, POSE_MARGIN_MAX, ReasonerSettings
+from syrepoe.shared.messages import (
     DETECTION_METHODS,
     ActionResult,
     Detection,
@@ -32,7 +33,7 @@ from shared.messages import (
     SidewaysPushSuggestion,
     WorldModelState,
 )
-from shared.prolog import janus
+from syrepoe.shared.prolog import janus
 
 RULES = Path(__file__).with_name("rules") / "reasoner.pl"
 
@@ -49,9 +50,14 @@ class InputLimits:
     The rules' cost grows with the poses of an observation, and an absurd time would make
     every later event "earlier than the previous one"."""
 
-    max_poses: int | None = None  # poses per observation; None: 4 x the shelf's capacity, at least 64
-    max_time: float = 1e9         # s (31 years): an event's t is in [0, max_time]
-    max_line: int = 1 << 20       # bytes per line of an event log (replay reads line by line)
+    max_poses: int | None = DEFAULTS.reasoner.max_poses  # per observation; None: 4 x the shelf's capacity, >= 64
+    max_time: float = DEFAULTS.reasoner.max_time  # s: an event's t is in [0, max_time]
+    max_line: int = DEFAULTS.reasoner.max_line    # bytes per line of an event log (replay reads line by line)
+
+    @classmethod
+    def of(cls, settings: ReasonerSettings) -> InputLimits:
+        """The limits of the reasoner's settings."""
+        return cls(settings.max_poses, settings.max_time, settings.max_line)
 
     def poses_for(self, shelf: ShelfSpec) -> int:
         """The most poses an observation of ``shelf`` may hold."""
@@ -82,8 +88,9 @@ class WorldModel:
 
     def __init__(self, shelf: ShelfSpec, pose_margin: float = DEFAULT_POSE_MARGIN,
                  limits: InputLimits = DEFAULT_LIMITS) -> None:
-        if not (isinstance(pose_margin, (int, float)) and math.isfinite(pose_margin) and 0 < pose_margin < 0.5):
-            raise ValueError(f"pose_margin must be a fraction in (0, 0.5), got {pose_margin!r}")
+        if not (isinstance(pose_margin, (int, float)) and math.isfinite(pose_margin)
+                and 0 < pose_margin < POSE_MARGIN_MAX):
+            raise ValueError(f"pose_margin must be a fraction in (0, {POSE_MARGIN_MAX}), got {pose_margin!r}")
         global _generation
         self._janus = janus()
         if not self._janus.query_once("current_predicate(reasoner:apply_push/5)")["truth"]:

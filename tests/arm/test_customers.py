@@ -6,10 +6,10 @@ import random
 
 import pytest
 
-from services.arm.worlds.customers import CustomerModel, visit_customers
-from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
-from shared.messages import ShelfSpec
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.arm.worlds.customers import CustomerModel, visit_customers
+from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 SIM = knowledge_base_shelf("simulated_shelf")
 FULL = from_spec(SIM, "xxxxx,xxxxx").objects

@@ -9,12 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from services.arm.journal import ArmJournal
-from services.arm.service import run
-from services.arm.worlds import ArmConfig, WorldName
-from shared.messages import ArmCommand, ArmResult, CameraFrame, GroundTruth
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.services.arm.journal import ArmJournal
+from syrepoe.services.arm.service import run
+from syrepoe.services.arm.worlds import ArmConfig, WorldName
+from syrepoe.shared.messages import ArmCommand, ArmResult, CameraFrame, GroundTruth
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.arm.test_run import _answer_as_haptics
 from tests.nodes import Harness, in_process
 

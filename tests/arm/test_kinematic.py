@@ -6,8 +6,8 @@ import random
 
 import pytest
 
-from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")     # 2 rows x 3, w = d = 0.07
 SIM = knowledge_base_shelf("simulated_shelf")  # 2 rows x 5, w = d = 0.06

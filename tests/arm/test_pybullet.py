@@ -8,13 +8,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from services.arm.worlds import ArmConfig
-from services.arm.worlds.base import ForeseeablePush
-from services.arm.worlds.pybullet import PyBulletArm
-from services.haptics.detector import BlockDetector
-from services.perception.aruco import MarkerPerception
-from shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
-from shared.shelves import grid_shelf
+from syrepoe.services.arm.worlds import ArmConfig
+from syrepoe.services.arm.worlds.base import ForeseeablePush
+from syrepoe.services.arm.worlds.pybullet import PyBulletArm
+from syrepoe.services.haptics.detector import BlockDetector
+from syrepoe.services.perception.aruco import MarkerPerception
+from syrepoe.shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
+from syrepoe.shared.shelves import grid_shelf
 
 SHELF: ShelfSpec = grid_shelf(2, 3)  # the real shelf: milk cartons
 D = SHELF.object_type.depth

@@ -10,11 +10,11 @@ import queue
 import numpy as np
 import pytest
 
-import services.arm.service as arm_service
-from services.arm.service import run
-from services.arm.worlds import ArmConfig, PushMotion
-from services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm, KinematicPush
-from shared.messages import (
+import syrepoe.services.arm.service as arm_service
+from syrepoe.services.arm.service import run
+from syrepoe.services.arm.worlds import ArmConfig, PushMotion
+from syrepoe.services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm, KinematicPush
+from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
     CameraFrame,
@@ -27,8 +27,8 @@ from shared.messages import (
     PushResult,
     Verdict,
 )
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.nodes import Harness, in_process
 
 REAL = knowledge_base_shelf("real_shelf")

@@ -6,14 +6,14 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
-from services.arm.journal import ArmJournal, ShelfLeft
-from services.arm.service import run, work_order, world_config
-from services.arm.worlds import ArmConfig
-from services.arm.worlds.customers import visit_customers
-from services.arm.worlds.geometry import from_spec
-from shared.messages import ArmCommand, ArmResult, EpisodeReset, GroundTruth
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.services.arm.journal import ArmJournal, ShelfLeft
+from syrepoe.services.arm.service import run, work_order, world_config
+from syrepoe.services.arm.worlds import ArmConfig
+from syrepoe.services.arm.worlds.customers import visit_customers
+from syrepoe.services.arm.worlds.geometry import from_spec
+from syrepoe.shared.messages import ArmCommand, ArmResult, EpisodeReset, GroundTruth
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.nodes import Harness, in_process
 
 REAL = knowledge_base_shelf("real_shelf")

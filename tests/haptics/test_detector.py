@@ -8,7 +8,7 @@ import random
 
 import pytest
 
-from services.haptics.detector import BlockDetector, DetectorConfig
+from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
 
 RATE = 240.0
 
@@ -37,7 +37,7 @@ def _first_trigger(detector: BlockDetector, samples: list[list[float]]) -> float
 
 
 def test_free_push_never_triggers() -> None:
-    # a free push: the load grows by a third of a Nm (FIELD-NOTES: <= 0.33 Nm in norm)
+    # a free push: the load grows by a third of a Nm (measured in PyBullet: <= 0.33 Nm in norm)
     for seed in range(20):
         samples = _push(slope=0.33 / 0.1, contact_at=0.5, seed=seed, saturation=0.33)
         assert _first_trigger(BlockDetector(), samples) is None
@@ -62,7 +62,7 @@ def test_a_slow_rise_is_no_block() -> None:
 
 
 def test_squared_sum_false_fires_where_the_norm_does_not() -> None:
-    # FIELD-NOTES: on the plain sum of squares the thesis threshold fires on a free push.
+    # measured in PyBullet: on the plain sum of squares the thesis threshold fires on a free push.
     samples = _push(slope=0.33 / 0.1, contact_at=0.5, saturation=0.33)
     assert _first_trigger(BlockDetector(DetectorConfig(signal="squared_sum")), samples) is not None
     assert _first_trigger(BlockDetector(), samples) is None

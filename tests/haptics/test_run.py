@@ -7,9 +7,9 @@ import math
 
 import msgpack
 
-from services.haptics.detector import BlockDetector, DetectorConfig
-from services.haptics.service import run
-from shared.messages import BlockedEvent, HapticVerdict, HapticVerdicts, JointEfforts, JointEffortsBatch
+from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
+from syrepoe.services.haptics.service import run
+from syrepoe.shared.messages import BlockedEvent, HapticVerdict, HapticVerdicts, JointEfforts, JointEffortsBatch
 from tests.haptics.test_detector import _push
 from tests.nodes import Harness, in_process
 
@@ -52,7 +52,7 @@ def test_malformed_samples_are_counted_and_change_nothing() -> None:
         h.put(h.keys.efforts, BlockedEvent(1, 0, 0.0, 1.0, 2.0))    # a valid message of another type
         # the inbox is in order: once the push's verdicts are back, the bad messages were handled
         noisy = _stream(h, 2, pushed)
-        s = h.stats(h.keys.efforts, 3 + len(pushed))
+        s = h.stats(h.keys.efforts, 4 + len(pushed))  # the four bad ones and every sample
     assert [(v.seq, v.blocked, v.filtered) for v in noisy] == [(v.seq, v.blocked, v.filtered) for v in clean]
     assert s.rejected[h.keys.efforts] == 4 and s.accepted[h.keys.efforts] == len(pushed)
     assert "expected a JointEfforts, got a BlockedEvent" in s.last_error

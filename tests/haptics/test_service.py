@@ -11,10 +11,10 @@ import msgpack
 import pytest
 import zenoh
 
-from shared.bus import open_client, query_stats, wait_alive
-from shared.keys import Keys
-from shared.messages import BlockedEvent, JointEfforts
-from shared.wire import decode, encode
+from syrepoe.shared.bus import open_client, query_stats, wait_alive
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import BlockedEvent, JointEfforts
+from syrepoe.shared.wire import decode, encode
 from tests.haptics.test_detector import _push
 from tests.processes import Stack, router
 
@@ -24,7 +24,7 @@ KEYS = Keys("robot1", "shelf1")
 @pytest.fixture
 def haptics() -> Iterator[tuple[Stack, zenoh.Session, queue.Queue[BlockedEvent]]]:
     with router() as stack:
-        stack.start("haptics", "services.haptics.service", "--router", stack.endpoint)
+        stack.start("haptics", "syrepoe.services.haptics.service", "--router", stack.endpoint)
         session = open_client(stack.endpoint)
         try:
             wait_alive(session, KEYS, ["router", "haptics"], timeout=20)

@@ -12,10 +12,10 @@ import pytest
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF
 
-from services.reasoner.replay import replay
-from services.reasoner.snapshot import export_graph
-from shared.ontology import KB, SYR, WM
-from shared.shelves import KNOWLEDGE_BASE_FILE, ONTOLOGY_FILE, knowledge_base_shelves, load_graph
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.snapshot import export_graph
+from syrepoe.shared.ontology import KB, SYR, WM
+from syrepoe.shared.shelves import KNOWLEDGE_BASE_FILE, ONTOLOGY_FILE, knowledge_base_shelves, load_graph
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 ERR = URIRef("http://www.daml.org/2002/03/agents/agent-ont#ErrorMessage")

@@ -7,12 +7,12 @@ import random
 import numpy as np
 import pytest
 
-from services.arm.worlds.camera import CameraRenderer, PinholeCamera
-from services.arm.worlds.geometry import KinematicWorld, generate
-from services.perception.aruco import MarkerPerception, NoShelfMarker
-from shared.markers import MarkerLayout
-from shared.messages import ShelfSpec
-from shared.shelves import grid_shelf, knowledge_base_shelf
+from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from syrepoe.services.arm.worlds.geometry import KinematicWorld, generate
+from syrepoe.services.perception.aruco import MarkerPerception, NoShelfMarker
+from syrepoe.shared.markers import MarkerLayout
+from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.shelves import grid_shelf, knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")
 SIM = knowledge_base_shelf("simulated_shelf")

@@ -7,11 +7,11 @@ import random
 
 import numpy as np
 
-from services.arm.worlds.camera import CameraRenderer, PinholeCamera
-from services.arm.worlds.geometry import from_spec
-from services.perception.service import PerceptionConfig, run
-from shared.messages import CameraFrame, Observation
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from syrepoe.services.arm.worlds.geometry import from_spec
+from syrepoe.services.perception.service import PerceptionConfig, run
+from syrepoe.shared.messages import CameraFrame, Observation
+from syrepoe.shared.shelves import knowledge_base_shelf
 from tests.nodes import in_process
 
 REAL = knowledge_base_shelf("real_shelf")
@@ -53,7 +53,7 @@ def test_a_frame_without_the_shelf_marker_is_rejected_and_the_next_one_is_used()
 
 
 def test_without_a_shelf_frames_are_refused_until_a_work_order_names_one() -> None:
-    from shared.messages import EpisodeReset
+    from syrepoe.shared.messages import EpisodeReset
 
     with in_process("perception", run, PerceptionConfig(None)) as h:
         observations = h.collect(h.keys.observation, Observation)

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planning.pddl import parse_domain, parse_problem
-from planning.solver import solve
-from services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
-from shared.messages import RowState
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.solver import solve
+from syrepoe.services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
+from syrepoe.shared.messages import RowState
 from tests.planning.conftest import check_plan
 
 STRIPS = DOMAIN_FILES["strips"].read_text()

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import zenoh
 
-from services.planner.journal import PlannerJournal
-from services.planner.service import PlannerConfig, next_command, run_episode
-from shared.keys import Keys
-from shared.messages import (
+from syrepoe.services.planner.journal import PlannerJournal
+from syrepoe.services.planner.service import PlannerConfig, next_command, run_episode
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
     GroundTruth,
@@ -23,9 +23,9 @@ from shared.messages import (
     SidewaysPushSuggestion,
     WorldModelState,
 )
-from shared.node import Node, local_session
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode, encode
+from syrepoe.shared.node import Node, local_session
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode, encode
 
 REAL = knowledge_base_shelf("real_shelf")
 X0, X1, D = REAL.row_centre(0), REAL.row_centre(1), REAL.object_type.depth

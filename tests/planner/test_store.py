@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from services.planner.service import main, store_orders, store_shelves, visit_seed
-from shared.shelves import KNOWLEDGE_BASE_FILE, knowledge_base_shelf
+from syrepoe.services.planner.orders import store_orders, store_shelves, visit_seed
+from syrepoe.services.planner.service import main
+from syrepoe.shared.shelves import KNOWLEDGE_BASE_FILE, knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")
 SIM = knowledge_base_shelf("simulated_shelf")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from planning.pddl import Domain, Problem, parse_domain, parse_problem
-from planning.validate import validate
+from syrepoe.planning.pddl import Domain, Problem, parse_domain, parse_problem
+from syrepoe.planning.validate import validate
 
 PDDL = Path(__file__).with_name("pddl")
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from planning import returncodes
-from services.planner.rows import DOMAIN_FILES, Row, problem
+from syrepoe.planning import returncodes
+from syrepoe.services.planner.rows import DOMAIN_FILES, Row, problem
 from tests.planning.conftest import PDDL, check_plan
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from planning.grounding import ground
-from planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
-from planning.solver import solve
-from planning.validate import validate
+from syrepoe.planning.grounding import ground
+from syrepoe.planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
+from syrepoe.planning.solver import solve
+from syrepoe.planning.validate import validate
 from tests.planning.conftest import check_plan
 
 # zenotravel's way: one predicate for people and aircraft

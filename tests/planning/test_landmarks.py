@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from planning.grounding import Task, bits, ground
-from planning.landmarks import LandmarkCount, PreferredFF, landmarks
-from planning.pddl import parse_domain, parse_problem
-from planning.search import search
+from syrepoe.planning.grounding import Task, bits, ground
+from syrepoe.planning.landmarks import LandmarkCount, PreferredFF, landmarks
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.search import search
 from tests.planning.conftest import load
 from tests.planning.test_competition_pddl import ROADS, ROADS_PROBLEM
 

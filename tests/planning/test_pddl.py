@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
-from services.planner.rows import DOMAIN_FILES
+from syrepoe.planning.pddl import PddlError, UnsupportedFeature, parse_domain, parse_problem
+from syrepoe.services.planner.rows import DOMAIN_FILES
 from tests.planning.conftest import load
 
 GOOD = """(define (domain d) (:requirements :strips)

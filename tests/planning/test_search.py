@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from planning.search import ALGORITHMS
-from planning.solver import solve
+from syrepoe.planning.search import ALGORITHMS
+from syrepoe.planning.solver import solve
 from tests.planning.conftest import check_plan, load
 
 PROBLEMS = [("blocksworld", "blocksworld-sussman.pddl", 6), ("blocksworld", "blocksworld-4.pddl", 8),
@@ -88,7 +88,7 @@ def test_decomposition_keeps_the_optimum() -> None:
 
 
 def test_time_limit() -> None:
-    from planning.search import SearchTimeout
+    from syrepoe.planning.search import SearchTimeout
 
     d, p = load("logistics", "logistics-2.pddl")
     with pytest.raises(SearchTimeout):
@@ -102,11 +102,11 @@ def test_lmcut_lies_between_hmax_and_the_true_cost(domain: str, problem: str, op
     import dataclasses
     import random
 
-    from planning import heuristics
-    from planning.grounding import ground
-    from planning.pddl import parse_domain, parse_problem
-    from planning.search import search
-    from planning.successors import SuccessorGenerator
+    from syrepoe.planning import heuristics
+    from syrepoe.planning.grounding import ground
+    from syrepoe.planning.pddl import parse_domain, parse_problem
+    from syrepoe.planning.search import search
+    from syrepoe.planning.successors import SuccessorGenerator
 
     d, p = load(domain, problem)
     dom = parse_domain(d)

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from planning.grounding import Task, ground, to_mask
-from planning.pddl import parse_domain, parse_problem
-from planning.successors import SuccessorGenerator
+from syrepoe.planning.grounding import Task, ground, to_mask
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.successors import SuccessorGenerator
 from tests.planning.conftest import load
 from tests.planning.test_competition_pddl import ROADS, ROADS_PROBLEM
 
@@ -39,7 +39,7 @@ NEGATIVE_PROBLEM = """(define (problem p) (:domain lights) (:objects a b c)
                                   ("logistics", "logistics-2.pddl"), "roads", "negative"])
 def test_the_applicable_actions_are_the_ones_a_scan_finds(case: object, scan_below: int,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr("planning.successors.SCAN_BELOW", scan_below)
+    monkeypatch.setattr("syrepoe.planning.successors.SCAN_BELOW", scan_below)
     if case == "roads":
         task = _task(ROADS, ROADS_PROBLEM)
     elif case == "negative":
@@ -71,7 +71,8 @@ def test_grounding_gives_the_same_actions_in_the_same_order_in_every_process() -
 
     from tests.planning.conftest import PDDL
 
-    code = ("import sys; from planning.pddl import parse_domain, parse_problem; from planning.grounding import ground; "
+    code = ("import sys; from syrepoe.planning.pddl import parse_domain, parse_problem; "
+            "from syrepoe.planning.grounding import ground; "
             f"d = parse_domain(open({str(PDDL / 'logistics-domain.pddl')!r}).read()); "
             f"t = ground(d, parse_problem(open({str(PDDL / 'logistics-2.pddl')!r}).read(), d)); "
             "print('|'.join(a.name for a in t.actions)); print('|'.join(t.facts))")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from planning.validate import validate
+from syrepoe.planning.validate import validate
 from tests.planning.conftest import load, parsed
 
 

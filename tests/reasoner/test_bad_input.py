@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from services.reasoner.replay import replay_stream
-from services.reasoner.world_model import InputLimits, ReasonerError, WorldModel
-from shared.messages import Observation, ShelfSpec
+from syrepoe.services.reasoner.replay import replay_stream
+from syrepoe.services.reasoner.world_model import InputLimits, ReasonerError, WorldModel
+from syrepoe.shared.messages import Observation, ShelfSpec
 from tests.conftest import seen, slot
 
 ROOT = Path(__file__).resolve().parents[2]

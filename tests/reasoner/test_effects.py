@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.messages import PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
+from syrepoe.services.reasoner.world_model import ReasonerError, WorldModel
+from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
 from tests.conftest import at, by_pose, seen, slot
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from services.reasoner.world_model import WorldModel
-from shared.messages import Observation, PushResult, Reconciled
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import Observation, PushResult, Reconciled
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")  # 2 rows x 3
 X0, X1 = REAL.row_centre(0), REAL.row_centre(1)

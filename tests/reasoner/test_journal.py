@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from services.reasoner.journal import Journal
-from services.reasoner.replay import replay
-from services.reasoner.service import ReasonerConfig, run
-from shared.messages import ArmResult, Observation, PlaceResult, PushResult, ReasonerState
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.services.reasoner.journal import Journal
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.service import ReasonerConfig, run
+from syrepoe.shared.messages import ArmResult, Observation, PlaceResult, PushResult, ReasonerState
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.nodes import Harness, in_process
 
 REAL = knowledge_base_shelf("real_shelf")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.reasoner.world_model import WorldModel
-from shared.messages import PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
 from tests.conftest import at, slot
 
 

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from services.reasoner import QUERIES
-from services.reasoner.memory import StoreError, WorldModelStore
-from services.reasoner.replay import replay
-from services.reasoner.world_model import WorldModel
-from shared.messages import PlaceResult
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.reasoner import QUERIES
+from syrepoe.services.reasoner.memory import StoreError, WorldModelStore
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import PlaceResult
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -41,7 +41,7 @@ def test_a_saved_model_comes_back_exactly_and_another_process_reads_it(tmp_path:
     assert back.state().to_dict() == state and back.shelf == shelf
     store.close()
     # a new process (a restarted reasoner) opens the database and finds the same model
-    code = ("from pathlib import Path; from services.reasoner.memory import WorldModelStore; "
+    code = ("from pathlib import Path; from syrepoe.services.reasoner.memory import WorldModelStore; "
             f"s = WorldModelStore(Path({str(tmp_path / 'db')!r})); m = s.load('real_shelf'); "
             "print(len(m.stored_objects()), m.state().done)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from services.reasoner.world_model import WorldModel
-from shared.messages import PlaceResult, PushResult, ShelfSpec
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec
 from tests.conftest import at, seen, slot
 
 

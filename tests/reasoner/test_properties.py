@@ -8,11 +8,11 @@ import json
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from services.reasoner import DEFAULT_POSE_MARGIN
-from services.reasoner.replay import replay
-from services.reasoner.world_model import ReasonerError, WorldModel
-from shared.messages import Observation, PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
-from shared.shelves import knowledge_base_shelf
+from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.world_model import ReasonerError, WorldModel
+from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
+from syrepoe.shared.shelves import knowledge_base_shelf
 
 SHELF = knowledge_base_shelf("simulated_shelf")
 

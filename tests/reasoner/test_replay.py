@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from services.reasoner.replay import replay
+from syrepoe.services.reasoner.replay import replay
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"

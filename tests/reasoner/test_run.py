@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import queue
 
-from services.reasoner.service import ReasonerConfig, run
-from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.services.reasoner.service import ReasonerConfig, run
+from syrepoe.shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.nodes import Harness, in_process
 
 REAL = knowledge_base_shelf("real_shelf")

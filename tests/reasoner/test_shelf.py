@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.reasoner.world_model import WorldModel
-from shared.messages import PlaceResult, PushResult, ShelfSpec
+from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec
 from tests.conftest import at, seen, slot
 
 

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 from rdflib import Graph
 
-from services.reasoner.replay import replay
-from services.reasoner.snapshot import export_turtle, import_turtle
-from services.reasoner.world_model import StoredObject, WorldModel
-from shared.messages import PlaceResult
-from shared.ontology import SYR
-from shared.shelves import KnowledgeBaseError
+from syrepoe.services.reasoner.replay import replay
+from syrepoe.services.reasoner.snapshot import export_turtle, import_turtle
+from syrepoe.services.reasoner.world_model import StoredObject, WorldModel
+from syrepoe.shared.messages import PlaceResult
+from syrepoe.shared.ontology import SYR
+from syrepoe.shared.shelves import KnowledgeBaseError
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

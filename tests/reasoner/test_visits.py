@@ -6,11 +6,11 @@ from __future__ import annotations
 import queue
 from pathlib import Path
 
-from services.reasoner.memory import WorldModelStore
-from services.reasoner.service import ReasonerConfig, run
-from shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
-from shared.shelves import knowledge_base_shelf
-from shared.wire import decode
+from syrepoe.services.reasoner.memory import WorldModelStore
+from syrepoe.services.reasoner.service import ReasonerConfig, run
+from syrepoe.shared.messages import ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
+from syrepoe.shared.shelves import knowledge_base_shelf
+from syrepoe.shared.wire import decode
 from tests.nodes import Harness, in_process
 from tests.reasoner.test_run import _after
 
@@ -104,7 +104,8 @@ def test_a_database_another_process_holds_is_a_usage_error(tmp_path: Path) -> No
 
     held = WorldModelStore(tmp_path / "db")
     try:
-        p = subprocess.run([sys.executable, "-m", "services.reasoner.service", "--world-models", str(tmp_path / "db")],
+        p = subprocess.run([sys.executable, "-m", "syrepoe.services.reasoner.service",
+                            "--world-models", str(tmp_path / "db")],
                            capture_output=True, text=True, timeout=60, check=False)
     finally:
         held.close()

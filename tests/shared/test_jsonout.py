@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from shared.jsonout import dumps
+from syrepoe.shared.jsonout import dumps
 
 
 def test_floats_are_rounded_and_nothing_else_changes() -> None:

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from shared.messages import (
+from syrepoe.shared.messages import (
     SCHEMA_VERSION,
     MessageError,
     Observation,

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from shared.planogram import PlanogramError, check_shapes, import_planogram, knowledge_base, read_planogram
-from shared.shelves import KNOWLEDGE_BASE_FILE, knowledge_base_shelf, knowledge_base_shelves
+from syrepoe.shared.planogram import PlanogramError, check_shapes, import_planogram, knowledge_base, read_planogram
+from syrepoe.shared.shelves import KNOWLEDGE_BASE_FILE, knowledge_base_shelf, knowledge_base_shelves
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "store" / "planogram.csv"
@@ -125,7 +125,7 @@ def test_the_command_writes_nothing_when_the_planogram_is_wrong(tmp_path: Path) 
 
 
 def test_numbers_read_back_exactly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # rdflib writes doubles with six significant digits unless told otherwise (shared.ontology.exact_double)
+    # rdflib writes doubles with six significant digits unless told otherwise (syrepoe.shared.ontology.exact_double)
     monkeypatch.setenv("SYREPOE_NO_CACHE", "1")
     out = tmp_path / "store.ttl"
     import_planogram(_edited(tmp_path, 2, "x", "0.123456789012"), out)

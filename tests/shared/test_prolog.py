@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from shared import prolog
+from syrepoe.shared import prolog
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,5 +1,5 @@
 """The secure stack: mutual TLS with a certificate per process from a local CA, and the router's
-access control made from shared.keys.ACCESS (deny by default). Real processes, real Zenoh with
+access control made from syrepoe.shared.stack.ACCESS (deny by default). Real processes, real Zenoh with
 TLS on loopback."""
 
 from __future__ import annotations
@@ -18,12 +18,14 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from shared.bus import open_client, query_stats, wait_alive
-from shared.keys import ACCESS, Keys
-from shared.messages import ArmCommand, ArmResult
-from shared.security import Credentials, access_control, create_certificates, identity
-from shared.wire import decode, encode
-from syrepoe.launch import commands, stop_processes
+from syrepoe.processes import Wiring, commands
+from syrepoe.shared.bus import open_client, query_stats, wait_alive
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ArmCommand, ArmResult
+from syrepoe.shared.security import Credentials, access_control, create_certificates, identity
+from syrepoe.shared.stack import ACCESS
+from syrepoe.shared.wire import decode, encode
+from syrepoe.supervisor import stop_processes
 from tests.processes import ROOT, Stack, free_port
 
 KEYS = Keys()
@@ -41,7 +43,8 @@ def secure(tls: Path, tmp_path: Path) -> Iterator[Stack]:
     """A secure router (its access-control decisions in router.log: a file, as the launcher's,
     since a pipe nobody reads fills with them and stalls the router) and the arm, on loopback."""
     stack = Stack(f"tls/127.0.0.1:{free_port()}")
-    cmds = commands(stack.endpoint, "robot1", "shelf1", 2, 3, "x..,...", 1, tls=tls)
+    cmds = commands(Wiring(stack.endpoint, rows=2, depth=3, tls=tls),
+                    {"arm": ["--seed", "1", "--initial", "x..,..."]})
     with (tmp_path / "router.log").open("w") as log:
         stack.processes["router"] = subprocess.Popen(
             # robot2 is known too: its planner has a planner's rights, on robot2's keys only

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from shared.shelves import KNOWLEDGE_BASE_FILE, KnowledgeBaseError, cache_dir, knowledge_base_shelves
+from syrepoe.shared.shelves import KNOWLEDGE_BASE_FILE, KnowledgeBaseError, cache_dir, knowledge_base_shelves
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -48,8 +48,9 @@ def test_an_unwritable_cache_is_no_error(kb: Path, monkeypatch: pytest.MonkeyPat
 
 def test_a_service_starts_without_rdflib_once_the_shelves_are_cached() -> None:
     knowledge_base_shelves()  # the cache of the shipped knowledge base
-    code = ("import sys, services.haptics.service, services.perception.service, services.planner.service, "
-            "services.arm.service, syrepoe.launch; from shared.shelves import grid_shelf; grid_shelf(2, 5); "
+    code = ("import sys, syrepoe.services.haptics.service, syrepoe.services.perception.service, "
+            "syrepoe.services.planner.service, syrepoe.services.arm.service, syrepoe.episode, syrepoe.store; "
+            "from syrepoe.shared.shelves import grid_shelf; grid_shelf(2, 5); "
             "grid_shelf(5, 10); print('rdflib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

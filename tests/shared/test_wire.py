@@ -5,8 +5,8 @@ from __future__ import annotations
 import msgpack
 import pytest
 
-from shared.keys import Keys
-from shared.messages import (
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import (
     SCHEMA_VERSION,
     ArmCommand,
     ArmResult,
@@ -27,6 +27,7 @@ from shared.messages import (
     PushTruth,
     ReasonerState,
     RowState,
+    ServiceConfig,
     ServiceStats,
     ShelfSpec,
     SidewaysPushResult,
@@ -35,13 +36,15 @@ from shared.messages import (
     WorldModelState,
     type_name,
 )
-from shared.wire import MESSAGE_TYPES, WireError, decode, encode
+from syrepoe.shared.wire import MESSAGE_TYPES, WireError, decode, encode
 
 
 @pytest.mark.parametrize("message", [
     JointEfforts(3, 17, 0.07, (1.0, -2.5, 3.25)),
     BlockedEvent(3, 17, 0.07, 9.5, 7.0),
     ServiceStats("haptics", {"k": 2}, {"k": 1}, "bad"),
+    ServiceConfig("reasoner", {"reasoner.pose_margin": 0.15, "reasoner.vision_only": False, "arm.world": "kinematic",
+                               "planner.max_actions": 200}),
     Observation(1.0, ((0.1, 0.2),)),
     PushResult(2.0, 0.1, 0.2, 0.07, False),
     EpisodeReset(2, 7, ".x,x."),
@@ -77,8 +80,8 @@ def test_keys_are_namespaced_and_checked() -> None:
     assert k.stats("reasoner") == "syrepoe/panda-2/aisle3_shelf2/reasoner/stats"
     with pytest.raises(ValueError, match="must be lower-case"):
         Keys("Robot/1")
-    with pytest.raises(ValueError, match="unknown service 'camera'"):
-        k.alive("camera")
+    with pytest.raises(ValueError, match="service name 'arm/x' must be lower-case"):
+        k.alive("arm/x")  # a service's name is one segment (which services exist is shared/stack.py's table)
 
 
 # One message of every type on the wire, for the plain-MessagePack client below.
@@ -93,6 +96,7 @@ EVERY_TYPE = [
     HapticVerdicts(3, 0, (Verdict(2.2, 2.1, None, False), Verdict(9.0, 4.5, 4.1, True))),
     BlockedEvent(3, 17, 0.07, 9.5, 7.0),
     ServiceStats("haptics", {"k": 2}, {"k": 1}, "bad"),
+    ServiceConfig("arm", {"arm.world": "pybullet", "reasoner.pose_margin": 0.2}),
     ArmCommand(4, "push", 1, 0.225, 0.035, 0.07),
     ArmResult(4, "push", 1, PushResult(9.0, 0.225, 0.035, 0.07, True), 4.5),
     ArmResult(0, "observe", 0, None),

@@ -10,29 +10,30 @@ from pathlib import Path
 
 import yaml
 
-from syrepoe.compose import CERTS, COMPOSE_JOURNALS, COMPOSE_ROUTER, RECORDINGS, compose_yaml, env
-from syrepoe.launch import ORDER, commands
+from syrepoe.compose import CERTS, COMPOSE_JOURNALS, COMPOSE_ROUTER, CONFIG, RECORDINGS, compose_yaml, env
+from syrepoe.processes import Wiring, commands
+from syrepoe.shared.stack import SERVICES as ORDER
 from tests.processes import router
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_compose_file_is_valid_and_generated_from_the_launcher() -> None:
+def test_compose_file_is_valid_and_generated_from_the_table() -> None:
     text = (ROOT / "compose.yaml").read_text()
     assert text == compose_yaml(), "compose.yaml is stale: regenerate it with `syrepoe compose > compose.yaml`"
     doc = yaml.safe_load(text)
     assert list(doc["services"]) == list(ORDER)
-    cmds = commands(COMPOSE_ROUTER, "robot1", "shelf1", 2, 3, ".xx,x..", 1, listen="tls/0.0.0.0:7447",
-                    journal_dir=COMPOSE_JOURNALS, tls=CERTS, recording=(env("SYREPOE_RECORDING_ID"), RECORDINGS))
+    cmds = commands(Wiring(COMPOSE_ROUTER, listen="tls/0.0.0.0:7447", rows=2, depth=3, tls=CERTS, config=CONFIG,
+                           recording=(env("SYREPOE_RECORDING_ID"), RECORDINGS), journal_dir=COMPOSE_JOURNALS),
+                    {"arm": ["--seed", "1", "--initial", ".xx,x.."]})
     for name, svc in doc["services"].items():
         assert svc["build"] == "." and svc["image"] == "syrepoe:latest"
         assert f"{env('SYREPOE_TLS')}:{CERTS}:ro" in svc["volumes"]  # secure: every process has its certificate
         if name == "planner":  # a job, each run a new episode in a fresh world; nothing restarts it
             assert svc["restart"] == "no" and "healthcheck" not in svc
             assert "--journal" not in svc["command"]
-            assert svc["command"][:len(cmds[name]) - 2] == [a for a in cmds[name] if "journal" not in a]
-            assert svc["command"][-5:] == ["--fresh-world", "--seed", env("SYREPOE_SEED"), "--episodes",
-                                           env("SYREPOE_EPISODES")]
+            assert svc["command"] == [a for a in cmds[name] if "journal" not in a] + [
+                "--fresh-world", "--seed", env("SYREPOE_SEED"), "--episodes", env("SYREPOE_EPISODES")]
             assert set(svc["depends_on"]) == set(ORDER) - {"planner"}
             continue
         assert svc["command"] == cmds[name]
@@ -44,6 +45,7 @@ def test_compose_file_is_valid_and_generated_from_the_launcher() -> None:
         else:
             assert svc["depends_on"]["router"]["condition"] == "service_healthy"
             assert f"{env('SYREPOE_RECORDINGS')}:{RECORDINGS}" in svc["volumes"]
+            assert f"{env('SYREPOE_CONFIG')}:{CONFIG}:ro" in svc["volumes"]  # one configuration for all
     for argv in cmds.values():  # every command is an installed console script
         assert (Path(sys.executable).parent / argv[0]).exists(), argv[0]
     dockerfile = (ROOT / "Dockerfile").read_text()
@@ -69,10 +71,11 @@ def test_the_planner_job_run_again_gets_a_fresh_world() -> None:
     import json
 
     with router() as stack:
-        for name, argv in commands(stack.endpoint, "robot1", "shelf1", 2, 3, ".xx,x..", 1).items():
+        wiring = Wiring(stack.endpoint, rows=2, depth=3)
+        for name, argv in commands(wiring, {"arm": ["--seed", "1", "--initial", ".xx,x.."]}).items():
             if name not in ("router", "planner"):
                 stack.start_command(name, argv)
-        planner = commands(stack.endpoint, "robot1", "shelf1", 2, 3, None, 1)["planner"]
+        planner = commands(wiring)["planner"]
         reports = []
         for seed in (5, 6):
             run = subprocess.run([str(Path(sys.executable).parent / planner[0]), *planner[1:], "--fresh-world",

@@ -40,6 +40,18 @@ def test_paper_scenarios(tmp_path: Path, spec: str, present: int, actions: list[
         assert [a["result"] for a in r["actions"]] == ["blocked", "blocked"]
 
 
+def test_one_configuration_reaches_every_service(tmp_path: Path) -> None:
+    # the example file, one setting over it: each service says what it runs with (<service>/config)
+    r = episode(tmp_path, "--initial", ".xx,x..", "--seed", "1", "--config", str(ROOT / "examples" / "stack.toml"),
+                "--set", "reasoner.pose_margin=0.15", "--set", "planner.max_actions=40", "--no-record")
+    assert r["success"], r["error"]
+    assert set(r["settings"]) == {"haptics", "perception", "reasoner", "arm", "planner"}
+    for service, settings in r["settings"].items():
+        assert settings["reasoner.pose_margin"] == 0.15 and settings["planner.max_actions"] == 40, service
+        assert settings["haptics.threshold"] == 2.0  # the file's value: every other setting as it says
+    assert (tmp_path / "logs" / "stack.toml").read_text().count("pose_margin = 0.15") == 1
+
+
 def test_same_seed_same_episode(tmp_path: Path) -> None:
     a = episode(tmp_path, "--random", "--seed", "5")
     b = episode(tmp_path, "--random", "--seed", "5")

@@ -14,11 +14,12 @@ import msgpack
 import pytest
 import zenoh
 
-from shared.bus import open_client, query_stats, wait_alive
-from shared.keys import Keys
-from shared.messages import ArmCommand, ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
-from shared.wire import decode, encode
-from syrepoe.launch import commands, stop_processes
+from syrepoe.processes import Wiring, commands
+from syrepoe.shared.bus import open_client, query_stats, wait_alive
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ArmCommand, ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
+from syrepoe.shared.wire import decode, encode
+from syrepoe.supervisor import stop_processes
 from tests.processes import Stack, free_port
 
 KEYS = Keys()
@@ -26,7 +27,8 @@ SERVICES = ("haptics", "perception", "reasoner", "arm")
 
 
 def _start(stack: Stack, names: tuple[str, ...], spec: str, extra: dict[str, list[str]] | None = None) -> None:
-    cmds = commands(stack.endpoint, KEYS.robot, KEYS.shelf, 2, 3, spec, seed=1)
+    cmds = commands(Wiring(stack.endpoint, KEYS.robot, KEYS.shelf, rows=2, depth=3),
+                    {"arm": ["--seed", "1", "--initial", spec]})
     for name in names:
         stack.start_command(name, [*cmds[name], *(extra or {}).get(name, [])])
 

@@ -148,8 +148,8 @@ def test_a_failed_episode_keeps_what_the_reasoner_knew(tmp_path: Path) -> None:
 def test_a_stopped_run_says_so_and_keeps_its_recording(sig: int, name: str, status: int, tmp_path: Path) -> None:
     import threading
 
-    from shared.bus import open_client
-    from shared.keys import Keys
+    from syrepoe.shared.bus import open_client
+    from syrepoe.shared.keys import Keys
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -195,3 +195,18 @@ def test_main_sh_with_only_a_world_runs_the_papers_shelf(tmp_path: Path) -> None
     assert p.returncode == 0, p.stderr[-2000:]
     report = json.loads(p.stdout.strip().splitlines()[-1])
     assert report["success"] and report["seed"] == 1 and report["objects_present"] == 6
+
+
+@pytest.mark.parametrize("command", [["episode", "--initial", "x..,xx."], ["up"],
+                                     ["store", "run", "--store", "ontology/knowledge_base.ttl"]])
+def test_a_bad_setting_is_named_before_anything_starts(command: list[str], tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[reasoner]\npose_margin = 0.9\n")
+    for args, says in ((["--config", str(bad)], f"reasoner.pose_margin (from {bad} [reasoner]): expected `float` < "
+                                                "0.45"),
+                       (["--set", "planner.max_actons=3"], "[planner] has no setting 'max_actons' (did you mean "
+                                                          "'max_actions'?)"),
+                       (["--config", str(tmp_path / "none.toml")], "cannot be read")):
+        p = run(*command, "--log-dir", str(tmp_path / "logs"), *args)
+        assert p.returncode == 2 and says in one_error_line(p), (args, p.stderr)
+    assert not (tmp_path / "logs").exists()  # nothing started, not even the log folder

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from syrepoe.launch import BIN, free_port
+from syrepoe.processes import free_port
+from syrepoe.supervisor import BIN
 from tests.processes import ROOT
 
 

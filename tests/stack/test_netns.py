@@ -10,7 +10,7 @@ import shutil
 from pathlib import Path
 
 from bench.bench_netns import ROBOT_LINK, SERVER_LINK, lossy, namespaces, run_condition
-from shared.security import create_certificates
+from syrepoe.shared.security import create_certificates
 
 
 def test_episodes_succeed_across_namespaces_on_a_clean_and_a_bad_link(tmp_path: Path) -> None:

@@ -8,7 +8,7 @@ from typing import Any
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
-from shared.recording import BORDER_BLOCKED, CLOCK, FILL
+from syrepoe.shared.recording import BORDER_BLOCKED, CLOCK, FILL
 from tests.stack.test_episode import episode
 
 
@@ -91,7 +91,7 @@ def test_syrepoe_merge_makes_one_recording_of_the_parts(tmp_path: Path) -> None:
 
     import rerun as rr
 
-    from shared.recording import APP_ID
+    from syrepoe.shared.recording import APP_ID
 
     parts = tmp_path / "parts"
     parts.mkdir()

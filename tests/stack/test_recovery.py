@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from bench.bench_faults import run_with_kill
-from syrepoe.launch import ORDER
+from syrepoe.shared.stack import SERVICES as ORDER
 from tests.processes import ROOT, free_port
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bench.bench_robots import fleet
-from shared.security import create_certificates
+from syrepoe.shared.security import create_certificates
 
 
 def test_two_robots_stock_their_shelves_through_one_router(tmp_path: Path) -> None:

@@ -16,11 +16,11 @@ from typing import Any
 import pytest
 from rerun.chunk import RrdReader
 
-from services.reasoner.memory import WorldModelStore
-from shared.bus import open_client
-from shared.keys import Keys
-from shared.messages import ReasonerState
-from shared.wire import decode
+from syrepoe.services.reasoner.memory import WorldModelStore
+from syrepoe.shared.bus import open_client
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ReasonerState
+from syrepoe.shared.wire import decode
 from tests.processes import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,8 +76,10 @@ def test_a_store_run_visits_every_shelf_in_turn_and_stocks_each(kb: Path, tmp_pa
     code, again, err = store_run(kb, tmp_path / "b", "--visits", "3", "--seed", "1", "--shelves", ",".join(shelves),
                                  "--no-record")
     volatile = ("decision_ms", "seconds", "episode_seconds", "recording")
-    assert code == 0 and [{k: v for k, v in r.items() if k not in volatile} for r in again] == [
-        {k: v for k, v in r.items() if k not in volatile} for r in reports]
+    assert code == 0, err
+    for r, r2 in zip(reports, again, strict=True):
+        differ = sorted(k for k in r if k not in volatile and r[k] != r2.get(k))
+        assert not differ, {k: (r[k], r2.get(k)) for k in differ}
 
 
 def test_memory_pays_the_same_revisits_from_an_empty_model_take_more_actions(kb: Path, tmp_path: Path) -> None:

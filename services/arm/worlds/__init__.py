@@ -5,8 +5,8 @@ PyBullet world with a Franka Panda (:mod:`.pybullet`, loaded only when asked for
 
 from __future__ import annotations
 
-from services.arm.worlds.base import ArmBackend, ArmConfig, PushMotion, WorldName
-from services.arm.worlds.kinematic import KinematicArm
+from syrepoe.services.arm.worlds.base import ArmBackend, ArmConfig, PushMotion, WorldName
+from syrepoe.services.arm.worlds.kinematic import KinematicArm
 
 __all__ = ["ArmBackend", "ArmConfig", "PushMotion", "WorldName", "make_backend"]
 
@@ -15,7 +15,7 @@ def make_backend(config: ArmConfig) -> ArmBackend:
     """The backend ``config.world`` names, with its initial configuration; ValueError (saying
     why) for a SPEC that does not fit the shelf, or a shelf the world's robot cannot reach."""
     if config.world == "pybullet":
-        from services.arm.worlds.pybullet import PyBulletArm  # pybullet loads only when asked for
+        from syrepoe.services.arm.worlds.pybullet import PyBulletArm  # pybullet loads only when asked for
 
         return PyBulletArm(config)
     return KinematicArm(config)

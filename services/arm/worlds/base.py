@@ -15,11 +15,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    from shared.recording import Recording
+    from syrepoe.shared.recording import Recording
 
-from services.arm.worlds.customers import CustomerModel
-from services.arm.worlds.geometry import KinematicWorld, from_spec, generate
-from shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
+from syrepoe.services.arm.worlds.customers import CustomerModel
+from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from syrepoe.shared.config import DEFAULTS, StackConfig
+from syrepoe.shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
 
 WorldName = Literal["kinematic", "pybullet"]
 GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
@@ -33,17 +34,28 @@ class ArmConfig:
     shelf: ShelfSpec | None
     initial: str | None = None      # a SPEC; None: the thesis generator
     seed: int = 0
-    world: WorldName = "kinematic"
-    sample_rate_hz: float = 240.0
-    push_speed: float = 0.04        # m/s (FIELD-NOTES: the Panda pushed at 4 cm/s)
+    world: WorldName = DEFAULTS.arm.world
+    sample_rate_hz: float = DEFAULTS.arm.sample_rate_hz
+    push_speed: float = DEFAULTS.arm.push_speed  # m/s
     press_rate: float = 250.0       # Nm/s: how fast the load grows against a block (kinematic)
     press_limit: float = 15.0       # Nm above the free load: the force limit (kinematic)
     effort_noise: float = 0.05      # Nm (kinematic)
-    verdict_timeout: float = 5.0    # s: haptics must answer every sample
-    journal: Path | None = None     # the world's log of what it executed (services.arm.journal)
+    verdict_timeout: float = DEFAULTS.arm.verdict_timeout  # s: haptics must answer every sample
+    journal: Path | None = None     # the world's log of what it executed (syrepoe.services.arm.journal)
     objects: tuple[XY, ...] | None = None  # the objects the world starts with (a store visit's); before initial
     start_time: float = 0.0         # s on the world's clock at its start (a store visit goes on from the last)
     customers: CustomerModel = field(default_factory=CustomerModel)  # between two store visits
+
+    @classmethod
+    def of(cls, settings: StackConfig, shelf: ShelfSpec | None, initial: str | None = None, seed: int = 0,
+           journal: Path | None = None) -> ArmConfig:
+        """The arm the stack's configuration gives, at ``shelf`` (its customers use the reasoner's
+        pose margin: a misplaced product is off by more)."""
+        a = settings.arm
+        customers = CustomerModel(a.customer_takes, a.customer_misplace, settings.reasoner.pose_margin,
+                                  a.customer_interval)
+        return cls(shelf, initial, seed, a.world, a.sample_rate_hz, a.push_speed, verdict_timeout=a.verdict_timeout,
+                   journal=journal, customers=customers)
 
     def world_shelf(self) -> ShelfSpec:
         """The shelf; ValueError if there is none (no world can be built yet)."""

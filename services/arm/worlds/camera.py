@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from services.arm.worlds.geometry import KinematicWorld
-from shared.markers import SHELF_MARKER_ID, MarkerLayout, marker_corners
-from shared.messages import ShelfSpec
+from syrepoe.services.arm.worlds.geometry import KinematicWorld
+from syrepoe.shared.markers import SHELF_MARKER_ID, MarkerLayout, marker_corners
+from syrepoe.shared.messages import ShelfSpec
 
 
 @dataclass(frozen=True)

@@ -17,8 +17,9 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 
-from services.arm.worlds.geometry import KinematicWorld
-from shared.messages import XY, CustomerAction, ShelfSpec
+from syrepoe.services.arm.worlds.geometry import KinematicWorld
+from syrepoe.shared.config import DEFAULTS, POSE_MARGIN_MAX
+from syrepoe.shared.messages import XY, CustomerAction, ShelfSpec
 
 
 @dataclass(frozen=True)
@@ -32,10 +33,10 @@ class CustomerModel:
     than; ``interval``: simulated seconds from one visit to the next; ``hand_room``: the free space
     a put-back product leaves beside it for the hand."""
 
-    takes: float = 0.35
-    misplace: float = 0.35
-    pose_margin: float = 0.2
-    interval: float = 3600.0
+    takes: float = DEFAULTS.arm.customer_takes
+    misplace: float = DEFAULTS.arm.customer_misplace
+    pose_margin: float = DEFAULTS.reasoner.pose_margin
+    interval: float = DEFAULTS.arm.customer_interval
     hand_room: float = 0.035  # m beside a put-back product for the hand that pushes it back (fingers 2.4 cm)
 
     def __post_init__(self) -> None:
@@ -43,8 +44,8 @@ class CustomerModel:
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"CustomerModel.{name} must be a fraction in [0, 1], got {v!r}")
-        if not 0.0 < self.pose_margin < 0.45:
-            raise ValueError(f"CustomerModel.pose_margin must be in (0, 0.45), got {self.pose_margin!r}")
+        if not 0.0 < self.pose_margin < POSE_MARGIN_MAX:
+            raise ValueError(f"CustomerModel.pose_margin must be in (0, {POSE_MARGIN_MAX}), got {self.pose_margin!r}")
         if not self.interval >= 0.0:
             raise ValueError(f"CustomerModel.interval must be >= 0 s, got {self.interval!r}")
 

@@ -15,7 +15,7 @@ import math
 import random
 from dataclasses import dataclass
 
-from shared.messages import ShelfSpec
+from syrepoe.shared.messages import ShelfSpec
 
 EPS = 1e-9
 

@@ -11,12 +11,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    from shared.recording import Recording
+    from syrepoe.shared.recording import Recording
 
-from services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
-from services.arm.worlds.camera import CameraRenderer, PinholeCamera
-from services.arm.worlds.geometry import KinematicWorld
-from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
+from syrepoe.services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
+from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from syrepoe.services.arm.worlds.geometry import KinematicWorld
+from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
 
 BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm
 

@@ -4,10 +4,11 @@ By concern: :mod:`.scene` (the client, the shelf, the objects and their markers)
 :mod:`.panda` (the robot and its motions), :mod:`.push` (a push, sample by sample, and its
 ground truth), :mod:`.arm` (the backend: the actions).
 
-Headless (DIRECT), stepped at 240 Hz. The shelf (floor, back, sides, top) stands in front
-of the robot, centred on its x axis, front at x = 0.45 m and floor at z = 0.30 m (the
-knowledge base's shelf pose, when it has one). Cuboid objects of the shelf's object type
-carry an ArUco marker on the front face (a textured quad: FIELD-NOTES), the shelf a marker
+Headless (DIRECT), stepped at the arm's effort sample rate (``arm.sample_rate_hz``, 240 Hz).
+The shelf (floor, back, sides, top) stands in front of the robot, centred on its x axis, front
+at x = 0.45 m and floor at z = 0.30 m (the knowledge base's shelf pose, when it has one).
+Cuboid objects of the shelf's object type carry an ArUco marker on the front face (a textured
+quad: a texture on a box shows only a corner of the image on each face), the shelf a marker
 at its front-left corner. A camera in front of the shelf, above the robot, renders with
 TinyRenderer while the arm waits out of view.
 
@@ -30,8 +31,8 @@ Shelf frame: x from the shelf's left edge (seen from the front), y from the fron
 shelf, z up from the floor. World: the robot's base frame.
 """
 
-from services.arm.worlds.base import GRAZING
-from services.arm.worlds.pybullet.arm import PyBulletArm
-from services.arm.worlds.pybullet.scene import PyBulletSettings
+from syrepoe.services.arm.worlds.base import GRAZING
+from syrepoe.services.arm.worlds.pybullet.arm import PyBulletArm
+from syrepoe.services.arm.worlds.pybullet.scene import PyBulletSettings
 
 __all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings"]

@@ -7,15 +7,23 @@ import random
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-from services.arm.worlds.base import ArmConfig, PushMotion
-from services.arm.worlds.pybullet.camera import Camera
-from services.arm.worlds.pybullet.panda import ARM_JOINTS, FINGER_HALF_WIDTH, FINGERS, FINGERTIPS, MIN_REACH, TCP, Panda
-from services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
-from services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
-from shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
+from syrepoe.services.arm.worlds.base import ArmConfig, PushMotion
+from syrepoe.services.arm.worlds.pybullet.camera import Camera
+from syrepoe.services.arm.worlds.pybullet.panda import (
+    ARM_JOINTS,
+    FINGER_HALF_WIDTH,
+    FINGERS,
+    FINGERTIPS,
+    MIN_REACH,
+    TCP,
+    Panda,
+)
+from syrepoe.services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
+from syrepoe.services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
+from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    from shared.recording import Recording
+    from syrepoe.shared.recording import Recording
 
 
 class PyBulletArm:
@@ -23,7 +31,7 @@ class PyBulletArm:
 
     def __init__(self, config: ArmConfig, settings: PyBulletSettings | None = None) -> None:
         self.config = config
-        s = settings or PyBulletSettings()
+        s = settings or PyBulletSettings(time_step=1.0 / config.sample_rate_hz)  # a step per effort sample
         self.shelf: ShelfSpec = config.world_shelf()
         self.rng = random.Random(config.seed)
         start = config.start_world(self.rng)

@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from services.arm.worlds.camera import add_pixel_noise
-from shared.messages import CameraFrame
+from syrepoe.services.arm.worlds.camera import add_pixel_noise
+from syrepoe.shared.messages import CameraFrame
 
 if TYPE_CHECKING:
-    from services.arm.worlds.pybullet.scene import Scene
+    from syrepoe.services.arm.worlds.pybullet.scene import Scene
 
 Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 MARGIN = 0.003  # m around an object's box that a redraw covers as well (its marker stands 0.5 mm off its face)
@@ -68,7 +68,7 @@ class Camera:
         return np.column_stack([(ndc[:, 0] + 1.0) / 2.0 * self.width, (1.0 - ndc[:, 1]) / 2.0 * self.height])
 
     def _render(self, proj: Sequence[float], width: int, height: int) -> np.ndarray:
-        from services.arm.worlds.pybullet.scene import pb
+        from syrepoe.services.arm.worlds.pybullet.scene import pb
 
         p = self.scene.p
         base = None if self.robot is None else p.getBasePositionAndOrientation(self.robot)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from services.arm.worlds.pybullet.scene import Scene, pb
+from syrepoe.services.arm.worlds.pybullet.scene import Scene, pb
 
 ARM_JOINTS = tuple(range(7))
 FINGERS = (9, 10)
@@ -97,7 +97,8 @@ class Panda:
         return float(pos[0]), float(pos[1]), float(pos[2])
 
     def efforts(self) -> tuple[float, ...]:
-        """The applied joint torques (Nm) of the 7 arm joints (FIELD-NOTES: index 3 of the joint state)."""
+        """The applied joint torques (Nm) of the 7 arm joints (index 3 of the joint state: the
+        force-torque sensors' reaction moments do not track a push)."""
         return tuple(float(st[3]) for st in self.scene.p.getJointStates(self.body, ARM_JOINTS))
 
     def move_line(self, goal: tuple[float, float, float], speed: float | None = None,

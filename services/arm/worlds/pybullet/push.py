@@ -6,10 +6,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from services.arm.worlds.base import GRAZING
-from services.arm.worlds.pybullet.panda import FINGERTIPS, Panda
-from services.arm.worlds.pybullet.scene import Scene
-from shared.messages import ArmCommand, PushResult
+from syrepoe.services.arm.worlds.base import GRAZING
+from syrepoe.services.arm.worlds.pybullet.panda import FINGERTIPS, Panda
+from syrepoe.services.arm.worlds.pybullet.scene import Scene
+from syrepoe.shared.messages import ArmCommand, PushResult
 
 LOOK_AHEAD = 48  # samples (0.2 s) simulated ahead for haptics to judge in one batch
 

@@ -21,12 +21,13 @@ from typing import TYPE_CHECKING
 
 import cv2
 
-from services.arm.worlds.geometry import KinematicWorld
-from shared.markers import SHELF_MARKER_ID, MarkerLayout
-from shared.messages import ShelfSpec
+from syrepoe.services.arm.worlds.geometry import KinematicWorld
+from syrepoe.shared.config import DEFAULTS
+from syrepoe.shared.markers import SHELF_MARKER_ID, MarkerLayout
+from syrepoe.shared.messages import ShelfSpec
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
-    from shared.recording import Recording
+    from syrepoe.shared.recording import Recording
 
 __all__ = ["PyBulletSettings", "Scene", "SceneObject", "pb"]
 
@@ -62,13 +63,13 @@ vn 0 0 1\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"""
 class PyBulletSettings:
     """The scene and the motions (metres, seconds, kilograms)."""
 
-    time_step: float = 1.0 / 240.0
+    time_step: float = 1.0 / DEFAULTS.arm.sample_rate_hz  # one effort sample a step (the arm's sample rate)
     shelf_front: float = 0.45          # x of the shelf's open front
     shelf_floor: float = 0.30          # z of the shelf's floor
     panel: float = 0.02                # thickness of the back, sides and top
     lip: float = 0.08                  # the floor's front face, below the floor, carries the shelf marker
     headroom: float = 0.10             # between the objects' tops and the shelf's top
-    push_height: float = 0.105         # of the hand above the floor (FIELD-NOTES)
+    push_height: float = 0.105         # of the hand above the floor (fits between the cartons)
     clearance: float = 0.03            # the hand stops this far in front of a face before a push
     move_speed: float = 0.15           # m/s of the hand between waypoints
     object_mass: float = 0.5

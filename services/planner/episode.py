@@ -1,0 +1,397 @@
+"""One episode, driven: the loop of thesis Fig. 3.2 over the bus.
+
+Take an image (``observe``), then until the reasoner says the shelf is done: the next action
+(:mod:`.policy`) to the arm, wait until the reasoner has applied its result and the
+observation after it, decide again. A required service whose liveliness token goes away is
+waited for (the launcher restarts a crashed process): when it is back, the command under way
+is sent again (the arm executes an id at most once, the reasoner applies a result once); one
+that stays away longer than the recovery time ends the episode with an error, as does a bound
+on actions or on the time of a step. With a journal, a restarted planner resumes its episode.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+from syrepoe.services.planner.journal import Heard, PlannerJournal, Resume, Sent
+from syrepoe.services.planner.liveness import EpisodeFailed, Liveness
+from syrepoe.services.planner.orders import describe_order
+from syrepoe.services.planner.policy import next_command
+from syrepoe.shared.bus import query_stats, wait_alive
+from syrepoe.shared.config import DEFAULTS
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import (
+    ArmCommand,
+    ArmResult,
+    EpisodeReset,
+    GroundTruth,
+    ReasonerState,
+    Reconciled,
+    ServiceConfig,
+    ShelfSpec,
+)
+from syrepoe.shared.node import Inbox, Node, Publisher
+from syrepoe.shared.recording import Recording, at
+from syrepoe.shared.stack import REQUIRED, STACK
+from syrepoe.shared.wire import WireError, decode
+
+log = logging.getLogger("syrepoe.planner")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The shelf, the bounds of an episode, and the episodes to run.
+
+    ``resets``: one per episode on the running stack (the arm's new world, the reasoner's
+    empty model); none: one episode in the world the arm started with. ``stay``: after the
+    episodes, stay up until stopped (``syrepoe up``).
+    """
+
+    shelf: ShelfSpec | None  # None: every episode's work order names its shelf (resets with a shelf)
+    max_actions: int = DEFAULTS.planner.max_actions
+    step_timeout: float = DEFAULTS.planner.step_timeout  # s for one action's result and observation
+    resets: tuple[EpisodeReset, ...] = ()
+    stay: bool = False
+    recovery_timeout: float = DEFAULTS.planner.recovery_timeout  # s a required service may be away (restarting)
+    journal: Path | None = None  # the planner's journal (syrepoe.services.planner.journal); None: keep none
+
+
+@dataclass
+class EpisodeReport:
+    """What ``syrepoe episode --json`` prints."""
+
+    success: bool = False
+    done_reported: bool = False
+    actions: list[dict[str, object]] = field(default_factory=list)
+    world_model: dict[str, object] = field(default_factory=dict)
+    ground_truth: dict[str, object] = field(default_factory=dict)
+    objects_present: int = 0
+    objects_known: int = 0
+    decision_ms: list[float] = field(default_factory=list)
+    error: str = ""
+    # simulation only: simulated seconds and the pushes as the world saw them
+    simulation: dict[str, object] = field(default_factory=dict)
+    episode_seconds: float = 0.0  # wall time of this episode, from the first command to the report
+    # a store visit: the shelf, the visit (0: the first), whether the stored model was used, what the
+    # customers did before it, and what the reasoner made of its stored beliefs
+    shelf: str = ""
+    visit: int | None = None
+    memory: bool | None = None
+    customers: list[dict[str, object]] = field(default_factory=list)
+    reconciled: dict[str, int] = field(default_factory=dict)
+    # the configuration each service ran with, as it says itself (<service>/config): section.key -> value
+    settings: dict[str, dict[str, object]] = field(default_factory=dict)
+
+
+class Episode:
+    """One episode on the bus (see the module docstring): what it declares (undeclared when it
+    ends), the results heard, the last command sent and the reasoner's last state."""
+
+    def __init__(self, node: Node, config: PlannerConfig, journal: PlannerJournal | None = None,
+                 resume: Resume | None = None, order: EpisodeReset | None = None,
+                 settings: dict[str, dict[str, object]] | None = None) -> None:
+        self.node, self.config, self.journal, self.order = node, config, journal, order
+        self.report = report_of(order)
+        self.settings = settings  # the services' configuration, if asked already this run
+        self.shelf = order.shelf if order is not None and order.shelf is not None else config.shelf
+        self.bus = node.child()  # what this episode declares, undeclared when it ends
+        keys = node.keys
+        self.states = self.bus.subscribe(keys.reasoner_state, ReasonerState)
+        self.results = self.bus.subscribe(keys.result, ArmResult)
+        self.commands = self.bus.publisher(keys.command)
+        self.heard: set[int] = set()
+        if resume is not None:
+            for r in resume.heard:
+                _add_result(self.report, r, self.heard)
+        self.bus.ready()
+        self.started: float | None = None
+        self.state: ReasonerState | None = None  # the last one: the report keeps it, also when the episode fails
+        self.liveness = Liveness(self.states, node.stop)
+        self.bus.wake_on_stop(self.states)
+        self.cmd = ArmCommand(0, "observe") if resume is None or resume.last_sent is None else resume.last_sent
+
+    def run(self, alive_timeout: float | None = 30.0) -> EpisodeReport:
+        """Runs the episode; the report says how it went (``error`` when it failed). It first waits
+        up to ``alive_timeout`` s for the services it needs (None: they were seen up already)."""
+        session, keys, rec = self.node.session, self.node.keys, self.node.rec
+        try:
+            if alive_timeout is not None:
+                wait_alive(session, keys, REQUIRED, alive_timeout)
+            self.drive()
+        except (EpisodeFailed, TimeoutError) as e:
+            self.report.error = str(e) + _where_it_stopped(session, keys)
+            log.error("episode failed: %s", self.report.error)
+            if rec is not None:
+                import rerun as rr
+
+                rec.log("log", rr.TextLog(f"episode failed: {self.report.error}", level="ERROR"))
+        finally:
+            self.finish()
+        return self.report
+
+    def drive(self) -> None:
+        """Observe, then decide and act until the reasoner reports the shelf done; EpisodeFailed
+        (or TimeoutError) saying why not."""
+        session, keys, rec, config, order = self.node.session, self.node.keys, self.node.rec, self.config, self.order
+        shelf = self.shelf
+        if shelf is None:
+            raise EpisodeFailed("the planner has no shelf: give it --rows/--depth (the services' shelf) or work "
+                                "orders (--store)")
+        if order is None and (why := _no_shelf(session, keys)):
+            raise EpisodeFailed(f"{why}; start the services with the shelf (--rows/--depth), or give the planner "
+                                "work orders (--episodes, --fresh-world or --store)")
+        self.bus.on_liveliness(self.liveness.on_change)
+        self.started = time.monotonic()
+        self.send(self.cmd)
+        state = self.await_state()
+        if rec is not None and order is not None:
+            import rerun as rr
+
+            at(rec, self.cmd.action_id, state.t)
+            rec.log("log", rr.TextLog(f"episode {order.episode}: " + describe_order(order)))
+        while not state.state.done:
+            if self.node.stop.is_set():
+                raise EpisodeFailed("stopped")
+            if self.cmd.action_id >= config.max_actions:
+                raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
+            _all_back(self.states, self.liveness, config.recovery_timeout)
+            _result_of(self.cmd, self.results, self.commands, self.report, self.heard, self.journal)
+            plan: list[str] = []
+            nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan)
+            if nxt is None:
+                raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
+            self.cmd = nxt
+            log.info("action %d: %s row %d", nxt.action_id, nxt.action, nxt.row)
+            self.send(nxt)
+            if rec is not None:
+                show_decision(rec, nxt, plan, state.t)
+            state = self.await_state()
+        self.report.done_reported = True
+        if rec is not None:
+            import rerun as rr
+
+            at(rec, self.cmd.action_id, state.t)
+            rec.log("log", rr.TextLog("the reasoner reports the shelf done", level=rr.TextLogLevel.INFO))
+
+    def send(self, cmd: ArmCommand) -> None:
+        """A command to the arm (journaled first: a restarted planner knows it was sent)."""
+        if self.journal is not None:
+            self.journal.write(Sent(cmd))
+        self.commands.put(cmd)
+
+    def await_state(self) -> ReasonerState:
+        """The reasoner's state after the command under way; the command again when a service comes back."""
+        while True:
+            try:
+                self.state = _await_state(self.states, self.liveness, self.cmd.action_id, self.config.step_timeout,
+                                          self.config.recovery_timeout)
+                return self.state
+            except _Returned as e:  # a service is back: what it may have missed comes again
+                log.info("%s back: action %d sent again", ", ".join(e.services), self.cmd.action_id)
+                self.commands.put(self.cmd)
+            finally:
+                _take_results(self.results, self.report, self.heard, self.journal)
+
+    def finish(self) -> None:
+        """The report's world model, results and ground truth; what the episode declared undeclared."""
+        report, state = self.report, self.state
+        if state is not None:
+            report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
+            report.objects_known = len(state.state.objects)
+            if state.reconciled:
+                report.reconciled = Reconciled.tally(state.reconciled)
+        if self.started is not None:
+            _take_results(self.results, report, self.heard, self.journal, wait_for=self.cmd.action_id)
+        truth = _ground_truth(self.node.session, self.node.keys)
+        if truth is not None:
+            report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
+            report.objects_present = len(truth.objects)
+            report.success = report.done_reported and truth.full and not report.error
+            report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
+            report.customers = [c.to_dict() for c in truth.customers]
+        if self.started is not None:
+            report.episode_seconds = round(time.monotonic() - self.started, 3)
+        report.settings = self.settings or _settings(self.node.session, self.node.keys)
+        self.bus.close()
+
+
+def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None = 30.0,
+                journal: PlannerJournal | None = None, resume: Resume | None = None,
+                order: EpisodeReset | None = None, settings: dict[str, dict[str, object]] | None = None
+                ) -> EpisodeReport:
+    """Runs one episode; the report says how it went (``error`` when it failed). It first waits
+    up to ``alive_timeout`` s for the services it needs (None: they were seen up already).
+    ``resume``: the episode was under way when this planner (re)started: it goes on from its
+    last command, with the results heard before; ``journal`` records the episode as it goes.
+    ``order``: the work order the services were reset with (its shelf is the episode's);
+    ``settings``: the services' configuration, if it was asked already (else it is asked at the end)."""
+    return Episode(node, config, journal, resume, order, settings).run(alive_timeout)
+
+
+def show_decision(rec: Recording, cmd: ArmCommand, plan: list[str], t: float) -> None:
+    """A decision in the log, and its whole plan as a document (the log's line is one step)."""
+    import rerun as rr
+
+    at(rec, cmd.action_id, t)
+    why = "the reasoner suggests it (thesis Eq. 3.2)" if cmd.action == "push_sideways" else (
+        f"the first of {len(plan)} steps of an optimal plan")
+    where = f"row {cmd.row}" if cmd.action != "push_sideways" else f"at ({cmd.x:.3f}, {cmd.y:.3f}) by {cmd.dx:+.3f} m"
+    rec.log("log", rr.TextLog(f"decision {cmd.action_id}: {cmd.action} {where}: {why}", level=rr.TextLogLevel.INFO))
+    steps = "\n".join(f"{i}. `{step}`" for i, step in enumerate(plan, start=1)) or "(no plan: a suggested push)"
+    rec.log("plan", rr.TextDocument(f"**Decision {cmd.action_id}**: {cmd.action} {where}\n\n{steps}",
+                                    media_type=rr.MediaType.MARKDOWN))
+
+
+def report_of(order: EpisodeReset | None) -> EpisodeReport:
+    """An episode's report before it runs: at a store visit, with the shelf, the visit and memory."""
+    report = EpisodeReport()
+    if order is not None and order.store_shelf is not None:
+        report.shelf, report.visit, report.memory = order.store_shelf, order.visit, order.memory
+    return report
+
+
+class _Returned(Exception):
+    """Services came back while a state was awaited (their names)."""
+
+    def __init__(self, services: list[str]) -> None:
+        super().__init__(", ".join(services))
+        self.services = services
+
+
+def _await_state(states: Inbox[ReasonerState], liveness: Liveness, action_id: int, timeout: float,
+                 recovery_timeout: float) -> ReasonerState:
+    """The reasoner's state once it has applied action ``action_id`` and the observation after it.
+    _Returned when a service that was away comes back (it may have missed the action's messages);
+    EpisodeFailed if one stays away over ``recovery_timeout`` s; TimeoutError after ``timeout`` s
+    without the state while every service is up."""
+    deadline = time.monotonic() + timeout
+    while True:
+        if back := liveness.returned():
+            raise _Returned(back)
+        liveness.check(recovery_timeout)
+        if liveness.away:  # the step's time runs from when everything is up again
+            deadline = time.monotonic() + timeout
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError(f"the reasoner did not report action {action_id} and the observation after it "
+                               f"within {timeout:g} s")
+        received = states.get(timeout=min(left, 1.0) if liveness.away else left)
+        if received is None:
+            continue  # woken by a liveliness change, or time to look again
+        s = received.message
+        log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
+        if s.applied_action >= action_id and s.observed_after >= action_id:
+            return s
+
+
+def _result_of(cmd: ArmCommand, results: Inbox[ArmResult], commands: Publisher, report: EpisodeReport,
+               heard: set[int], journal: PlannerJournal | None) -> None:
+    """Makes sure the report has ``cmd``'s result before the next command: a result can reach the
+    reasoner and not the planner (an arm killed while it sent it to one peer and not yet to the
+    other). Waits a moment for it (results and states come on different keys); if it still has
+    not come, sends ``cmd`` again: the arm answers a repeated id with its stored result."""
+    _take_results(results, report, heard, journal, wait_for=cmd.action_id, wait=0.2)
+    if cmd.action_id not in heard:
+        log.warning("no result of action %d heard: asking the arm again", cmd.action_id)
+        commands.put(cmd)
+        _take_results(results, report, heard, journal, wait_for=cmd.action_id, wait=5.0)
+
+
+def _all_back(states: Inbox[ReasonerState], liveness: Liveness, recovery_timeout: float) -> None:
+    """Before a new command: waits until every required service is up (EpisodeFailed if one stays
+    away over ``recovery_timeout`` s); the states that come meanwhile are not needed."""
+    liveness.returned()
+    while liveness.away:
+        liveness.check(recovery_timeout)
+        states.get(timeout=1.0)
+        liveness.returned()
+
+
+def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
+    """The services' counters, to tell from a failure where the chain of messages stopped."""
+    parts = []
+    for service in REQUIRED:
+        try:
+            s = query_stats(session, keys, service, timeout=1.0)
+        except TimeoutError:
+            parts.append(f"{service}: no answer")
+            continue
+        accepted = ", ".join(f"{k.rsplit('/', 2)[-2]}/{k.rsplit('/', 1)[-1]} {n}" for k, n in s.accepted.items())
+        rejected = sum(s.rejected.values())
+        parts.append(f"{service}: accepted {accepted or 'nothing'}; rejected {rejected}"
+                     + (f" (the last: {s.last_error})" if rejected and s.last_error else ""))
+    return " [" + "; ".join(parts) + "]"
+
+
+def _add_result(report: EpisodeReport, r: ArmResult, heard: set[int]) -> bool:
+    """Adds an arm's result to the report unless it is there already (a result sent again)."""
+    if r.action_id in heard:
+        return False
+    heard.add(r.action_id)
+    if r.decision_ms is not None:
+        report.decision_ms.append(round(r.decision_ms, 3))
+    if r.action != "observe":
+        ok = r.result is not None and r.result.success  # None: a push haptics stopped before it moved
+        report.actions.append({"action": r.action, "row": r.row,
+                               "result": "success" if ok else ("blocked" if r.blocked else "failed")})
+    return True
+
+
+def _take_results(results: Inbox[ArmResult], report: EpisodeReport, heard: set[int],
+                  journal: PlannerJournal | None, wait_for: int | None = None, wait: float = 1.0) -> None:
+    """The arm's results that came, into the report (and the journal); with ``wait_for``, waiting
+    up to ``wait`` s for that action's (results and the reasoner's states come on different keys,
+    and Zenoh keeps the order of one key only)."""
+    deadline = time.monotonic() + wait
+    while True:
+        pending = wait_for is not None and wait_for not in heard
+        received = results.get(timeout=max(0.0, deadline - time.monotonic()) if pending else 0)
+        if received is None:
+            return
+        if _add_result(report, received.message, heard) and journal is not None:
+            journal.write(Heard(received.message))
+
+
+def _no_shelf(session: zenoh.Session, keys: Keys) -> str | None:
+    """Why the reasoner cannot take part in an episode without a work order (it has no shelf), or None."""
+    for reply in session.get(keys.reasoner_state, timeout=2.0):
+        if reply.err is not None:
+            return reply.err.payload.to_bytes().decode("utf-8", "replace")
+        return None
+    return None
+
+
+def _settings(session: zenoh.Session, keys: Keys) -> dict[str, dict[str, object]]:
+    """The configuration of every service, as it answers on ``<service>/config``: those of the
+    table, and any other whose liveliness token is up (a service added to the stack), asked of
+    each at once (a secure router passes a query on a service's own key, not one on a wildcard)."""
+    names = set(STACK.where(router=False))
+    names |= {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in session.liveliness().get(keys.alive_all, timeout=2.0)
+              if r.ok is not None}
+    asked = [session.get(keys.config(name), timeout=2.0) for name in sorted(names - set(STACK.where(router=True)))]
+    out: dict[str, dict[str, object]] = {}
+    for replies in asked:
+        for reply in replies:
+            if reply.ok is not None:
+                with contextlib.suppress(WireError):
+                    config = decode(reply.ok.payload.to_bytes(), ServiceConfig, str(reply.ok.key_expr))
+                    out[config.service] = dict(config.settings)
+    return out
+
+
+def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
+    for reply in session.get(keys.ground_truth, timeout=2.0):
+        if reply.ok is not None:
+            try:
+                return decode(reply.ok.payload.to_bytes(), GroundTruth, keys.ground_truth)
+            except WireError:
+                return None
+    return None
+
+

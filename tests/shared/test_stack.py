@@ -1,0 +1,95 @@
+"""The table of services (shared/stack.py) is the one place a service or a topic is listed:
+everything that lists them agrees with it, and code cannot use a key it does not declare."""
+
+from __future__ import annotations
+
+import re
+import threading
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from syrepoe.processes import Wiring, commands
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ArmCommand, ArmResult, CameraFrame
+from syrepoe.shared.node import Node, local_session
+from syrepoe.shared.security import access_control
+from syrepoe.shared.stack import ACCESS, REQUIRED, SERVICES, STACK, WORK_ORDER_TAKERS, Service, Stack, Topic
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_console_scripts_are_the_tables() -> None:
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    wanted = {s.script: f"{s.module}:{'router_main' if s.router else 'main'}" for s in STACK.services}
+    assert {k: v for k, v in scripts.items() if k in wanted} == wanted
+    assert set(scripts) - set(wanted) == {"syrepoe", "syrepoe-alive"}  # the launcher and the health probe
+
+
+def test_what_is_derived_from_the_table() -> None:
+    assert SERVICES == ("router", "haptics", "perception", "reasoner", "arm", "planner")  # the launch order
+    assert set(ACCESS) == {"haptics", "perception", "reasoner", "arm", "planner", "observer"}
+    assert REQUIRED == ("haptics", "perception", "reasoner", "arm")  # what the planner waits for
+    assert WORK_ORDER_TAKERS == REQUIRED
+    assert STACK.driver.name == "planner" and STACK.where(journaled=True) == ("reasoner", "arm", "planner")
+    # each row: its topics, its counters and configuration, its work order
+    assert ACCESS["perception"].serves == ("perception/reset", "perception/stats", "perception/config")
+    assert ACCESS["planner"].allows("queries", "perception/reset") and not ACCESS["arm"].allows("queries", "x/reset")
+    rules = access_control(["robot1"])
+    assert {s["id"] for s in rules["subjects"]} == {f"robot1.{role}" for role in ACCESS}
+    cmds = commands(Wiring("tcp/127.0.0.1:1", rows=2, depth=3, journal_dir=Path("/j"), recording=("r", None)))
+    assert list(cmds) == list(SERVICES)
+    assert [n for n, argv in cmds.items() if "--journal" in argv] == ["reasoner", "arm", "planner"]
+    assert [n for n, argv in cmds.items() if "--recording-id" in argv] == ["haptics", "perception", "reasoner",
+                                                                           "arm", "planner"]
+    assert [n for n, argv in cmds.items() if "--rows" in argv] == ["perception", "reasoner", "arm", "planner"]
+
+
+def test_every_key_the_code_names_is_in_the_table() -> None:
+    keys = Keys()
+    declared = {t.path for t in STACK.topics}
+    for name, value in vars(Keys).items():  # every topic a Keys property names
+        if isinstance(value, property) and name not in ("prefix", "alive_all"):
+            topic = getattr(keys, name).removeprefix(keys.prefix + "/")
+            assert topic in declared, f"Keys.{name} names {topic}, which shared/stack.py does not declare"
+    # and no key is made anywhere else: an f-string that puts something after a Keys prefix builds one
+    # (the access control's robot-wide patterns are made from the table's rows, in shared/security.py)
+    builds = re.compile(r"\{[^{}]*\.prefix[^{}]*\}/")
+    where = [str(p.relative_to(ROOT)) for folder in ("shared", "services", "syrepoe", "bench") for p in
+             (ROOT / folder).rglob("*.py") if p.name not in ("keys.py", "security.py")
+             and builds.search(p.read_text(encoding="utf-8"))]
+    assert not where, f"keys made outside shared/keys.py: {where}"
+    assert builds.search('f"{self.prefix}/arm/command"') and builds.search((ROOT / "shared/keys.py").read_text())
+
+
+def test_a_node_uses_only_what_its_row_and_the_table_allow() -> None:
+    session = local_session()
+    try:
+        node = Node("perception", session, Keys(), threading.Event())
+        node.subscribe(Keys().camera, CameraFrame)  # its row, its message
+        with pytest.raises(PermissionError, match="not in its row"):
+            node.subscribe(Keys().command, ArmCommand)
+        with pytest.raises(TypeError, match=r"the table \(shared/stack\.py\) has CameraFrame there"):
+            node.subscribe(Keys().camera, ArmResult)
+        with pytest.raises(ValueError, match="no row for 'camera'"):
+            Node("camera", session, Keys(), threading.Event())
+        node.close()
+    finally:
+        session.close()
+
+
+def test_the_table_refuses_what_it_cannot_be() -> None:
+    with pytest.raises(ValueError, match=r"echo publishes 'echo/pong': no such topic"):
+        STACK.plus(Service("echo", "tests.stack.echo_service", "x", publishes=("echo/pong",)))
+    with pytest.raises(ValueError, match="listed twice"):
+        Stack((*STACK.services, STACK["arm"]))
+    with pytest.raises(ValueError, match="lower-case"):
+        Service("Echo", "m", "x")
+    with pytest.raises(KeyError, match="no service 'camera'"):
+        STACK["camera"]
+    # one entry (and its topic) is a service: before the driver, with its row
+    echo = STACK.plus(Service("echo", "tests.stack.echo_service", "x", publishes=("echo/pong",)),
+                      Topic("echo/pong", (ArmResult,), "x"))
+    assert echo.names == ("router", "haptics", "perception", "reasoner", "arm", "echo", "planner")
+    assert echo.access["echo"].allows("publishes", "echo/pong") and "echo" not in ACCESS
