@@ -138,12 +138,12 @@ class ConfigError(ValueError):
     """A configuration that cannot be: the message names the setting and where it came from."""
 
 
-def fields_of(section: str, source: str = "") -> dict[str, Setting]:
-    """The settings of a section, by name; ConfigError for an unknown section (``source``: where it was named)."""
+def fields_of(section: str, source: str = "") -> tuple[str, ...]:
+    """The names of a section's settings; ConfigError for an unknown section (``source``: where it was named)."""
     if section not in SECTIONS:
         raise ConfigError(f"{source + ': ' if source else ''}no section [{section}]{_suggest(section, SECTIONS)}; "
                           f"the sections: {', '.join(SECTIONS)}")
-    return settings_of(section)
+    return SECTIONS[section].__struct_fields__  # the names only: no type hints to resolve at every start
 
 
 def load(path: Path | None = None, sets: Sequence[str] = (),
