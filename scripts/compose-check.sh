@@ -11,7 +11,7 @@
 # --keep        keep the work folder (certificates, recording parts) for a look
 # The merged recording goes to out/compose-check/compose.rrd; the last line is a JSON summary.
 # On a machine without a Docker engine, as root, it installs podman and what it needs
-# (../FIELD-NOTES: podman-compose, runc, the dnsname plugin, debootstrap) and, where no
+# (podman-compose, runc, the dnsname plugin, debootstrap) and, where no
 # registry is reachable, makes the Debian base image with debootstrap. Not part of .ci/run:
 # the first image build takes minutes (BENCHMARKS.md says how long).
 set -euo pipefail
@@ -53,7 +53,7 @@ else
       golang-github-containernetworking-plugin-dnsname debootstrap >/dev/null
   fi
   if [ -z "${CONTAINERS_CONF:-}" ]; then
-    # without these, crun cannot set the rlimits and cgroups v2 in hybrid mode fail (FIELD-NOTES)
+    # without these, crun cannot set the rlimits and cgroups v2 in hybrid mode fail (seen on these machines)
     printf '%s\n' '[containers]' 'default_ulimits = ["nofile=1024:1024", "nproc=1024:1024"]' \
       '[engine]' 'runtime = "runc"' 'cgroup_manager = "cgroupfs"' >"$work/containers.conf"
     export CONTAINERS_CONF="$work/containers.conf"
