@@ -47,6 +47,10 @@ Name = Annotated[str, Meta(min_length=1)]
 XY = tuple[Finite, Finite]
 
 
+MOST_PER_SIDE = 1_000_000
+"""The most rows, and objects per row, a shelf may have (a bound, not a size anyone runs)."""
+
+
 class MessageError(ValueError):
     """A message is malformed: the text says which field and what is wrong."""
 
@@ -141,9 +145,15 @@ class ShelfSpec(Typed, frozen=True, tag="shelf"):
 
     @staticmethod
     def geometry(width: float, depth: float, object_type: ObjectType, inter_row_distance: float) -> tuple[int, int]:
-        """(rows, objects per row) that a shelf of this size holds: what its capacity must be made of."""
-        return (max(1, math.floor(width / (object_type.width + inter_row_distance) + 1e-9)),
-                math.floor(depth / object_type.depth + 1e-9))
+        """(rows, objects per row) that a shelf of this size holds: what its capacity must be made of.
+        ValueError (which a message's decoding turns into a rejection) for a shelf of more than
+        :data:`MOST_PER_SIDE` rows or objects per row: a width of 1e308 m would overflow."""
+        rows, per_row = width / (object_type.width + inter_row_distance), depth / object_type.depth
+        if not (rows < MOST_PER_SIDE and per_row < MOST_PER_SIDE):  # NaN and infinity fail too
+            raise ValueError(f"a shelf {width:g} m wide and {depth:g} m deep holds {rows:.3g} rows of {per_row:.3g} "
+                             f"objects of {object_type.width:g} x {object_type.depth:g} m: at most {MOST_PER_SIDE} "
+                             "of each")
+        return max(1, math.floor(rows + 1e-9)), math.floor(per_row + 1e-9)
 
     @property
     def rows(self) -> int:

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from rdflib import Graph
 
 SHAPES_FILE = ONTOLOGY_DIR / "shapes.ttl"
+STORE_EXTENT = 1e6  # m: how far from the store's origin a shelf may stand (1000 km: a bound, not a store)
 COLUMNS = ("shelf", "aisle", "x", "y", "z", "theta", "width", "depth", "height", "rows", "objects_per_row",
            "inter_row_distance", "product", "gtin", "product_width", "product_depth", "product_height")
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")  # a shelf name: a key expression chunk and an IRI name
@@ -123,6 +124,10 @@ def read_planogram(path: Path) -> list[PlanogramShelf]:
             raise PlanogramError(f"{where('shelf')}: shelf {name} is on line {names[name]} already")
         names[name] = number
         x, y, z = (number_of(c, least="") for c in ("x", "y", "z"))
+        for column, v in (("x", x), ("y", y), ("z", z)):
+            if abs(v) > STORE_EXTENT:
+                raise PlanogramError(f"{where(column)}: expected metres within +-{STORE_EXTENT:g} of the store's "
+                                     f"origin, got {v:g}")
         theta = number_of("theta", least="")
         if not -math.pi <= theta <= math.pi:
             raise PlanogramError(f"{where('theta')}: expected radians in [-pi, pi], got {theta}")
@@ -146,7 +151,10 @@ def read_planogram(path: Path) -> list[PlanogramShelf]:
                                  f"shelf ({height} m)")
         width, depth = number_of("width"), number_of("depth")
         gap = number_of("inter_row_distance", least=">= 0")
-        fit_rows, fit_per_row = ShelfSpec.geometry(width, depth, kind, gap)
+        try:
+            fit_rows, fit_per_row = ShelfSpec.geometry(width, depth, kind, gap)
+        except ValueError as e:  # a shelf too large to count (a width of 1e308 m)
+            raise PlanogramError(f"{where('width')}: {e}") from None
         if fit_rows != rows_:
             raise PlanogramError(f"{where('rows')}: a shelf {width} m wide holds {fit_rows} rows of "
                                  f"{kind.width} m products {gap} m apart, the line says {rows_}")

@@ -64,3 +64,22 @@ def test_without_a_shelf_frames_are_refused_until_a_work_order_names_one() -> No
         o = observations.get(timeout=20)
     assert stats.rejected[h.keys.camera] == 1 and "no shelf yet" in stats.last_error
     assert reply.ok is not None and o.action_id == 2 and len(o.poses) == 1
+
+
+def test_a_work_order_for_a_shelf_too_large_to_count_is_refused_and_the_service_goes_on() -> None:
+    import msgpack
+
+    from syrepoe.shared.messages import EpisodeReset
+
+    huge = EpisodeReset(0, 1, shelf=REAL).to_dict()
+    huge["shelf"]["width"] = 1e308  # before: OverflowError in the decoding, and the service exited 1
+    with in_process("perception", run, PerceptionConfig(None)) as h:
+        observations = h.collect(h.keys.observation, Observation)
+        refused = next(iter(h.session.get(h.keys.reset("perception"), payload=msgpack.packb(huge), timeout=10.0)))
+        reply = h.ask(h.keys.reset("perception"), EpisodeReset(0, 1, shelf=REAL))
+        h.put(h.keys.camera, _frame("x..,...", 1, 1.0))
+        o = observations.get(timeout=20)
+        stats = h.stats(h.keys.reset("perception"), 2)
+    assert refused.err is not None and b"holds inf rows" in refused.err.payload.to_bytes()
+    assert reply.ok is not None and o.action_id == 1 and len(o.poses) == 1
+    assert stats.rejected[h.keys.reset("perception")] == 1

@@ -69,6 +69,8 @@ def _edited(tmp_path: Path, line: int, column: str, value: str) -> Path:
     (12, "shelf", "real_shelf", "shelf real_shelf is on line 2 already"),
     (13, "shelf", "snacks nuts", "is not a shelf name"),
     (13, "gtin", "4012345000016", "product 4012345000016 has other dimensions on line 2"),
+    (3, "width", "1e308", "holds inf rows"),  # before: an OverflowError traceback
+    (4, "x", "1e308", "expected metres within +-1e+06 of the store's origin"),  # before: accepted
 ])
 def test_errors_name_the_line_and_column(tmp_path: Path, line: int, column: str, value: str, message: str) -> None:
     with pytest.raises(PlanogramError) as e:
