@@ -121,6 +121,13 @@ def _credentials(args: argparse.Namespace, service: str) -> Credentials | None:
     password = None
     if args.password_file is not None:
         try:
+            mode = args.password_file.stat().st_mode & 0o777
+        except OSError as e:
+            raise ValueError(f"--password-file {args.password_file}: cannot be read ({e.strerror})") from None
+        if mode & 0o077:  # as ssh does with a key: a secret others can read is no secret
+            raise ValueError(f"--password-file {args.password_file}: readable by others (mode {mode:o}): "
+                             f"chmod 600 {args.password_file}")
+        try:
             password = args.password_file.read_text(encoding="utf-8").splitlines()[0].strip()
         except (OSError, IndexError, UnicodeDecodeError) as e:
             raise ValueError(f"--password-file {args.password_file}: no password in it ({e})") from None

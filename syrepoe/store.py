@@ -38,6 +38,10 @@ def run_query(args: argparse.Namespace) -> int:
     if args.name in QUERY_PARAMETERS and not numbers:
         print(f"error: the query {args.name} needs --{QUERY_PARAMETERS[args.name][0]}", file=sys.stderr)
         return 2
+    if not args.db.is_dir():  # a query reads a database: it makes none (a typo would give an empty answer)
+        print(f"error: {args.db}: no world-model database there (a store run makes one: <log-dir>/world_models)",
+              file=sys.stderr)
+        return 2
     try:
         store = WorldModelStore(args.db)
         try:

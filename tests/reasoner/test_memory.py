@@ -104,3 +104,8 @@ def test_the_queries_from_the_command_line(tmp_path: Path) -> None:
     assert [json.loads(line)["object"] for line in run.stdout.splitlines()] == ["object_1"]
     run = subprocess.run([*syrepoe, "older_than"], capture_output=True, text=True, check=False)
     assert run.returncode == 2 and "needs --before" in run.stderr
+    # a database that is not there is said, not made (before: an empty one was made, exit 0)
+    missing = tmp_path / "no" / "db"
+    run = subprocess.run([*syrepoe[:3], str(missing), "not_full"], capture_output=True, text=True, check=False)
+    assert run.returncode == 2 and f"{missing}: no world-model database there" in run.stderr
+    assert not missing.exists() and not missing.parent.exists()

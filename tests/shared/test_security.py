@@ -187,3 +187,15 @@ def test_no_message_crosses_robots(secure: Stack, tls: Path) -> None:
                     keys.add(seen_mine.get(timeout=20))
         tokens = [r for r in other.liveliness().get(f"{KEYS.prefix}/alive/*", timeout=2) if r.ok is not None]
     assert tokens == [] and seen_other.empty()
+
+
+def test_a_password_file_others_can_read_is_refused(tmp_path: Path) -> None:
+    secret = tmp_path / "password"
+    secret.write_text("s3cret\n")
+    secret.chmod(0o644)  # before: accepted without a word
+    p = subprocess.run([sys.executable, "-m", "syrepoe.services.haptics.service", "--password-file", str(secret)],
+                       capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 2 and f"--password-file {secret}: readable by others (mode 644)" in p.stderr, p.stderr
+    missing = subprocess.run([sys.executable, "-m", "syrepoe.services.haptics.service", "--password-file",
+                              str(tmp_path / "none")], capture_output=True, text=True, timeout=60, check=False)
+    assert missing.returncode == 2 and "cannot be read (No such file" in missing.stderr, missing.stderr
