@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -131,6 +133,11 @@ def main(argv: list[str] | None = None) -> int:
     except PrologUnavailable as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
+    except BrokenPipeError:
+        # the reader stopped reading (`syrepoe ... | head`): no traceback; what is left to print goes
+        # nowhere (also the interpreter's last flush), and the status is a shell's for SIGPIPE
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

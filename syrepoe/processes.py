@@ -94,6 +94,9 @@ def check_port_free(number: int) -> None:
     """ValueError (saying so) if something listens on 127.0.0.1:``number`` already (say, another
     ``syrepoe up``): the router could not, and the run would fail later with a vaguer reason."""
     with socket.socket() as s:
+        # as a listener binds (Zenoh's does): a port whose last connections linger in TIME_WAIT after a
+        # run is free to listen on, one that something listens on is not
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind(("127.0.0.1", number))
         except OSError as e:

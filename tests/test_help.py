@@ -51,3 +51,20 @@ def test_every_option_has_help_with_its_default(command: str) -> None:
     assert not missing, f"{command}: options without help: {missing}"
     assert not no_default, f"{command}: options whose help does not give the default: {no_default}"
     assert "``" not in text and ":func:" not in text and ":mod:" not in text, f"{command}: markup in the help"
+
+
+@pytest.mark.parametrize("command", [["config"], ["reasoner", "replay", "examples/real_robot_partly_full.jsonl"]])
+def test_a_reader_that_stops_reading_gets_no_traceback(command: list[str]) -> None:
+    # `syrepoe ... | head`: before, a BrokenPipeError traceback
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", *command], cwd=root, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # the reader is gone before the first line
+    err = p.stderr.read().decode()
+    p.stderr.close()
+    assert p.wait(timeout=60) in (0, 141) and "Traceback" not in err and "BrokenPipe" not in err, err

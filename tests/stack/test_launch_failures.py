@@ -210,3 +210,24 @@ def test_a_bad_setting_is_named_before_anything_starts(command: list[str], tmp_p
         p = run(*command, "--log-dir", str(tmp_path / "logs"), *args)
         assert p.returncode == 2 and says in one_error_line(p), (args, p.stderr)
     assert not (tmp_path / "logs").exists()  # nothing started, not even the log folder
+
+
+def test_a_port_a_run_just_used_is_free_and_one_in_use_is_not() -> None:
+    import socket
+
+    from syrepoe.processes import check_port_free
+
+    with socket.socket() as server:  # a listener, as the router is
+        server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        with pytest.raises(ValueError, match=f"port {port} on 127.0.0.1 is in use"):
+            check_port_free(port)
+        client = socket.create_connection(("127.0.0.1", port))
+        accepted, _ = server.accept()
+        accepted.close()  # the listener's side closes first, as a router stopping does: TIME_WAIT on the port
+        client.recv(1)  # the close has reached the client
+        client.close()
+    # before: "in use" for about a minute after a run, though the router could listen there
+    check_port_free(port)
