@@ -23,8 +23,9 @@ checks the two agree).
 
 from __future__ import annotations
 
+import functools
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 from syrepoe.shared.messages import (
@@ -143,10 +144,11 @@ class Service:
 
     ``module``: where its ``main()`` is (``python -m module`` runs it too); ``script``: its
     console script (None: started as ``python -m module``). The four tuples are its topics
-    (patterns allowed); its ``<name>/stats`` and, with ``work_order``, ``<name>/reset`` are
-    added. ``shelf``: it takes ``--rows``/``--depth``; ``recorded``: it writes a part of the
-    Rerun recording; ``journaled``: it keeps a journal across a restart; ``required``: an
-    episode needs it (the planner waits for it, and for it to come back); ``driver``: it runs
+    (patterns allowed); its own (:attr:`own_topics`: ``<name>/stats``, ``<name>/config`` and,
+    with ``work_order``, ``<name>/reset``) are added. ``shelf``: it takes ``--rows``/``--depth``;
+    ``recorded``: it writes a part of the Rerun recording; ``journaled``: it keeps a journal
+    across a restart; ``required``: an episode needs it (the planner waits for it, and for it to
+    come back); ``driver``: it runs
     the episodes (the launcher reads its reports and starts it last); ``router``: the Zenoh
     router (no node, no access row); ``settings``: its section of the stack configuration
     (:mod:`syrepoe.shared.config`)."""
@@ -166,18 +168,24 @@ class Service:
     driver: bool = False
     router: bool = False
     settings: str | None = None
-    script: str | None = field(default=None)
+    script: str | None = None
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
             raise ValueError(f"service name {self.name!r} must be lower-case letters, digits, '_' or '-' "
                              "(it is part of Zenoh key expressions)")
 
+    @property
+    def own_topics(self) -> tuple[str, ...]:
+        """The topics a service serves of its own: its work order (with ``work_order``), its
+        counters and its configuration (the router has none: it is no node)."""
+        if self.router:
+            return ()
+        return (*((f"{self.name}/reset",) if self.work_order else ()), f"{self.name}/stats", f"{self.name}/config")
+
     def access(self) -> Access:
-        """Its row: its own topics, its counters and (with ``work_order``) its reset served."""
-        serves = (*self.serves, *((f"{self.name}/reset",) if self.work_order else ()), f"{self.name}/stats",
-                  f"{self.name}/config")
-        return Access(self.publishes, self.subscribes, serves, self.queries)
+        """Its row: its topics, and its own ones served."""
+        return Access(self.publishes, self.subscribes, (*self.serves, *self.own_topics), self.queries)
 
 
 # A Rerun bridge, a dashboard, a health check: sees everything, commands nothing (a reset is a query: no).
@@ -196,16 +204,12 @@ class Stack:
         names = [s.name for s in self.services]
         if len(set(names)) != len(names):
             raise ValueError(f"a service is listed twice: {names}")
-        known = [*(t.path for t in self.topics), *self._own_topics()]
+        known = [*(t.path for t in self.topics), *(t for s in self.services for t in s.own_topics)]
         for s in self.services:
             for use in ("publishes", "subscribes", "serves", "queries"):
                 for pattern in getattr(s, use):
                     if not any(matches(pattern, t) for t in known):
                         raise ValueError(f"{s.name} {use} {pattern!r}: no such topic in the table")
-
-    def _own_topics(self) -> list[str]:
-        return [t for s in self.services if not s.router
-                for t in (f"{s.name}/stats", f"{s.name}/config", *((f"{s.name}/reset",) if s.work_order else ()))]
 
     def __getitem__(self, name: str) -> Service:
         for s in self.services:
@@ -233,19 +237,23 @@ class Stack:
         """The process that runs the episodes (the planner)."""
         return next(s for s in self.services if s.driver)
 
-    @property
+    @functools.cached_property  # every node (and every episode's child node) looks its row up
     def access(self) -> dict[str, Access]:
         """Every role's row: the services' and the observer's."""
         return {s.name: s.access() for s in self.services if not s.router} | {"observer": OBSERVER}
 
+    @property
+    def all_topics(self) -> tuple[Topic, ...]:
+        """The table's topics and the per-service ones (``*/stats``, ``*/config``, ``*/reset``)."""
+        return (*self.topics, STATS, CONFIG, RESET)
+
     def message_types(self) -> list[type[Message]]:
         """Every message type that travels on a topic of the stack."""
-        kinds = [k for t in (*self.topics, STATS, CONFIG, RESET) for k in t.messages]
-        return list(dict.fromkeys(kinds))
+        return list(dict.fromkeys(k for t in self.all_topics for k in t.messages))
 
     def messages(self, topic: str) -> tuple[type[Message], ...]:
         """The message types that travel on ``topic``; KeyError naming it if the table has no such topic."""
-        for t in (*self.topics, STATS, CONFIG, RESET):
+        for t in self.all_topics:
             if matches(t.path, topic):
                 return t.messages
         raise KeyError(f"no topic {topic!r} in the table of shared/stack.py")

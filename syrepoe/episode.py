@@ -18,9 +18,9 @@ from syrepoe.processes import (
     make_log_dir,
     prepare_tls,
 )
-from syrepoe.run import add_run_options, drive, settings_of, write_settings
+from syrepoe.run import add_run_options, drive, write_settings
 from syrepoe.shared import jsonout
-from syrepoe.shared.config import StackConfig, add_options
+from syrepoe.shared.config import StackConfig, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
 from syrepoe.shared.messages import ShelfSpec
 from syrepoe.shared.options import add_seed
@@ -35,7 +35,7 @@ def run_episode(args: argparse.Namespace) -> int:
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
-        settings = settings_of(args)
+        settings = from_args(args)  # a ConfigError is a ValueError: a usage error
         shelf = grid_shelf(args.rows, args.depth)
         if not args.random:
             from_spec(shelf, args.initial)  # the arm checks the rest (its robot's reach) when it starts

@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from syrepoe.shared import argtypes
-from syrepoe.shared.config import ConfigError, StackConfig, add_config_options, add_options, from_args, write
+from syrepoe.shared.config import StackConfig, add_config_options, add_options, write
+from syrepoe.shared.stack import STACK
 from syrepoe.supervisor import Supervisor
 from syrepoe.viewer import merge_parts
 
@@ -51,15 +52,6 @@ def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit
     ap.add_argument("--timeout", type=argtypes.seconds, default=300.0, help=f"seconds per {unit} (default 300)")
 
 
-def settings_of(args: argparse.Namespace) -> StackConfig:
-    """The run's configuration (its file, ``--set`` and options), checked before anything starts;
-    ValueError (a usage error) naming the setting and its source."""
-    try:
-        return from_args(args)
-    except ConfigError as e:
-        raise ValueError(str(e)) from None
-
-
 def write_settings(settings: StackConfig, log_dir: Path) -> Path:
     """The run's configuration as ``<log-dir>/stack.toml``: the one file every process reads."""
     return write(settings, log_dir / "stack.toml")
@@ -69,7 +61,7 @@ def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float,
                            stop: threading.Event | None = None) -> str | None:
     """What the planner prints (a JSON line per episode), across its restarts, with a progress bar
     on a terminal's standard error for more than one episode; None if it did not end within
-    ``timeout`` s. It ends early when the supervisor gives up on a process (see :func:`_run_episodes`)."""
+    ``timeout`` s. It ends early when the supervisor gives up on a process (see :func:`drive`)."""
     from tqdm import tqdm
 
     expired = threading.Event()
@@ -107,12 +99,12 @@ def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float,
 
 def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: float, record: Path | None,
           parts: Path, recording_id: str, world: str, shelves: list[str] | None = None,
-          driver: str = "planner") -> RunResult | int:
+          driver: str = STACK.driver.name) -> RunResult | int:
     """Runs the stack of ``cmds`` until the planner has reported ``episodes`` episodes (or ``timeout``
     s pass), restarting what crashes; stops every process, also on Ctrl-C or SIGTERM; merges the
-    recording into ``record``. Returns (the reports, the recording, what went wrong merging it,
-    the run's seconds, the restarts), or the exit status after saying on standard error why the
-    run failed (the planner gave no report, a process was given up on, time ran out, a signal)."""
+    recording into ``record``. Returns what the run gave, or the exit status after saying on
+    standard error why the run failed (the planner gave no report, a process was given up on,
+    time ran out, a signal). ``driver``: the process whose reports end the run (the planner)."""
     start = time.monotonic()
     signalled = threading.Event()  # Ctrl-C or SIGTERM: the run ends, every process stopped below
     caught: list[int] = []

@@ -63,9 +63,10 @@ def run_store(args: argparse.Namespace) -> int:
     import uuid
 
     from syrepoe.processes import Wiring, check_port_free, check_record_path, commands, free_port, make_log_dir
-    from syrepoe.run import drive, settings_of, write_settings
+    from syrepoe.run import drive, write_settings
     from syrepoe.services.planner.orders import store_shelves
     from syrepoe.shared import jsonout
+    from syrepoe.shared.config import from_args
     from syrepoe.shared.keys import Keys
     from syrepoe.shared.messages import RECONCILED_VERDICTS
     from syrepoe.viewer import fresh_parts
@@ -73,7 +74,7 @@ def run_store(args: argparse.Namespace) -> int:
     try:
         if args.visits < 1:
             raise ValueError(f"--visits must be at least 1, got {args.visits}")
-        settings = settings_of(args)
+        settings = from_args(args)  # a ConfigError is a ValueError: a usage error
         Keys(args.robot)  # a name the key expressions can carry
         shelves = store_shelves(args.store, args.shelves)
         if args.port is not None:

@@ -13,6 +13,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from syrepoe.shared.stack import STACK
+
 BIN = Path(sys.executable).parent
 
 
@@ -57,7 +59,7 @@ class Supervisor:
     def __init__(self, cmds: dict[str, list[str]], log_dir: Path, watched: Iterable[str],
                  on_give_up: Callable[[], None], max_restarts: int = 5, window: float = 60.0,
                  on_restart: Callable[[Restart], None] | None = None,
-                 on_output: Callable[[str, str], None] | None = None, driver: str = "planner") -> None:
+                 on_output: Callable[[str, str], None] | None = None, driver: str = STACK.driver.name) -> None:
         self.cmds, self.log_dir, self.watched, self.driver = cmds, log_dir, set(watched), driver
         self.on_give_up, self.on_restart, self.on_output = on_give_up, on_restart, on_output
         self.max_restarts, self.window = max_restarts, window

@@ -10,9 +10,9 @@ import threading
 from pathlib import Path
 
 from syrepoe.processes import Wiring, check_port_free, commands, make_log_dir, prepare_tls
-from syrepoe.run import last_line, settings_of, write_settings
+from syrepoe.run import last_line, write_settings
 from syrepoe.shared import argtypes
-from syrepoe.shared.config import add_config_options, add_options
+from syrepoe.shared.config import add_config_options, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
 from syrepoe.shared.options import add_seed
 from syrepoe.supervisor import Restart, Supervisor
@@ -29,7 +29,7 @@ def run_up(args: argparse.Namespace) -> int:
     from syrepoe.shared.shelves import grid_shelf
 
     try:
-        settings = settings_of(args)
+        settings = from_args(args)  # a ConfigError is a ValueError: a usage error
         shelf = grid_shelf(args.rows, args.depth)
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))

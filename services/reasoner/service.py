@@ -130,6 +130,7 @@ class ReasonerService:
         return self.node.stats
 
     def encoded(self) -> bytes:
+        """The state as it is now, encoded (what the queryable answers)."""
         assert self.model is not None
         return encode(ReasonerState(self.applied, self.observed, self.model.state(), self.errors, self.last_t,
                                     self.reconciled))
@@ -224,7 +225,7 @@ class ReasonerService:
             self.journal.start(shelf)
             if model.last_t is not None:  # a stored model: the journal starts from it
                 self.journal.snapshot(model, self.applied, self.observed, model.last_t)
-        self.current = encode(ReasonerState(self.applied, self.observed, model.state(), t=self.last_t))
+        self.current = self.encoded()
 
     def apply(self, model: WorldModel, message: ArmResult) -> None:
         """An action's result (the vision-only baseline takes every push as successful)."""
