@@ -9,7 +9,12 @@ recovery time (p50, max) per process: from the kill to the result of the second 
 the last one whose result had come (the one in flight at the kill may end anyway, so the next
 one is the first the stack decided and carried out whole after the crash).
 
-    .venv/bin/python -m bench.bench_faults [--episodes 100] [--rows 5 --depth 10]
+``--boundary``: the kill comes at an episode boundary instead. Each run is ``syrepoe episode
+--episodes 2``; the process is killed a seeded 0-150 ms after the reasoner reports the first
+episode's shelf done, the time in which the planner takes the report (ground truth, settings)
+and resets the services for the second. Both episodes must succeed with exact models.
+
+    .venv/bin/python -m bench.bench_faults [--episodes 100] [--rows 5 --depth 10] [--boundary]
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ from syrepoe.processes import free_port, prepare_tls
 from syrepoe.services.arm.journal import ArmJournal
 from syrepoe.shared.bus import open_client
 from syrepoe.shared.keys import Keys
-from syrepoe.shared.messages import ArmResult
+from syrepoe.shared.messages import ArmResult, ReasonerState
 from syrepoe.shared.security import Credentials
 from syrepoe.shared.stack import SERVICES as ORDER
 from syrepoe.shared.wire import decode
@@ -134,6 +139,68 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
     return FaultRun(process, seed, after, report, recovery, problems)
 
 
+def run_with_boundary_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: int = 10,
+                           timeout: float = 120.0) -> FaultRun:
+    """Two episodes of ``syrepoe episode --episodes 2 --random --seed SEED`` whose ``process`` is
+    killed (SIGKILL) a moment drawn from ``seed`` after the first episode's shelf is reported done
+    (the boundary: its report, the second episode's reset); both must succeed with exact models."""
+    rng = random.Random(f"boundary-{process}-{seed}")
+    offset = rng.uniform(0.0, 0.15)
+    port = free_port()
+    router = f"tcp/127.0.0.1:{port}"
+    cmd = [str(ROOT / ".venv/bin/syrepoe"), "episode", "--episodes", "2", "--rows", str(rows), "--depth", str(depth),
+           "--random", "--seed", str(seed), "--log-dir", str(log_dir), "--port", str(port), "--world", "kinematic",
+           "--json", "--no-record", "--timeout", str(timeout)]
+    launcher = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    done: queue.Queue[float] = queue.Queue()
+    problems: list[str] = []
+    killed_at: float | None = None
+    session = None
+    try:
+        session = open_client(router, timeout=60.0, peer_listen="tcp/127.0.0.1:0")
+
+        def on_state(sample: object) -> None:
+            state = decode(sample.payload.to_bytes(), ReasonerState)  # type: ignore[attr-defined]
+            if state.state.done:
+                done.put(time.monotonic())
+
+        session.declare_subscriber(Keys().reasoner_state, on_state)
+        done.get(timeout=timeout)
+        time.sleep(offset)  # the seeded moment within the boundary (a deliberate delay, not a wait)
+        pids = json.loads((log_dir / "pids.json").read_text(encoding="utf-8"))
+        os.kill(pids[process], signal.SIGKILL)
+        killed_at = time.monotonic()
+    except queue.Empty:
+        problems.append(f"the first episode was not done within {timeout:g} s")
+    finally:
+        if session is not None:
+            session.close()
+    try:
+        out, err = launcher.communicate(timeout=2 * timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(launcher.pid, signal.SIGKILL)
+        out, err = launcher.communicate()
+        problems.append("the run did not end")
+    ended = time.monotonic()
+    reports = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    if len(reports) != 2:
+        problems.append(f"{len(reports)} reports of 2 (exit {launcher.returncode}): "
+                        f"{err.strip().splitlines()[-1:] or ''}")
+    for i, report in enumerate(reports):
+        if not report.get("success"):
+            problems.append(f"episode {i} failed: {report.get('error')}")
+        elif report.get("world_model") != report.get("ground_truth"):
+            problems.append(f"episode {i}: world model {report.get('world_model')} is not the truth "
+                            f"{report.get('ground_truth')}")
+    # recovery: from the kill to the end of the run, less what the second episode took itself
+    # (from its first command to its report): the wait for the restarted process and its reset
+    recovery = None
+    if killed_at is not None and len(reports) == 2 and not problems:
+        recovery = max(0.0, ended - killed_at - float(reports[1]["episode_seconds"]))
+    return FaultRun(process, seed, -1, reports[-1] if reports else {}, recovery, problems)
+
+
 def check_run(report: dict[str, object], log_dir: Path) -> list[str]:
     """What is wrong with a run that should have succeeded: its success, its world model against
     the ground truth, and each action executed exactly once (the arm's journal against the report)."""
@@ -161,15 +228,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rows", type=int, default=5)
     ap.add_argument("--depth", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0, help="the first episode's seed")
+    ap.add_argument("--boundary", action="store_true",
+                    help="kill at an episode boundary (two episodes a run, see the module docstring)")
     args = ap.parse_args(argv)
     runs: list[FaultRun] = []
     started = time.monotonic()
     for i in range(args.episodes):
         process = ORDER[i % len(ORDER)]
-        run = run_with_kill(process, args.seed + i, LOGS / f"{i:03d}-{process}", args.rows, args.depth)
+        where = LOGS / f"{'boundary-' if args.boundary else ''}{i:03d}-{process}"
+        run = (run_with_boundary_kill(process, args.seed + i, where, args.rows, args.depth) if args.boundary
+               else run_with_kill(process, args.seed + i, where, args.rows, args.depth))
         runs.append(run)
         status = "ok" if not run.problems else "; ".join(run.problems)
-        print(f"{i + 1:3d}/{args.episodes} kill {process:<10} after result {run.after_results:2d}: "
+        when = "at the boundary" if run.after_results < 0 else f"after result {run.after_results:2d}"
+        print(f"{i + 1:3d}/{args.episodes} kill {process:<10} {when}: "
               f"recovery {'-' if run.recovery_s is None else f'{run.recovery_s * 1000:.0f} ms'}: {status}",
               file=sys.stderr, flush=True)
     ok = [r for r in runs if not r.problems]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 N = TypeVar("N", int, float)
@@ -37,3 +38,11 @@ def seconds(text: str) -> float:
 def port(text: str) -> int:
     """A TCP port, 1..65535."""
     return _checked(text, int, "a port number", lambda v: 1 <= v <= 65535, "a port is 1..65535")
+
+
+def file_in_a_folder(text: str) -> Path:
+    """A file to write (a journal): its folder must exist."""
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"the folder {path.parent} of {text} does not exist")
+    return path

@@ -115,7 +115,7 @@ def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], time
     ``timeout`` s or when ``give_up`` is set (by whoever knows that waiting is pointless)."""
     wanted = {keys.alive(s): s for s in services}
     seen: set[str] = set()
-    done = give_up or threading.Event()
+    done = threading.Event()  # every token seen (never ``give_up`` itself: that is the caller's)
     lock = threading.Lock()
 
     def on_token(sample: zenoh.Sample) -> None:
@@ -127,7 +127,11 @@ def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], time
 
     sub = session.liveliness().declare_subscriber(keys.alive_all, on_token, history=True)
     try:
-        done.wait(timeout)
+        deadline = time.monotonic() + timeout
+        # the tokens come by event; a give-up is looked at every 0.1 s (one event cannot wait on two)
+        while not done.wait(min(0.1, max(0.0, deadline - time.monotonic()))):
+            if time.monotonic() >= deadline or (give_up is not None and give_up.is_set()):
+                break
         with lock:
             missing = sorted(s for k, s in wanted.items() if k not in seen)
         if missing:
@@ -154,6 +158,7 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
     reset at the same time); raises RuntimeError with the service's own message if one refuses,
     TimeoutError if one is silent."""
     payload = encode(reset)
+    asked_at = time.monotonic()
     asked = [(service, session.get(keys.reset(service), payload=payload, timeout=timeout)) for service in services]
     for service, replies in asked:
         for reply in replies:
@@ -161,8 +166,11 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
                 why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
                 raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")
             break
-        else:
-            raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} within {timeout:g} s")
+        else:  # no answer at once: nobody serves the key (the service is not up); later: it went silent
+            waited = time.monotonic() - asked_at
+            raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} "
+                               + (f"within {timeout:g} s" if waited >= timeout * 0.9 else
+                                  f"(no answer after {waited:.2f} s: it is not up)"))
 
 
 def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float = 2.0) -> ServiceStats:

@@ -1,15 +1,21 @@
 """Append-only journals of JSON lines, as the services keep them to survive a restart (the
 reasoner's events, the arm's executed commands, the planner's episode): each line is flushed
 as it is written (a crashed process loses none of them), a rewrite is atomic (a temporary
-file renamed over the journal), and a last line cut short by a crash is dropped on reading."""
+file renamed over the journal), and a last line cut short by a crash is dropped on reading.
+A damaged line elsewhere (a disk error, a hand edit) ends what is read: the lines before it
+are the journal, the rest is set aside whole in ``<journal>.damaged`` and a warning says so:
+a service goes on from the last good line instead of failing at every restart."""
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 from typing import IO, Any
 
 import msgspec
+
+from syrepoe.shared.messages import EpisodeReset
 
 
 def rewrite(path: Path, first_line: bytes) -> None:
@@ -22,23 +28,32 @@ def rewrite(path: Path, first_line: bytes) -> None:
     os.replace(tmp, path)
 
 
+log = logging.getLogger("syrepoe.journal")
+
+
 def read_lines(path: Path, decoder: msgspec.json.Decoder[Any], what: str) -> list[Any]:
-    """The journal's lines, decoded; ValueError naming the line (``what``: whose journal) if one
-    is damaged. A last line without its newline was being written when the process died: it is
-    cut off the file (so that the next line starts clean) and left out."""
-    lines = path.read_bytes().split(b"\n")
+    """The journal's lines, decoded, up to the first damaged one (``what``: whose journal, for
+    the warning). A last line without its newline was being written when the process died: it is
+    cut off the file (so that the next line starts clean) and left out. A damaged line elsewhere:
+    the file is copied whole to ``<path>.damaged``, cut before that line, and a warning names it."""
+    data = path.read_bytes()
+    lines = data.split(b"\n")
     out = []
+    good = 0  # bytes of the lines read so far
     for number, raw in enumerate(lines, start=1):
-        if not raw.strip():
-            continue
-        try:
-            out.append(decoder.decode(raw))
-        except (msgspec.DecodeError, ValueError) as e:
-            if number == len(lines):
+        if raw.strip():
+            try:
+                out.append(decoder.decode(raw))
+            except (msgspec.DecodeError, ValueError) as e:
+                if number < len(lines):
+                    aside = path.with_name(path.name + ".damaged")
+                    aside.write_bytes(data)
+                    log.warning("%s:%d: not a line of %s (%s): going on from the %d lines before it; the "
+                                "journal as it was is in %s", path, number, what, e, len(out), aside)
                 with path.open("r+b") as f:
-                    f.truncate(sum(len(b) + 1 for b in lines[:-1]))
+                    f.truncate(good)
                 break
-            raise ValueError(f"{path}:{number}: not a line of {what} ({e})") from None
+        good += len(raw) + 1
     return out
 
 
@@ -54,3 +69,24 @@ class Appender:
 
     def close(self) -> None:
         self._file.close()
+
+
+class LastOrder:
+    """The journal of a service whose state is its last work order (perception: the markers of
+    the shelf's object type; haptics: where its signal is recorded): written before the order is
+    confirmed, read at a restart, so that a service restarted mid-episode works on the episode's
+    shelf without the order being sent again."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def read(self) -> EpisodeReset | None:
+        """The last work order (None: there is none yet, or the line is damaged: said by :func:`read_lines`)."""
+        if not self.path.exists():
+            return None
+        orders = read_lines(self.path, msgspec.json.Decoder(EpisodeReset), "a work-order journal")
+        return orders[-1] if orders else None
+
+    def write(self, order: EpisodeReset) -> None:
+        """The journal is ``order`` alone (atomically replaced)."""
+        rewrite(self.path, msgspec.json.encode(order))

@@ -393,12 +393,14 @@ class BlockedEvent(Typed, frozen=True, tag="blocked"):
 
 
 class ServiceStats(Typed, frozen=True, tag="service_stats"):
-    """What a service has handled: messages accepted and rejected, per key."""
+    """What a service has handled: messages accepted and rejected, per key, and those dropped
+    unread because its inbox was full."""
 
     service: Name
     accepted: dict[str, Count]
     rejected: dict[str, Count]
     last_error: str = ""
+    dropped: dict[str, Count] = {}
 
 
 class ServiceConfig(Typed, frozen=True, tag="service_config"):

@@ -51,6 +51,7 @@ class Stats:
     accepted: dict[str, int] = field(default_factory=dict)
     rejected: dict[str, int] = field(default_factory=dict)
     last_error: str = ""
+    dropped: dict[str, int] = field(default_factory=dict)  # unread: the inbox was full
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def accept(self, key: str) -> None:
@@ -63,9 +64,19 @@ class Stats:
             self.last_error = error
         log.error("%s: rejected a message on %s: %s", self.service, key, error)
 
+    def drop(self, key: str) -> None:
+        """A message dropped unread (the inbox was full): counted; said at the first of a key and
+        at every power of ten after (a flood must not flood the log too)."""
+        with self._lock:
+            n = self.dropped[key] = self.dropped.get(key, 0) + 1
+        if str(n).rstrip("0") == "1":  # 1, 10, 100, ...
+            log.error("%s: dropped %d message(s) on %s so far: its inbox was full (the sender is faster than the "
+                      "service)", self.service, n, key)
+
     def snapshot(self) -> ServiceStats:
         with self._lock:
-            return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error)
+            return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error,
+                                dict(self.dropped))
 
 
 @dataclass(frozen=True)
@@ -79,15 +90,37 @@ class Received(Generic[M]):
     query: zenoh.Query | None = None
 
 
+INBOX_BYTES = 64 << 20  # what one inbox holds at most, in payload bytes ...
+INBOX_MESSAGES = 10_000  # ... and in messages: a sender faster than the service loses its excess
+
+
 class Inbox(Generic[M]):
-    """What arrived on one or more keys, in the order it came; decoded when taken."""
+    """What arrived on one or more keys, in the order it came; decoded when taken. It is bounded
+    (:data:`INBOX_BYTES`, :data:`INBOX_MESSAGES`): what comes while it is full is dropped and
+    counted (``dropped`` in the counters), never queued without limit."""
 
-    def __init__(self, stats: Stats) -> None:
+    def __init__(self, stats: Stats, max_bytes: int | None = None, max_messages: int | None = None) -> None:
         self._stats = stats
-        self._queue: queue.Queue[tuple[str, type[Message], bytes, float, zenoh.Query | None] | None] = queue.Queue()
+        self._queue: queue.Queue[tuple[str, type[Message], bytes | str, float, zenoh.Query | None] | None] = (
+            queue.Queue())
+        self._max_bytes = INBOX_BYTES if max_bytes is None else max_bytes
+        self._max_messages = INBOX_MESSAGES if max_messages is None else max_messages
+        self._held = self._count = 0  # payload bytes and messages queued
+        self._lock = threading.Lock()
 
-    def deliver(self, key: str, kind: type[Message], payload: bytes, query: zenoh.Query | None = None) -> None:
-        """Called from Zenoh's callbacks: queues the payload (it is decoded when taken)."""
+    def deliver(self, key: str, kind: type[Message], payload: bytes | str, query: zenoh.Query | None = None) -> None:
+        """Called from Zenoh's callbacks: queues the payload (it is decoded when taken); a str is
+        why it was refused before it was read (too large), counted when taken. Dropped (and
+        counted) if the inbox is full; a query dropped so gets no answer (its asker times out)."""
+        size = len(payload) if isinstance(payload, bytes) else 0
+        with self._lock:
+            full = self._count >= self._max_messages or self._held + size > self._max_bytes
+            if not full:
+                self._held += size
+                self._count += 1
+        if full:
+            self._stats.drop(key)
+            return
         self._queue.put((key, kind, payload, time.monotonic(), query))
 
     def drain(self) -> None:
@@ -110,7 +143,12 @@ class Inbox(Generic[M]):
             if item is None:
                 return None
             key, kind, payload, arrived, query = item
+            with self._lock:
+                self._held -= len(payload) if isinstance(payload, bytes) else 0
+                self._count -= 1
             try:
+                if isinstance(payload, str):
+                    raise WireError(payload)
                 message: M = decode(payload, kind, key)  # type: ignore[assignment]  # kind is one of M's types
             except WireError as e:
                 self._stats.reject(key, str(e))
@@ -201,17 +239,23 @@ class Node:
         """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
         self._allowed("subscribes", key, kind)
         box = inbox or self.inbox()
+        limit = self._limit(key)
         self._declared.append(self.session.declare_subscriber(
-            key, lambda s: box.deliver(key, kind, s.payload.to_bytes())))
+            key, lambda s: box.deliver(key, kind, _payload(s.payload, limit, key))))
         return box
 
     def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
         self._allowed("serves", key, kind)
         box = inbox or self.inbox()
+        limit = self._limit(key)
         self._declared.append(self.session.declare_queryable(key, lambda q: box.deliver(
-            key, kind, b"" if q.payload is None else q.payload.to_bytes(), q)))
+            key, kind, b"" if q.payload is None else _payload(q.payload, limit, key), q)))
         return box
+
+    def _limit(self, key: str) -> int:
+        """The largest payload the table allows on ``key``."""
+        return self.stack.topic(key.removeprefix(self.keys.prefix + "/")).max_bytes
 
     def serve(self, key: str, reply: Callable[[], bytes | str]) -> None:
         """Answers queries on ``key`` at once, in Zenoh's thread, with ``reply()`` (which must not
@@ -310,6 +354,14 @@ class Publisher:
     def put(self, message: Message | bytes) -> None:
         """Publishes ``message`` (bytes: already encoded)."""
         self.zenoh.put(message if isinstance(message, bytes) else encode(message))
+
+
+def _payload(payload: zenoh.ZBytes, limit: int, key: str) -> bytes | str:  # in Zenoh's thread: no copy if too big
+    """The payload's bytes, or (over ``limit``) why it is refused unread: it is never copied or decoded."""
+    size = len(payload)
+    if size > limit:
+        return f"{size} bytes, over the {limit}-byte limit of {key} (shared/stack.py): refused unread"
+    return payload.to_bytes()
 
 
 def local_session() -> zenoh.Session:

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+from syrepoe.shared import argtypes
 from syrepoe.shared.bus import DEFAULT_ROUTER, open_client, stop_on_signals
 from syrepoe.shared.config import StackConfig, add_config_options, add_options, flat, from_args
 from syrepoe.shared.helptext import HelpFormatter, plain
@@ -29,11 +30,13 @@ C = TypeVar("C")
 log = logging.getLogger("syrepoe.service")
 
 
-def service_parser(service: str, description: str | None, stack: Stack = STACK) -> argparse.ArgumentParser:
+def service_parser(service: str, description: str | None, stack: Stack = STACK,
+                   journal: str | None = None) -> argparse.ArgumentParser:
     """The options every service takes (router, robot and shelf names, shelf size, recording, the
     configuration) and those of its section of the configuration, as its entry in ``stack`` says.
     ``--shelf`` names the keys' shelf segment (the stack's place in the key space); the shelf a
-    service works on is ``--rows``/``--depth``, or the one the work order names."""
+    service works on is ``--rows``/``--depth``, or the one the work order names. A journaled
+    service (the table's ``journaled``) takes ``--journal FILE``; ``journal`` says what it keeps (its help)."""
     entry = stack[service]
     shelf = entry.shelf
     ap = argparse.ArgumentParser(prog=entry.script or f"python -m {entry.module}", description=plain(description),
@@ -54,6 +57,10 @@ def service_parser(service: str, description: str | None, stack: Stack = STACK) 
     ap.add_argument("--password-file", type=Path, metavar="FILE",
                     help="authenticate with user/password instead: the user is <robot>.<service>, the password "
                          "the first line of FILE")
+    if entry.journaled:
+        ap.add_argument("--journal", type=argtypes.file_in_a_folder, metavar="FILE",
+                        help=f"{journal or 'keep the service state in FILE'}; at start, go on from what FILE holds "
+                             "(a restart loses nothing); default: no journal")
     add_args(ap)
     settings = ap.add_argument_group("settings", "the stack's configuration (--config, --set) and this service's "
                                                  "settings; an option given here goes over the file")

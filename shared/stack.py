@@ -59,20 +59,27 @@ def matches(pattern: str, topic: str) -> bool:
     return len(p) == len(t) and all(a in ("*", b) for a, b in zip(p, t, strict=True))
 
 
+MAX_MESSAGE = 4 << 20  # bytes: the largest message on a topic unless its row says otherwise
+
+
 @dataclass(frozen=True)
 class Topic:
-    """One key of a robot's stack at a shelf, the message types that travel on it, and what for."""
+    """One key of a robot's stack at a shelf, the message types that travel on it, and what for.
+    ``max_bytes``: a larger payload is refused before it is decoded (a well-formed message of
+    millions of poses once took the reasoner to 2.2 GB)."""
 
     path: str
     messages: tuple[type[Message], ...]
     about: str
+    max_bytes: int = MAX_MESSAGE
 
 
 # What travels where (who publishes, serves or queries each is in the services' rows below).
 TOPICS: tuple[Topic, ...] = (
     Topic("arm/command", (ArmCommand,), "the next action, planner -> arm"),
     Topic("arm/result", (ArmResult,), "an action's result, arm -> reasoner and planner"),
-    Topic("arm/camera", (CameraFrame,), "the image after an action, arm -> perception"),
+    Topic("arm/camera", (CameraFrame,), "the image after an action, arm -> perception",
+          max_bytes=32 << 20),  # 8-bit grey up to 5000 x 6000 pixels
     Topic("arm/efforts", (JointEfforts,), "a push's joint efforts, sample by sample, arm -> haptics"),
     Topic("arm/efforts_batch", (JointEffortsBatch,), "a push the world can foresee, in one batch, arm -> haptics"),
     Topic("arm/ground_truth", (GroundTruth,), "the simulated world's truth (a queryable), arm -> planner's report"),
@@ -251,12 +258,16 @@ class Stack:
         """Every message type that travels on a topic of the stack."""
         return list(dict.fromkeys(k for t in self.all_topics for k in t.messages))
 
-    def messages(self, topic: str) -> tuple[type[Message], ...]:
-        """The message types that travel on ``topic``; KeyError naming it if the table has no such topic."""
+    def topic(self, topic: str) -> Topic:
+        """The table's entry of ``topic`` (a path after the prefix); KeyError naming it if there is none."""
         for t in self.all_topics:
             if matches(t.path, topic):
-                return t.messages
+                return t
         raise KeyError(f"no topic {topic!r} in the table of shared/stack.py")
+
+    def messages(self, topic: str) -> tuple[type[Message], ...]:
+        """The message types that travel on ``topic``; KeyError naming it if the table has no such topic."""
+        return self.topic(topic).messages
 
 
 STACK = Stack((
@@ -264,10 +275,11 @@ STACK = Stack((
             work_order=False, shelf=False, recorded=False, router=True, script="syrepoe-router"),
     Service("haptics", "syrepoe.services.haptics.service", "joint efforts in, blocked verdicts out",
             publishes=("haptics/verdict", "haptics/verdicts", "haptics/blocked"),
-            subscribes=("arm/efforts", "arm/efforts_batch"), shelf=False, settings="haptics",
+            subscribes=("arm/efforts", "arm/efforts_batch"), shelf=False, journaled=True, settings="haptics",
             script="syrepoe-haptics"),
     Service("perception", "syrepoe.services.perception.service", "camera images in, ArUco object poses out",
-            publishes=("perception/observation",), subscribes=("arm/camera",), script="syrepoe-perception"),
+            publishes=("perception/observation",), subscribes=("arm/camera",), journaled=True,
+            script="syrepoe-perception"),
     Service("reasoner", "syrepoe.services.reasoner.service", "the world model and the Prolog rules",
             publishes=("reasoner/state",), subscribes=("arm/result", "perception/observation"),
             serves=("reasoner/state",), journaled=True, settings="reasoner", script="syrepoe-reasoner"),

@@ -60,6 +60,13 @@ def encode(message: Message) -> bytes:
     return _ENCODER.encode(message)
 
 
+def checked(message: M) -> M:
+    """``message`` as a receiver will decode it: WireError (naming the field) if a value breaks
+    its type's bounds. A constructor does not check them; what a service journals or sends must
+    be readable back."""
+    return decode(encode(message), type(message), type_name(type(message)))
+
+
 def decode(payload: bytes, expected: type[M], where: str = "message") -> M:
     """The message of type ``expected`` in ``payload``; WireError otherwise."""
     try:

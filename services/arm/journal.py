@@ -14,6 +14,7 @@ happen, and it is executed when the planner sends it again.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,8 @@ import msgspec
 
 from syrepoe.shared.journal import Appender, read_lines, rewrite
 from syrepoe.shared.messages import XY, ArmCommand, ArmResult, Count, CustomerAction, Name, ShelfSpec
+
+log = logging.getLogger("syrepoe.arm")
 
 
 class ShelfLeft(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -108,9 +111,11 @@ class ArmJournal:
         self._out.write(self._encoder.encode(Executed(command, result, tuple(heard.heard), heard.silent)))
 
     def read(self) -> tuple[WorldStart, list[Executed]] | None:
-        """The world and the commands executed in it (None if there is no log yet); the log is then
-        open to go on. ValueError naming the line if it is damaged; a last line cut short (the
-        arm died while writing it) is dropped: its result never went out."""
+        """The world and the commands executed in it (None if there is no log, or none a world can
+        be rebuilt from: the arm then starts afresh, and says so); the log is then open to go on. A
+        last line cut short (the arm died while writing it) is dropped: its result never went out.
+        A damaged line ends the log there (:func:`syrepoe.shared.journal.read_lines`): the world is
+        the one of the commands before it (the planner sends the next one again)."""
         if not self.path.exists():
             return None
         start: WorldStart | None = None
@@ -119,11 +124,13 @@ class ArmJournal:
             if isinstance(line, WorldStart):
                 start, executed = line, []
             elif start is None:
-                raise ValueError(f"{self.path}: a command before the world it was executed in")
+                break  # a command before any world: nothing after it can be replayed
             else:
                 executed.append(line)
         if start is None:
-            raise ValueError(f"{self.path}: no world in it")
+            log.warning("%s: no world to rebuild in it: the arm starts afresh (its world from its options)",
+                        self.path)
+            return None
         self._out = Appender(self.path)
         return start, executed
 

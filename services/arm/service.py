@@ -23,7 +23,6 @@ import random
 import threading
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import msgspec
 
@@ -49,7 +48,7 @@ from syrepoe.shared.node import Node, Received, Stats
 from syrepoe.shared.options import add_seed
 from syrepoe.shared.recording import Recording, at
 from syrepoe.shared.service import serve, service_parser
-from syrepoe.shared.wire import decode, encode
+from syrepoe.shared.wire import checked, decode, encode
 
 log = logging.getLogger("syrepoe.arm")
 
@@ -127,11 +126,16 @@ class ArmService:
             self.start(cmd)
             return
         if cmd.action_id in self.executed:
+            # an id is executed at most once: the same id again (a planner that restarted, or
+            # whose journal lost its last line and planned that id anew) is answered with what
+            # the id did, the result naming the action that was carried out
             done, answer = self.executed[cmd.action_id]
             if cmd != done:
-                raise ValueError(f"{received.key}: action {cmd.action_id} was already executed as a different "
-                                 f"command ({done.action}); an id is executed at most once")
-            log.warning("action %d again: answered with its stored result, not executed twice", cmd.action_id)
+                log.warning("action %d again as another command (%s row %d, executed as %s row %d): answered with "
+                            "the stored result, nothing executed", cmd.action_id, cmd.action, cmd.row, done.action,
+                            done.row)
+            else:
+                log.warning("action %d again: answered with its stored result, not executed twice", cmd.action_id)
             if self.last_frame is not None and max(self.executed) == cmd.action_id:
                 self.camera.put(self.last_frame)  # the image after it, if it is the last action
             self.results.put(answer)
@@ -179,7 +183,10 @@ class ArmService:
         """A new command: checked, carried out (a push with haptics), its image and result sent."""
         shelf = self.current.shelf or self.config.world_shelf()
         check_command(cmd, shelf, received.key)  # ValueError: refused and counted, never executed
-        decision_ms = None if self.last_result is None else (received.arrived - self.last_result) * 1000.0
+        # the decision time: from the last result to this command; none for a command that came
+        # before the last result went out (it was not decided on it: sent while the arm was busy)
+        decision_ms = None if self.last_result is None or received.arrived < self.last_result else (
+            (received.arrived - self.last_result) * 1000.0)
         if self.rec is not None:
             at(self.rec, cmd.action_id, arm.clock)
         haptics = HapticsLink(self.efforts, self.batches, self.verdicts, self.config.verdict_timeout, self.node,
@@ -194,7 +201,8 @@ class ArmService:
         # time): result and image go out together, and the decision time starts then.
         # The frame goes first: perception's detection is the longer branch of the decision path.
         frame = encode(arm.frame(cmd.action_id))
-        answer = ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms)
+        # checked as a receiver checks it, before it is journaled: the journal holds only lines it can read back
+        answer = checked(ArmResult(cmd.action_id, cmd.action, cmd.row, result, decision_ms))
         if self.journal is not None:  # before anything goes out: what others saw, a restart knows
             self.journal.record(cmd, answer, haptics.heard)
         if self.rec is not None:
@@ -336,12 +344,10 @@ def show_result(rec: Recording, cmd: ArmCommand, result: ActionResult, t: float)
 
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-arm``."""
-    ap = service_parser("arm", __doc__)
+    ap = service_parser("arm", __doc__, journal="log what the arm executes to FILE (the world and the results: a "
+                                                "restart repeats nothing)")
     ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
     add_seed(ap, "the seed of the world (the generator, the camera's and the efforts' noise)")
-    ap.add_argument("--journal", type=Path, metavar="FILE",
-                    help="log what the arm executes to FILE and, at start, rebuild the world and the results from "
-                         "it (a restart repeats nothing and loses nothing); default: no log")
     return ap
 
 
@@ -350,8 +356,6 @@ def main(argv: list[str] | None = None) -> int:
     built: list[ArmBackend | None] = []
 
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None, settings: StackConfig) -> ArmConfig:
-        if args.journal is not None and not args.journal.parent.is_dir():
-            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         if shelf is None and args.initial is not None:
             raise ValueError("--initial needs a shelf (--rows and --depth): without one the arm waits for a work order")
         config = ArmConfig.of(settings, shelf, args.initial, args.seed, args.journal)

@@ -15,9 +15,11 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+from pathlib import Path
 
 from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig, DetectorSample
 from syrepoe.shared.config import StackConfig
+from syrepoe.shared.journal import LastOrder
 from syrepoe.shared.messages import (
     BlockedEvent,
     EpisodeReset,
@@ -39,7 +41,7 @@ SERIES = ("effort", "filtered", "threshold")
 class HapticsService:
     """The filter between the arm's efforts and its verdicts; its state is the push under way."""
 
-    def __init__(self, node: Node, config: DetectorConfig) -> None:
+    def __init__(self, node: Node, config: DetectorConfig, journal: Path | None = None) -> None:
         keys = node.keys
         self.node, self.rec, self.config = node, node.rec, config
         self.inbox = node.subscribe(keys.efforts, JointEfforts)
@@ -53,6 +55,9 @@ class HapticsService:
         self.reported = False  # its first blocked sample was announced
         self.samples = 0  # recorded so far (the recording's "sample" timeline)
         self.named: set[str] = set()  # the entity paths (a store run's shelves) whose series are named
+        self.journal = None if journal is None else LastOrder(journal)  # the last work order: where the signal goes
+        if self.journal is not None and (order := self.journal.read()) is not None and self.rec is not None:
+            self.rec.at_order(order)
 
     def run(self) -> Stats:
         """Serves until the node's stop is set; returns the counters."""
@@ -69,6 +74,8 @@ class HapticsService:
             self.action = None
             if self.rec is not None:
                 self.rec.at_order(m)
+            if self.journal is not None:  # before it is confirmed: a restart records where this one did
+                self.journal.write(m)
             return
         if isinstance(m, JointEfforts):
             out = self.judge(m.action_id, m.seq, m.t, m.efforts)
@@ -125,22 +132,25 @@ class HapticsService:
             rec.log("haptics/threshold", rr.Scalars(out.threshold))
 
 
-def run(node: Node, config: DetectorConfig) -> Stats:
-    """Serves until ``node.stop`` is set; returns the counters. ``node.rec``: where to plot the signal."""
-    return HapticsService(node, config).run()
+def run(node: Node, config: DetectorConfig, journal: Path | None = None) -> Stats:
+    """Serves until ``node.stop`` is set; returns the counters. ``node.rec``: where to plot the
+    signal; ``journal``: where the last work order is kept (a restart records where it did)."""
+    return HapticsService(node, config, journal).run()
 
 
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-haptics``."""
-    return service_parser("haptics", __doc__)
+    return service_parser("haptics", __doc__, journal="keep the last work order in FILE (where the signal is "
+                                                        "recorded)")
 
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-haptics``: the service as a process."""
-    def configure(_: argparse.Namespace, __: ShelfSpec | None, settings: StackConfig) -> DetectorConfig:
-        return DetectorConfig.of(settings)
+    def configure(args: argparse.Namespace, __: ShelfSpec | None, settings: StackConfig
+                  ) -> tuple[DetectorConfig, Path | None]:
+        return DetectorConfig.of(settings), args.journal
 
-    return serve("haptics", parser(), argv, configure, run)
+    return serve("haptics", parser(), argv, configure, lambda node, c: run(node, *c))
 
 
 if __name__ == "__main__":

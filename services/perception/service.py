@@ -7,11 +7,13 @@ from __future__ import annotations
 import argparse
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from syrepoe.services.perception.aruco import Detection, MarkerPerception
 from syrepoe.shared.config import StackConfig
+from syrepoe.shared.journal import LastOrder
 from syrepoe.shared.markers import SHELF_MARKER_ID
 from syrepoe.shared.messages import CameraFrame, EpisodeReset, ObjectType, Observation, ShelfSpec
 from syrepoe.shared.node import Node, Received, Stats
@@ -30,6 +32,7 @@ class PerceptionConfig:
     (``perception/reset``) gives it."""
 
     object_type: ObjectType | None
+    journal: Path | None = None  # the last work order (syrepoe.shared.journal.LastOrder); None: keep none
 
 
 class PerceptionService:
@@ -39,6 +42,10 @@ class PerceptionService:
         keys = node.keys
         self.node, self.rec = node, node.rec
         self.perception = None if config.object_type is None else MarkerPerception(config.object_type)
+        self.journal = None if config.journal is None else LastOrder(config.journal)
+        if self.journal is not None and (order := self.journal.read()) is not None:
+            log.info("restarted: episode %d's work order from %s", order.episode, config.journal)
+            self.take(order)
         self.frames = node.subscribe(keys.camera, CameraFrame)
         node.requests(keys.reset("perception"), EpisodeReset, self.frames)
         self.observations = node.publisher(keys.observation)
@@ -62,12 +69,9 @@ class PerceptionService:
     def handle(self, received: Received[CameraFrame | EpisodeReset]) -> None:
         """A work order (its shelf's object type, if it names one) or a frame (its poses published)."""
         if isinstance(received.message, EpisodeReset):
-            order = received.message
-            if self.rec is not None:
-                self.rec.at_order(order)
-            if order.shelf is not None:
-                self.perception = MarkerPerception(order.shelf.object_type)
-                log.info("episode %d: the markers of %s", order.episode, order.shelf.object_type.name)
+            self.take(received.message)
+            if self.journal is not None:  # before it is confirmed: a restart knows it
+                self.journal.write(received.message)
             return
         if self.perception is None:
             raise ValueError(f"{received.key}: perception has no shelf yet (started without one, and no work "
@@ -80,6 +84,14 @@ class PerceptionService:
                                           markers=detection.pose_markers))
         if self.rec is not None:
             self.show(frame, image, detection)
+
+    def take(self, order: EpisodeReset) -> None:
+        """A work order: its shelf's object type, if it names one."""
+        if self.rec is not None:
+            self.rec.at_order(order)
+        if order.shelf is not None:
+            self.perception = MarkerPerception(order.shelf.object_type)
+            log.info("episode %d: the markers of %s", order.episode, order.shelf.object_type.name)
 
     def show(self, frame: CameraFrame, image: np.ndarray, detection: Detection) -> None:
         """The image with the markers found, each with its id."""
@@ -108,13 +120,13 @@ def run(node: Node, config: PerceptionConfig) -> Stats:
 
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-perception``."""
-    return service_parser("perception", __doc__)
+    return service_parser("perception", __doc__, journal="keep the last work order in FILE (its shelf's markers)")
 
 
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-perception``: the service as a process."""
-    def configure(_: argparse.Namespace, shelf: ShelfSpec | None, __: StackConfig) -> PerceptionConfig:
-        return PerceptionConfig(None if shelf is None else shelf.object_type)
+    def configure(args: argparse.Namespace, shelf: ShelfSpec | None, __: StackConfig) -> PerceptionConfig:
+        return PerceptionConfig(None if shelf is None else shelf.object_type, args.journal)
 
     return serve("perception", parser(), argv, configure, run)
 

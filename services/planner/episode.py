@@ -324,8 +324,10 @@ def _where_it_stopped(session: zenoh.Session, keys: Keys) -> str:
             continue
         accepted = ", ".join(f"{k.rsplit('/', 2)[-2]}/{k.rsplit('/', 1)[-1]} {n}" for k, n in s.accepted.items())
         rejected = sum(s.rejected.values())
+        dropped = sum(s.dropped.values())
         parts.append(f"{service}: accepted {accepted or 'nothing'}; rejected {rejected}"
-                     + (f" (the last: {s.last_error})" if rejected and s.last_error else ""))
+                     + (f" (the last: {s.last_error})" if rejected and s.last_error else "")
+                     + (f"; dropped {dropped} (its inbox was full)" if dropped else ""))
     return " [" + "; ".join(parts) + "]"
 
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import time
 from collections.abc import Iterator
 from dataclasses import asdict
-from pathlib import Path
 
 from syrepoe.services.planner.episode import EpisodeReport, PlannerConfig, report_of, run_episode
 from syrepoe.services.planner.journal import PlannerJournal, Reported, Resume, Started
@@ -51,9 +51,9 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
         under_way = resume if resume.episode == n else None
         if reset is not None and under_way is None:
             try:
-                if first:  # later, a service that went away fails the episode or its reset
+                if first:
                     wait_alive(session, keys, REQUIRED, 30.0)
-                reset_services(session, keys, reset, WORK_ORDER_TAKERS)
+                give_work_order(node, reset, config.recovery_timeout)
             except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
                 failed = report_of(reset)
                 failed.error = str(e)
@@ -77,6 +77,29 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
         yield report
         if journal is not None:
             journal.write(Reported(n, report.success))
+
+
+def give_work_order(node: Node, order: EpisodeReset, recovery_timeout: float, services: tuple[str, ...] = (),
+                    ) -> None:
+    """Resets every service that takes work orders (``services``: these only) with ``order``. One that
+    is away at an episode boundary (killed, restarting) is waited for, up to ``recovery_timeout`` s,
+    and the order given again (to every one: an order given twice is the same world, a store
+    visit's customers come once); RuntimeError if one refuses it, TimeoutError if one stays away."""
+    takers = services or WORK_ORDER_TAKERS
+    deadline = time.monotonic() + recovery_timeout
+    while True:
+        try:
+            reset_services(node.session, node.keys, order, takers)
+            return
+        except TimeoutError as e:
+            left = deadline - time.monotonic()
+            if left <= 0 or node.stop.is_set():
+                raise TimeoutError(f"{e}, nor within the recovery time ({recovery_timeout:g} s)") from None
+            log.warning("%s: waiting up to %.0f s for the services to be up, then giving the order again", e, left)
+            try:
+                wait_alive(node.session, node.keys, takers, left, give_up=node.stop)
+            except TimeoutError as away:
+                raise TimeoutError(f"{e}, nor within the recovery time ({recovery_timeout:g} s): {away}") from None
 
 
 def run(node: Node, config: PlannerConfig) -> int:
@@ -104,7 +127,8 @@ def run(node: Node, config: PlannerConfig) -> int:
 
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-planner``."""
-    ap = service_parser("planner", __doc__)
+    ap = service_parser("planner", __doc__, journal="record the episodes in FILE (a restarted planner resumes the "
+                                                    "episode under way and its report keeps what came before)")
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
     ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
     ap.add_argument("--episodes", type=int, default=1,
@@ -120,9 +144,6 @@ def parser() -> argparse.ArgumentParser:
     store = ap.add_argument_group("a store run", "work orders for a store's shelves (the services may start "
                                                  "without a shelf)")
     add_store_visits(store, required=False)
-    ap.add_argument("--journal", type=Path, metavar="FILE",
-                    help="record the episodes in FILE and, at start, go on from it: a restarted planner resumes "
-                         "the episode under way and its report keeps what came before; default: no journal")
     return ap
 
 
@@ -149,8 +170,6 @@ def main(argv: list[str] | None = None) -> int:
         resets = work_orders(args, shelf)
         if shelf is None and not resets:
             raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
-        if args.journal is not None and not args.journal.parent.is_dir():
-            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         p = settings.planner
         return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal)
 

@@ -312,10 +312,7 @@ def start_model(shelf: ShelfSpec, order: EpisodeReset, db: WorldModelStore | Non
 
 def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-reasoner``."""
-    ap = service_parser("reasoner", __doc__)
-    ap.add_argument("--journal", type=Path, metavar="FILE",
-                    help="journal every applied event to FILE and, at start, rebuild the world model from it (a "
-                         "restart loses nothing); default: no journal")
+    ap = service_parser("reasoner", __doc__, journal="journal every applied event to FILE (the world model)")
     ap.add_argument("--world-models", type=Path, metavar="DIR",
                     help="the store's world-model database (Oxigraph, a folder; made if missing): at a store visit "
                          "the shelf's stored model is loaded, and every shelf's model is saved when it is done, "
@@ -326,8 +323,6 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-reasoner``: the service as a process."""
     def configure(args: argparse.Namespace, shelf: ShelfSpec | None, settings: StackConfig) -> ReasonerConfig:
-        if args.journal is not None and not args.journal.parent.is_dir():
-            raise ValueError(f"--journal {args.journal}: the folder {args.journal.parent} does not exist")
         if args.world_models is not None:
             if args.world_models.exists() and not args.world_models.is_dir():
                 raise ValueError(f"--world-models {args.world_models}: not a folder (the database is a folder)")

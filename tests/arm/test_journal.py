@@ -100,6 +100,54 @@ def test_a_last_line_cut_short_is_dropped(tmp_path: Path) -> None:
         _send(h, (ArmCommand(1, "place", 1, X1, D / 2),))
     _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
     assert [e.command.action_id for e in executed] == [0, 1]
+
+
+def test_a_damaged_line_is_where_the_rebuilt_world_ends(tmp_path: Path) -> None:
+    # a garbage line used to crash-loop the arm at every restart: now the world is the one of the
+    # commands before it, the file as it was is set aside, and the next command is executed
+    config = ArmConfig(REAL, "x..,...", 5, journal=tmp_path / "arm.journal")
+    with in_process("arm", run, config) as h:
+        _answer_as_haptics(h, block_at={1: 30})
+        before = _send(h, COMMANDS[:3])
+    lines = (tmp_path / "arm.journal").read_bytes().splitlines(keepends=True)
+    (tmp_path / "arm.journal").write_bytes(b"".join(lines[:3]) + b"garbage\n" + lines[3])
+    with in_process("arm", run, config) as h:
+        _answer_as_haptics(h, block_at={1: 30})
+        again = _send(h, COMMANDS[2:3])  # not in the readable log: executed again, the same way
+    assert _same(again, before[2:3])
+    _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    assert [e.command.action_id for e in executed] == [0, 1, 2]
+    assert (tmp_path / "arm.journal.damaged").read_bytes().count(b"garbage") == 1
     (tmp_path / "arm.journal").write_bytes(b"nonsense\n{}\n")
-    with pytest.raises(ValueError, match=r"arm\.journal:1: not a line"):
-        ArmJournal(tmp_path / "arm.journal").read()
+    assert ArmJournal(tmp_path / "arm.journal").read() is None  # no world in it: the arm starts afresh
+
+
+def test_a_used_id_is_answered_with_what_it_did(tmp_path: Path) -> None:
+    # a planner whose journal lost its last line plans that id anew, maybe as another action:
+    # nothing is executed twice, and the answer says what the id did
+    config = ArmConfig(REAL, "x..,...", 5, journal=tmp_path / "arm.journal")
+    with in_process("arm", run, config) as h:
+        _answer_as_haptics(h, block_at={1: 30})
+        first = _send(h, COMMANDS[:3])
+        other = _send(h, (ArmCommand(2, "push", 0, X0, D / 2, D),))
+    assert other[0][0] == first[2][0] and other[0][0].action == "place"
+    _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    assert [e.command.action_id for e in executed] == [0, 1, 2]
+
+
+def test_a_command_that_comes_while_the_arm_is_busy_has_no_decision_time(tmp_path: Path) -> None:
+    # its decision time came out negative: receivers refused the result, the arm had journaled
+    # it, and every restart then failed on that line
+    config = ArmConfig(REAL, "x..,...", 5, journal=tmp_path / "arm.journal")
+    commands = (ArmCommand(0, "observe"), ArmCommand(1, "place", 1, X1, D / 2), ArmCommand(2, "place", 0, X0, D / 2))
+    with in_process("arm", run, config) as h:
+        results = h.collect(h.keys.result, ArmResult)
+        for cmd in commands:  # all at once: the later ones arrive while the arm works on the first
+            h.put(h.keys.command, cmd)
+        got = [results.get(timeout=60) for _ in commands]
+    assert [r.action_id for r in got] == [0, 1, 2]
+    assert all(r.decision_ms is None or r.decision_ms >= 0 for r in got)
+    with in_process("arm", run, config) as h:  # the journal reads back
+        assert h.stats().rejected == {}
+    _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])
+    assert [e.result for e in executed] == got

@@ -167,7 +167,7 @@ def test_a_place_sends_its_image_and_its_result() -> None:
 
 def test_a_command_is_executed_at_most_once() -> None:
     # a command sent again (say, by a planner that never saw the result) gets the stored result;
-    # another command under a used id is refused; the world changed once
+    # another command under a used id too (the result says what the id did); the world changed once
     with in_process("arm", run, ArmConfig(REAL, "...,x..", 1)) as h:
         results = h.collect(h.keys.result, ArmResult)
         place = ArmCommand(1, "place", 0, REAL.row_centre(0), D / 2)
@@ -176,12 +176,13 @@ def test_a_command_is_executed_at_most_once() -> None:
         h.put(h.keys.command, place)
         again = results.get(timeout=20)
         h.put(h.keys.command, ArmCommand(1, "place", 1, REAL.row_centre(1), D / 2))  # id 1 is taken
+        other = results.get(timeout=20)
         h.put(h.keys.command, ArmCommand(2, "observe"))
         after = results.get(timeout=20)
         s = h.stats(h.keys.command, 4)
         reply = h.ask(h.keys.ground_truth)
-    assert again == first and after.action_id == 2
-    assert s.accepted[h.keys.command] == 3 and s.rejected[h.keys.command] == 1 and "at most once" in s.last_error
+    assert again == first == other and other.row == 0 and after.action_id == 2
+    assert s.accepted[h.keys.command] == 4
     assert reply.ok is not None and decode(reply.ok.payload.to_bytes(), GroundTruth).row_counts == (1, 1)
 
 

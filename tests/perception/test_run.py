@@ -4,13 +4,14 @@ the poses of the markers in line of sight out; a frame it cannot use is counted,
 from __future__ import annotations
 
 import random
+from pathlib import Path
 
 import numpy as np
 
 from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera
 from syrepoe.services.arm.worlds.geometry import from_spec
 from syrepoe.services.perception.service import PerceptionConfig, run
-from syrepoe.shared.messages import CameraFrame, Observation
+from syrepoe.shared.messages import CameraFrame, EpisodeReset, Observation
 from syrepoe.shared.shelves import knowledge_base_shelf
 from tests.nodes import in_process
 
@@ -83,3 +84,18 @@ def test_a_work_order_for_a_shelf_too_large_to_count_is_refused_and_the_service_
     assert refused.err is not None and b"holds inf rows" in refused.err.payload.to_bytes()
     assert reply.ok is not None and o.action_id == 1 and len(o.poses) == 1
     assert stats.rejected[h.keys.reset("perception")] == 1
+
+
+def test_a_restarted_perception_has_its_work_orders_shelf(tmp_path: Path) -> None:
+    # in a store run, a perception restarted mid-visit had no shelf and refused every frame
+    # until the next work order: the visit under way failed
+    config = PerceptionConfig(None, journal=tmp_path / "perception.journal")
+    with in_process("perception", run, config) as h:
+        reply = h.ask(h.keys.reset("perception"), EpisodeReset(0, 1, shelf=REAL))
+        assert reply.ok is not None
+    with in_process("perception", run, config) as h:  # the restart: no work order comes again
+        observations = h.collect(h.keys.observation, Observation)
+        h.put(h.keys.camera, _frame("x..,...", 1, 1.0))
+        seen = observations.get(timeout=30)
+        assert h.stats().rejected == {}
+    assert seen.poses

@@ -3,18 +3,21 @@ an episode driven against stand-ins for the reasoner and the arm."""
 
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 from pathlib import Path
 
+import pytest
 import zenoh
 
-from syrepoe.services.planner.journal import PlannerJournal
-from syrepoe.services.planner.service import PlannerConfig, next_command, run_episode
+from syrepoe.services.planner.journal import PlannerJournal, Sent, Started
+from syrepoe.services.planner.service import PlannerConfig, give_work_order, next_command, run_episode
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
+    EpisodeReset,
     GroundTruth,
     ObjectState,
     PlaceResult,
@@ -148,3 +151,67 @@ def test_a_service_that_comes_back_gets_the_command_again_and_the_episode_goes_o
     assert report.success and report.actions == [{"action": "place", "row": 1, "result": "success"}]
     resume = PlannerJournal(tmp_path / "planner.journal").read()
     assert resume.last_sent == services.commands[-1] and [r.action_id for r in resume.heard] == [0, 1]
+
+
+def test_a_damaged_line_in_the_journal_is_where_the_planner_goes_on_from(tmp_path: Path) -> None:
+    # one garbage line used to crash-loop the planner at every restart
+    path = tmp_path / "planner.journal"
+    journal = PlannerJournal(path)
+    journal.read()
+    journal.write(Started(0))
+    journal.write(Sent(ArmCommand(0, "observe")))
+    journal.write(Sent(ArmCommand(1, "place", 1, X1, D / 2)))
+    journal.close()
+    lines = path.read_bytes().splitlines(keepends=True)
+    path.write_bytes(b"".join(lines[:2]) + b"{not json\n" + lines[2])
+    resume = PlannerJournal(path).read()
+    assert resume.episode == 0 and resume.last_sent == ArmCommand(0, "observe")  # it re-sends that one first
+    assert (tmp_path / "planner.journal.damaged").exists()
+
+
+def test_a_work_order_waits_for_a_service_that_is_away_at_the_boundary(caplog: pytest.LogCaptureFixture) -> None:
+    # a service killed between two episodes used to fail the next episode at once ("did not
+    # confirm the reset within 10 s", though nobody had waited) and every one after it
+    session, keys = local_session(), Keys()
+    waiting = threading.Event()
+    order = EpisodeReset(1, 7, None, REAL)
+    got: list[EpisodeReset] = []
+
+    class Said(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            if "waiting up to" in record.getMessage():
+                waiting.set()
+
+    said = Said()
+    logging.getLogger("syrepoe.planner").addHandler(said)
+    try:
+        node = Node("planner", session, keys, threading.Event())
+        done: list[BaseException | None] = []
+        t = threading.Thread(target=lambda: done.append(_give(node, order)))
+        t.start()
+        assert waiting.wait(20), "the planner did not wait for the missing service"
+
+        def on_reset(query: zenoh.Query) -> None:
+            assert query.payload is not None
+            got.append(decode(query.payload.to_bytes(), EpisodeReset))
+            query.reply(query.key_expr, b"")
+
+        session.declare_queryable(keys.reset("arm"), on_reset)  # the arm is back
+        token = session.liveliness().declare_token(keys.alive("arm"))
+        t.join(30)
+        assert done == [None] and got == [order]
+        assert not node.stop.is_set()  # waiting for a service must not stop the planner (it once did)
+        with pytest.raises(TimeoutError, match=r"reasoner did not confirm .* nor within the recovery time \(0.2 s\)"):
+            give_work_order(node, order, 0.2, ("arm", "reasoner"))  # one that stays away: said, in time
+        token.undeclare()
+    finally:
+        logging.getLogger("syrepoe.planner").removeHandler(said)
+        session.close()
+
+
+def _give(node: Node, order: EpisodeReset) -> BaseException | None:
+    try:
+        give_work_order(node, order, 30.0, ("arm",))
+    except BaseException as e:  # handed to the test
+        return e
+    return None

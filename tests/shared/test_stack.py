@@ -32,7 +32,8 @@ def test_what_is_derived_from_the_table() -> None:
     assert set(ACCESS) == {"haptics", "perception", "reasoner", "arm", "planner", "observer"}
     assert REQUIRED == ("haptics", "perception", "reasoner", "arm")  # what the planner waits for
     assert WORK_ORDER_TAKERS == REQUIRED
-    assert STACK.driver.name == "planner" and STACK.where(journaled=True) == ("reasoner", "arm", "planner")
+    assert STACK.driver.name == "planner"
+    assert STACK.where(journaled=True) == ("haptics", "perception", "reasoner", "arm", "planner")
     # each row: its topics, its counters and configuration, its work order
     assert ACCESS["perception"].serves == ("perception/reset", "perception/stats", "perception/config")
     assert ACCESS["planner"].allows("queries", "perception/reset") and not ACCESS["arm"].allows("queries", "x/reset")
@@ -40,7 +41,8 @@ def test_what_is_derived_from_the_table() -> None:
     assert {s["id"] for s in rules["subjects"]} == {f"robot1.{role}" for role in ACCESS}
     cmds = commands(Wiring("tcp/127.0.0.1:1", rows=2, depth=3, journal_dir=Path("/j"), recording=("r", None)))
     assert list(cmds) == list(SERVICES)
-    assert [n for n, argv in cmds.items() if "--journal" in argv] == ["reasoner", "arm", "planner"]
+    assert [n for n, argv in cmds.items() if "--journal" in argv] == ["haptics", "perception", "reasoner", "arm",
+                                                                      "planner"]
     assert [n for n, argv in cmds.items() if "--recording-id" in argv] == ["haptics", "perception", "reasoner",
                                                                            "arm", "planner"]
     assert [n for n, argv in cmds.items() if "--rows" in argv] == ["perception", "reasoner", "arm", "planner"]
