@@ -173,6 +173,8 @@ def run_with_boundary_kill(process: str, seed: int, log_dir: Path, rows: int = 5
         killed_at = time.monotonic()
     except queue.Empty:
         problems.append(f"the first episode was not done within {timeout:g} s")
+    except ConnectionError as e:
+        problems.append(f"the stack did not come up: {e}")
     finally:
         if session is not None:
             session.close()

@@ -61,11 +61,16 @@ class Appender:
     """Appends lines to a journal, each flushed."""
 
     def __init__(self, path: Path) -> None:
+        self.path = path
         self._file: IO[bytes] = path.open("ab")
 
     def write(self, line: bytes) -> None:
-        self._file.write(line + b"\n")
-        self._file.flush()
+        """Appends ``line`` (OSError naming the journal if it cannot: a full disk)."""
+        try:
+            self._file.write(line + b"\n")
+            self._file.flush()
+        except OSError as e:
+            raise OSError(e.errno, f"cannot write the journal ({e.strerror})", str(self.path)) from None
 
     def close(self) -> None:
         self._file.close()

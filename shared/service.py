@@ -103,6 +103,10 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
         log.info("settings: %s", " ".join(f"{k}={v}" for k, v in flat(settings).items()))
         status = run(Node(service, session, keys, stop, rec, stack=stack, settings=settings), config)
         return status if isinstance(status, int) else 0
+    except OSError as e:  # its journal or recording cannot be written (a full or read-only disk): one line
+        print(f"syrepoe-{service}: error: {e.strerror or e}"
+              + (f": {e.filename}" if e.filename else ""), file=sys.stderr, flush=True)
+        return 1
     finally:
         session.close()
         if rec is not None:

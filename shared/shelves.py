@@ -42,6 +42,8 @@ def load_graph(*paths: Path) -> Graph:
 
     g = Graph()
     for p in paths:
+        if not p.is_file():  # said as such, not as a parse error ("not valid Turtle: No such file")
+            raise KnowledgeBaseError(f"{p}: {'is a folder' if p.is_dir() else 'no such file'}")
         try:
             g.parse(p, format="turtle")
         except Exception as e:  # rdflib raises several parser-specific types

@@ -8,6 +8,7 @@ import signal
 import sys
 import uuid
 from pathlib import Path
+from typing import Any
 
 from syrepoe.processes import (
     Wiring,
@@ -44,6 +45,7 @@ def run_episode(args: argparse.Namespace) -> int:
         if args.record is not None:
             check_record_path(Path(args.record))
         log_dir = make_log_dir(Path(args.log_dir))
+        write_settings(settings, log_dir)  # the one file every process reads
     except ValueError as e:  # KnowledgeBaseError and ConfigError are ones
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -86,33 +88,35 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
     watched = record is not None or connect is not None
     wiring = Wiring(f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}", rows=shelf.rows,
                     depth=shelf.row_capacity, peer_listen=None if args.via_router or tls else "tcp/127.0.0.1:0",
-                    tls=tls, config=write_settings(settings, log_dir),
+                    tls=tls, config=log_dir / "stack.toml",
                     recording=(recording_id, None if record is None else parts) if watched else None,
                     connect=connect, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
     planner = [] if args.episodes == 1 else ["--episodes", str(args.episodes), "--seed", str(args.seed), *initial]
     cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": planner})
-    ran = drive(cmds, log_dir, args.episodes, args.timeout * args.episodes, record, parts, recording_id, world)
-    if isinstance(ran, int):
-        return ran
-    for i, report in enumerate(ran.reports):
-        report["recording"] = ran.recording
-        report["seed"] = args.seed + i
-        report["seconds"] = ran.seconds  # the whole run, processes' start-up included
-        report["restarts"] = ran.restarts  # the run's, on every report of it
+    said: list[dict[str, Any]] = []
+
+    def say(report: dict[str, Any]) -> None:  # each report as its episode ends: Ctrl-C loses none
+        report["seed"] = args.seed + len(said)
+        said.append(report)
         if args.json:
-            print(jsonout.dumps(report))
+            print(jsonout.dumps(report), flush=True)
         else:
             print(f"{'success' if report['success'] else 'FAILED'}: {len(report['actions'])} actions, "
                   f"{report['objects_known']}/{report['objects_present']} objects known, rows "
                   f"{[r['count'] for r in report['world_model'].get('rows', [])]} (truth "
                   f"{[r['count'] for r in report['ground_truth'].get('rows', [])]})"
-                  + (f"; error: {report['error']}" if report["error"] else ""))
+                  + (f"; error: {report['error']}" if report["error"] else ""), flush=True)
+
+    ran = drive(cmds, log_dir, args.episodes, args.timeout * args.episodes, record, parts, recording_id, world, say)
+    if isinstance(ran, int):
+        return ran
     if ran.recording and not args.json:
         print(f"recording: {ran.recording}  (open it with: .venv/bin/rerun {ran.recording}; on a machine without a "
               f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
               f"--port 9876 --web-viewer-port 9090 {ran.recording})")
-    return 0 if all(r["success"] for r in ran.reports) and ran.problem is None else 1
+    whole = len(ran.reports) == args.episodes and ran.problem is None
+    return 0 if whole and all(r["success"] for r in ran.reports) else 1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -10,6 +10,7 @@ configuration file (``--config``, :mod:`syrepoe.shared.config`).
 
 from __future__ import annotations
 
+import os
 import socket
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -111,13 +112,64 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+MIN_FREE_MB = 20  # a run writes logs, journals and a recording: less free space than this is refused
+_HELD: dict[Path, int] = {}  # the log folders this process holds: their lock files' descriptors
+
+
 def make_log_dir(path: Path) -> Path:
-    """``path`` as a folder for the processes' logs (made if missing); ValueError saying why not."""
+    """``path`` as a folder for the processes' logs (made if missing), held by this process until
+    it exits (a lock on ``<log-dir>/.lock``: a second run in the same folder would wipe this one's
+    journals, database and logs); ValueError saying why not: it cannot be made or written, its
+    disk is (nearly) full, or another run holds it."""
+    import errno
+    import fcntl
+
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ValueError(f"--log-dir {path}: cannot be a folder of logs ({e.strerror})") from None
+    if path.resolve() in _HELD:
+        return path
+    try:
+        fd = os.open(path / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise ValueError(f"--log-dir {path}: cannot write in it ({e.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        os.close(fd)
+        if e.errno in (errno.EAGAIN, errno.EACCES):
+            raise ValueError(f"--log-dir {path}: in use by another run (pid {holder or '?'}): wait for it to end, "
+                             "or give another --log-dir") from None
+        raise ValueError(f"--log-dir {path}: cannot be locked ({e.strerror})") from None
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
+        free = os.statvfs(path)
+    except OSError as e:
+        os.close(fd)
+        raise ValueError(f"--log-dir {path}: cannot write in it ({e.strerror})") from None
+    free_mb = free.f_bavail * free.f_frsize / 1e6
+    if free_mb < MIN_FREE_MB:
+        os.close(fd)
+        raise ValueError(f"--log-dir {path}: only {free_mb:.1f} MB free on its disk (a run writes logs, journals "
+                         f"and a recording: it needs at least {MIN_FREE_MB} MB)")
+    _HELD[path.resolve()] = fd  # closed when this process exits, whatever kills it: the lock goes with it
     return path
+
+
+def disk_full(path: Path) -> str | None:
+    """Why the processes may have failed to write in ``path`` (its disk full or read-only), or None."""
+    try:
+        free = os.statvfs(path)
+    except OSError as e:
+        return f"{path} cannot be read ({e.strerror})"
+    if free.f_flag & os.ST_RDONLY:
+        return f"the disk of {path} is read-only"
+    if free.f_bavail * free.f_frsize < 1 << 20:
+        return f"the disk of {path} is full ({free.f_bavail * free.f_frsize // 1024} kB free)"
+    return None
 
 
 def check_record_path(path: Path) -> None:

@@ -13,10 +13,12 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from syrepoe.processes import disk_full
 from syrepoe.shared import argtypes
 from syrepoe.shared.config import StackConfig, add_config_options, add_options, write
 from syrepoe.shared.stack import STACK
@@ -53,15 +55,23 @@ def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit
 
 
 def write_settings(settings: StackConfig, log_dir: Path) -> Path:
-    """The run's configuration as ``<log-dir>/stack.toml``: the one file every process reads."""
-    return write(settings, log_dir / "stack.toml")
+    """The run's configuration as ``<log-dir>/stack.toml``: the one file every process reads;
+    ValueError naming the folder if it cannot be written (a full disk)."""
+    try:
+        return write(settings, log_dir / "stack.toml")
+    except OSError as e:
+        raise ValueError(f"--log-dir {log_dir}: cannot write stack.toml in it ({e.strerror})") from None
 
 
-def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float,
-                           stop: threading.Event | None = None) -> str | None:
-    """What the planner prints (a JSON line per episode), across its restarts, with a progress bar
-    on a terminal's standard error for more than one episode; None if it did not end within
-    ``timeout`` s. It ends early when the supervisor gives up on a process (see :func:`drive`)."""
+Report = dict[str, Any]
+
+
+def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float, on_report: Callable[[Report], None],
+                           unit: str, stop: threading.Event | None = None) -> list[Report] | None:
+    """The planner's reports (a JSON line per episode), across its restarts, each handed to
+    ``on_report`` as it comes; progress on standard error for more than one episode (a bar on a
+    terminal, else a line per report); None if they did not end within ``timeout`` s. It ends
+    early when the supervisor gives up on a process (see :func:`drive`)."""
     from tqdm import tqdm
 
     expired = threading.Event()
@@ -72,39 +82,52 @@ def _reports_with_progress(sup: Supervisor, episodes: int, timeout: float,
 
     timer = threading.Timer(timeout, expire)
     timer.start()
-    lines: list[str] = []
-    ok = reports = 0
+    reports: list[Report] = []
+    ok = 0
+    terminal = sys.stderr.isatty()
     try:
-        with tqdm(total=episodes, unit="episode", file=sys.stderr, disable=None if episodes > 1 else True,
+        with tqdm(total=episodes, unit=unit, file=sys.stderr, disable=not terminal or episodes == 1,
                   dynamic_ncols=True) as bar:
             while True:
                 planner = sup.procs[sup.driver]
                 assert planner.stdout is not None
                 for line in planner.stdout:
-                    lines.append(line)
-                    if line.startswith("{"):
-                        reports += 1
-                        ok += '"success": true' in line
+                    if not line.startswith("{"):
+                        continue
+                    try:
+                        report = json.loads(line)
+                    except json.JSONDecodeError:
+                        continue
+                    reports.append(report)
+                    ok += bool(report.get("success"))
+                    on_report(report)
+                    if terminal:
                         bar.update(1)
                         bar.set_postfix_str(f"{ok} succeeded")
+                    elif episodes > 1:
+                        print(f"{unit} {len(reports)}/{episodes}: {'success' if report.get('success') else 'FAILED'} "
+                              f"({ok} succeeded so far)", file=sys.stderr, flush=True)
                 code = planner.wait()
-                if expired.is_set() or sup.gave_up is not None or reports >= episodes or (stop and stop.is_set()):
+                if expired.is_set() or sup.gave_up is not None or len(reports) >= episodes or (stop and stop.is_set()):
                     break
                 if not sup.restart(sup.driver, code):  # it crashed: it goes on from its journal
                     break
     finally:
         timer.cancel()
-    return None if expired.is_set() else "".join(lines)
+    return None if expired.is_set() else reports
 
 
 def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: float, record: Path | None,
-          parts: Path, recording_id: str, world: str, shelves: list[str] | None = None,
-          driver: str = STACK.driver.name) -> RunResult | int:
+          parts: Path, recording_id: str, world: str, on_report: Callable[[Report], None],
+          shelves: list[str] | None = None, driver: str = STACK.driver.name, unit: str = "episode") -> RunResult | int:
     """Runs the stack of ``cmds`` until the planner has reported ``episodes`` episodes (or ``timeout``
     s pass), restarting what crashes; stops every process, also on Ctrl-C or SIGTERM; merges the
-    recording into ``record``. Returns what the run gave, or the exit status after saying on
-    standard error why the run failed (the planner gave no report, a process was given up on,
-    time ran out, a signal). ``driver``: the process whose reports end the run (the planner)."""
+    recording into ``record``. Each report goes to ``on_report`` as it comes (with ``recording``:
+    where the run's recording goes, ``seconds``: since the run began, ``restarts``: the processes
+    restarted so far), so that what ended is kept whatever happens after. Returns what the run
+    gave, or the exit status after saying on standard error why the run failed (the planner gave
+    no report, a process was given up on, time ran out, a signal: the reports so far were handed
+    on). ``driver``: the process whose reports end the run (the planner)."""
     start = time.monotonic()
     signalled = threading.Event()  # Ctrl-C or SIGTERM: the run ends, every process stopped below
     caught: list[int] = []
@@ -122,26 +145,31 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
         with contextlib.suppress(KeyError):
             sup.procs[driver].kill()
 
+    def report(r: Report) -> None:
+        r["recording"] = None if record is None else str(record)
+        r["seconds"] = round(time.monotonic() - start, 3)  # since the run began, processes' start-up included
+        r["restarts"] = [asdict(x) for x in sup.restarts]  # so far
+        on_report(r)
+
     sup = Supervisor(cmds, log_dir, watched=[n for n in cmds if n != driver], on_give_up=give_up, driver=driver,
                      on_restart=lambda r: print(f"warning: {r.process} exited with {r.exit} and was restarted "
                                                 f"({r.at:.2f} s into the run)", file=sys.stderr, flush=True))
     interrupted: str | None = None
-    out: str | None = None
+    reports: list[Report] | None = None
     try:
         sup.start()
-        out = _reports_with_progress(sup, episodes, timeout, signalled)
+        reports = _reports_with_progress(sup, episodes, timeout, report, unit, signalled)
         sup.ended.set()
         if caught:
             interrupted = "Ctrl-C" if caught[0] == signal.SIGINT else "SIGTERM"
         elif sup.gave_up is not None:
             name, code, why = sup.gave_up
-            print(f"error: {name} exited with {code} before the episodes ended"
-                  + ("" if code == 2 else f" ({why})") + f": {last_line(log_dir, name)}",
+            print(f"error: {disk + ': ' if (disk := disk_full(log_dir)) else ''}{name} exited with {code} before "
+                  f"the {unit}s ended" + ("" if code == 2 else f" ({why})") + f": {last_line(log_dir, name)}",
                   file=sys.stderr)
             return 2 if code == 2 else 1
-        elif out is None:
-            print(f"error: the episodes did not end within {timeout:g} s (logs in {log_dir})",
-                  file=sys.stderr)
+        elif reports is None:
+            print(f"error: the {unit}s did not end within {timeout:g} s (logs in {log_dir})", file=sys.stderr)
             return 1
     finally:
         sup.stop()
@@ -152,27 +180,17 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
               + (f"; the recording so far: {recording}" if recording else "")
               + (f"; the recording could not be merged: {problem}" if problem else ""), file=sys.stderr)
         return 130 if interrupted == "Ctrl-C" else 143
-    reports = []
-    for line in (out or "").strip().splitlines():
-        try:
-            reports.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
     if not reports:
-        print(f"error: the {driver} gave no report (exit {sup.procs[driver].returncode}): "
-              f"{last_line(log_dir, driver)}",
-              file=sys.stderr)
+        print(f"error: {disk + ': ' if (disk := disk_full(log_dir)) else ''}the {driver} gave no report (exit "
+              f"{sup.procs[driver].returncode}): {last_line(log_dir, driver)}", file=sys.stderr)
         return 1
     recording, problem = (None, None) if record is None else merge_parts(parts, recording_id, record, world, shelves)
     if problem is not None:
-        reports[-1]["error"] = (reports[-1].get("error") or "") + f" (the recording could not be merged: {problem})"
         print(f"error: the recording could not be merged: {problem}", file=sys.stderr)
-    seconds = round(time.monotonic() - start, 3)
     if len(reports) < episodes:
-        reports[-1]["error"] = (reports[-1].get("error") or "") + (
-            f" (only {len(reports)} of {episodes} episodes ran)")
-        reports[-1]["success"] = False
-    return RunResult(reports, recording, problem, seconds, [asdict(r) for r in sup.restarts])
+        print(f"error: only {len(reports)} of {episodes} {unit}s ran (logs in {log_dir})", file=sys.stderr)
+    return RunResult(reports, recording, problem, round(time.monotonic() - start, 3),
+                     [asdict(r) for r in sup.restarts])
 
 
 def last_line(log_dir: Path, name: str) -> str:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from syrepoe.run import add_run_options
 from syrepoe.shared import planogram
@@ -80,6 +81,7 @@ def run_store(args: argparse.Namespace) -> int:
         if args.port is not None:
             check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
+        config = write_settings(settings, log_dir)  # the one file every process reads
         if args.record is not None:
             check_record_path(Path(args.record))
     except ValueError as e:  # KnowledgeBaseError and ConfigError are ones
@@ -95,7 +97,7 @@ def run_store(args: argparse.Namespace) -> int:
     parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
     wiring = Wiring(f"tcp/127.0.0.1:{args.port or free_port()}", robot=args.robot, peer_listen="tcp/127.0.0.1:0",
-                    config=write_settings(settings, log_dir), journal_dir=log_dir,
+                    config=config, journal_dir=log_dir,
                     recording=(recording_id, parts) if record is not None else None)
     planner = ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed)]
     if args.shelves is not None:
@@ -104,29 +106,29 @@ def run_store(args: argparse.Namespace) -> int:
         planner += ["--no-memory"]
     cmds = commands(wiring, {"arm": ["--seed", str(args.seed)], "reasoner": ["--world-models", str(db)],
                              "planner": planner})
-    ran = drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, settings.arm.world,
-                [s.name for s in shelves])
+    def say(report: dict[str, Any]) -> None:  # each visit's report as it ends: Ctrl-C loses none
+        if args.json:
+            print(jsonout.dumps(report), flush=True)
+            return
+        sideways = sum(a["action"] == "push_sideways" for a in report["actions"])
+        r = report.get("reconciled") or {}
+        print(f"{report.get('shelf', '?')} visit {report.get('visit')}: "
+              f"{'success' if report['success'] else 'FAILED'}, {len(report['actions'])} actions"
+              + (f" ({sideways} sideways)" if sideways else "")
+              + f", {report['objects_known']}/{report['objects_present']} objects known"
+              + ("; stored beliefs: " + ", ".join(f"{r[v]} {v}" for v in RECONCILED_VERDICTS) if r else "")
+              + (f"; error: {report['error']}" if report["error"] else ""), flush=True)
+
+    ran = drive(cmds, log_dir, visits, args.timeout * visits, record, parts, recording_id, settings.arm.world, say,
+                [s.name for s in shelves], unit="shelf visit")
     if isinstance(ran, int):
         return ran
-    for report in ran.reports:
-        report["recording"] = ran.recording
-        report["restarts"] = ran.restarts
-        if args.json:
-            print(jsonout.dumps(report))
-        else:
-            sideways = sum(a["action"] == "push_sideways" for a in report["actions"])
-            r = report.get("reconciled") or {}
-            print(f"{report.get('shelf', '?')} visit {report.get('visit')}: "
-                  f"{'success' if report['success'] else 'FAILED'}, {len(report['actions'])} actions"
-                  + (f" ({sideways} sideways)" if sideways else "")
-                  + f", {report['objects_known']}/{report['objects_present']} objects known"
-                  + ("; stored beliefs: " + ", ".join(f"{r[v]} {v}" for v in RECONCILED_VERDICTS) if r else "")
-                  + (f"; error: {report['error']}" if report["error"] else ""))
     if not args.json:
         ok = sum(bool(r["success"]) for r in ran.reports)
         print(f"{ok}/{len(ran.reports)} shelf visits succeeded in {ran.seconds:.1f} s; world models in {db}"
               + (f"; recording: {ran.recording}" if ran.recording else ""))
-    return 0 if all(r["success"] for r in ran.reports) and ran.problem is None else 1  # drive fails a missing visit
+    whole = len(ran.reports) == visits and ran.problem is None
+    return 0 if whole and all(r["success"] for r in ran.reports) else 1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -89,8 +89,11 @@ class Supervisor:
                                                                             self.on_output is not None))
             # which process is which, now (a restart changes it): for people and fault tests alike
             pids = self.log_dir / "pids.json"
-            pids.with_suffix(".tmp").write_text(json.dumps({n: p.pid for n, p in self.procs.items()}))
-            pids.with_suffix(".tmp").replace(pids)
+            try:
+                pids.with_suffix(".tmp").write_text(json.dumps({n: p.pid for n, p in self.procs.items()}))
+                pids.with_suffix(".tmp").replace(pids)
+            except OSError:  # a full disk: the run goes on (and says why it fails, if it does); the old file stays
+                pids.with_suffix(".tmp").unlink(missing_ok=True)
         if name in self.watched:
             threading.Thread(target=self._watch, args=(name, self.procs[name]), daemon=True).start()
 

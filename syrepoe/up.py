@@ -33,13 +33,14 @@ def run_up(args: argparse.Namespace) -> int:
         shelf = grid_shelf(args.rows, args.depth)
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
+        config = write_settings(settings, log_dir)  # the one file every process reads
         tls = None if args.insecure else prepare_tls(Path(args.tls_dir))
     except ValueError as e:  # ConfigError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
     router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port}"
     wiring = Wiring(router, rows=shelf.rows, depth=shelf.row_capacity, tls=tls,
-                    config=write_settings(settings, log_dir), journal_dir=log_dir)
+                    config=config, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
     cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": ["--stay"]})
     credentials = None if tls is None else Credentials(identity("robot1", "observer"), tls)
