@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench.stats import run_main
+
 
 def run(root: Path, episodes: int, rows: int, depth: int, logs: Path) -> tuple[float, float, list[dict[str, object]]]:
     """One ``syrepoe episode --episodes N`` of the checkout at ``root``: (wall s, CPU s, reports)."""
@@ -46,7 +48,7 @@ def run(root: Path, episodes: int, rows: int, depth: int, logs: Path) -> tuple[f
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--roots", default=".", help="checkouts, comma-separated, measured in turns (default: this one)")
+    ap.add_argument("--roots", default=".", help="checkouts, comma-separated, measured in turns (default this one)")
     ap.add_argument("--episodes", type=int, default=200, help="episodes per run (default 200)")
     ap.add_argument("--runs", type=int, default=4, help="runs per checkout (default 4)")
     ap.add_argument("--starts", type=int, default=10, help="single-episode runs per checkout (default 10)")
@@ -84,4 +86,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from bench.stats import ROOT, percentile, run_episodes
+from bench.stats import ROOT, percentile, run_episodes, run_main
 from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.kinematic import KinematicArm
 from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
@@ -127,4 +127,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

@@ -32,7 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bench.stats import ROOT, percentile
+from bench.stats import ROOT, percentile, run_main
 from syrepoe.processes import free_port, prepare_tls
 from syrepoe.services.arm.journal import ArmJournal
 from syrepoe.shared.bus import open_client
@@ -227,8 +227,8 @@ def check_run(report: dict[str, object], log_dir: Path) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=100, help="episodes, one kill each (the processes in turn)")
-    ap.add_argument("--rows", type=int, default=5)
-    ap.add_argument("--depth", type=int, default=10)
+    ap.add_argument("--rows", type=int, default=5, help="rows of the shelf (default 5)")
+    ap.add_argument("--depth", type=int, default=10, help="objects per row (default 10)")
     ap.add_argument("--seed", type=int, default=0, help="the first episode's seed")
     ap.add_argument("--boundary", action="store_true",
                     help="kill at an episode boundary (two episodes a run, see the module docstring)")
@@ -272,4 +272,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

@@ -31,6 +31,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from bench.ipc import DOMAINS, domain_of
+from bench.stats import run_main
 from syrepoe.planning.pddl import PddlError, parse_domain, parse_problem
 from syrepoe.planning.validate import validate
 
@@ -41,7 +42,7 @@ CONFIGS = ("syrepoe A* LM-cut", "FD astar(lmcut())", "syrepoe lama", "syrepoe GB
 def _fd_driver() -> Path:
     spec = importlib.util.find_spec("up_fast_downward")
     if spec is None or spec.origin is None:
-        raise SystemExit("up-fast-downward is not installed: .venv/bin/pip install -c constraints.txt -e '.[bench]'")
+        raise SystemExit("up-fast-downward is not installed: bash scripts/setup.sh --bench")
     return Path(spec.origin).parent / "downward" / "fast-downward.py"
 
 
@@ -49,8 +50,10 @@ def command(config: str, domain: Path, problem: Path, plan: Path, limit: int, me
     """The command line of one run."""
     syrepoe = [str(ROOT / ".venv/bin/syrepoe"), "plan", str(domain), str(problem), "--plan-file", str(plan),
                "--time-limit", str(limit), "--memory-limit", str(memory), "--statistics"]
-    fd = [sys.executable, str(_fd_driver()), "--plan-file", str(plan), "--overall-time-limit", f"{limit}s",
-          "--overall-memory-limit", f"{memory}M"]
+    # Fast Downward only where a configuration is one of its own (it is an optional extra)
+    fd = [] if not config.startswith("FD") else [
+        sys.executable, str(_fd_driver()), "--plan-file", str(plan), "--overall-time-limit", f"{limit}s",
+        "--overall-memory-limit", f"{memory}M"]
     return {
         "syrepoe A* LM-cut": [*syrepoe, "--search", "astar", "--heuristic", "lmcut"],
         "syrepoe lama": [*syrepoe, "--search", "lama"],
@@ -101,9 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--results", type=Path, default=Path("out/bench_ipc.jsonl"), help="the runs, one JSON line each")
     ap.add_argument("--configs", default=",".join(CONFIGS), help="comma-separated, of: " + ", ".join(CONFIGS))
     ap.add_argument("--jobs", type=int, default=1, help="runs at once (one core each: at most the cores)")
-    ap.add_argument("--domains", help="comma-separated names (default: the whole fixed set)")
+    ap.add_argument("--domains", help="comma-separated names (default the whole fixed set)")
     ap.add_argument("--report", action="store_true", help="only print the tables of the results there are")
     args = ap.parse_args(argv)
+    # every run has a temporary folder of its own as its working directory: the paths must not be relative
+    args.ipc, args.results = args.ipc.resolve(), args.results.resolve()
     configs = args.configs.split(",")
     if unknown := [c for c in configs if c not in CONFIGS]:
         ap.error(f"unknown configuration {unknown[0]!r}")
@@ -159,6 +164,12 @@ def report(done: dict[tuple[str, int, str], dict[str, object]], names: list[str]
             cells.append(str(k))
         print(f"| {name} | " + " | ".join(cells) + " |")
     print("| **total** | " + " | ".join(f"**{totals[c]}**" for c in configs) + " |\n")
+    for c in configs:
+        ran = [r for (_, _, cc), r in done.items() if cc == c]
+        if ran and totals[c] == 0:  # every run failed: likely the set-up, not the planner
+            codes = sorted({str(r["code"]) for r in ran})
+            print(f"warning: {c} solved none of its {len(ran)} runs (exit codes {', '.join(codes)}): see "
+                  f"{args.results}", file=sys.stderr)
     print("Median seconds per domain over the instances every configuration solved (n: how many):\n")
     print("| domain | n | " + " | ".join(configs) + " |")
     print("|---" * (len(configs) + 2) + "|")
@@ -198,4 +209,4 @@ def report(done: dict[tuple[str, int, str], dict[str, object]], names: list[str]
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

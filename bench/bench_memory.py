@@ -19,6 +19,7 @@ from pathlib import Path
 
 from rdflib import URIRef
 
+from bench.stats import run_main
 from syrepoe.services.reasoner.memory import SAVED_AT, WorldModelStore
 from syrepoe.services.reasoner.replay import replay
 from syrepoe.services.reasoner.snapshot import export_graph
@@ -80,4 +81,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

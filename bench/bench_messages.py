@@ -16,7 +16,7 @@ import time
 
 from tqdm import tqdm
 
-from bench.stats import percentile
+from bench.stats import percentile, run_main
 from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
@@ -74,4 +74,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

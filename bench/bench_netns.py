@@ -28,7 +28,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from bench.stats import ROOT, percentile
+from bench.stats import ROOT, percentile, run_main
 from syrepoe.processes import Wiring, commands
 from syrepoe.shared.security import create_certificates
 from syrepoe.supervisor import BIN, stop_processes
@@ -163,9 +163,9 @@ def main(argv: list[str] | None = None) -> int:
         relay_main(sys.argv[2:])
         return 0
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--rows", type=int, default=2)
-    ap.add_argument("--depth", type=int, default=3)
+    ap.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=3, help="objects per row (default 3)")
     args = ap.parse_args(argv)
     if os.geteuid() != 0 or shutil.which("nft") is None:
         print("error: needs root (network namespaces) and nftables (apt-get install nftables)", file=sys.stderr)
@@ -192,4 +192,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

@@ -30,6 +30,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bench import plots
+from bench.stats import run_main
 from syrepoe.planning.pddl import parse_domain, parse_problem
 from syrepoe.planning.solver import ROWS_HEURISTIC, solve
 from syrepoe.planning.validate import validate
@@ -132,9 +133,11 @@ def main() -> None:
     """Runs every planner on every size and prints a Markdown table."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--time-limit", type=float, default=60.0, help="seconds per planner run (default 60)")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=1, help="the first seed (default 1)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each case; the median counts (default 3)")
+    plots.add_option(ap)
     args = ap.parse_args()
+    plots.configure(args.figures)
     planners: list[tuple[str, str, Callable[[Path, Path, Path, float], Outcome]]] = [
         ("syrepoe in-process", "strips", run_in_process),
         ("syrepoe CLI", "strips", run_cli),
@@ -183,4 +186,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

@@ -26,7 +26,7 @@ import sys
 import numpy as np
 
 from bench import plots
-from bench.stats import ROOT, percentile, run_episodes
+from bench.stats import ROOT, percentile, run_episodes, run_main
 from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.pybullet import GRAZING, PyBulletArm
 from syrepoe.services.perception.aruco import MarkerPerception, NoShelfMarker
@@ -70,9 +70,11 @@ def pose_errors(rows: int, depth: int, seeds: range) -> tuple[list[float], int, 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf (default 100)")
-    ap.add_argument("--sizes", default="2x3,2x5")
-    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--sizes", default="2x3,2x5", help="shelf sizes ROWSxDEPTH, comma-separated (default 2x3,2x5)")
+    ap.add_argument("--first-seed", type=int, default=1, help="the first episode's seed (default 1)")
+    plots.add_option(ap)
     args = ap.parse_args()
+    plots.configure(args.figures)
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     print(f"# {args.episodes} episodes per shelf, seeds {args.first_seed}..{args.first_seed + args.episodes - 1}; "
           f"{platform.machine()}, Python {platform.python_version()}")
@@ -120,4 +122,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

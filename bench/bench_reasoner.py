@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 from tqdm import tqdm
 
-from bench.stats import percentile
+from bench.stats import percentile, run_main
 from syrepoe.services.reasoner.world_model import WorldModel
 from syrepoe.shared.messages import ObjectType, Observation, PushResult, ShelfSpec
 from syrepoe.shared.shelves import knowledge_base_shelf
@@ -77,7 +77,7 @@ def main() -> None:
     """Runs the benchmark and prints a Markdown table."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--updates", type=int, default=300, help="updates timed per shelf (default 300)")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=1, help="the first seed (default 1)")
     args = ap.parse_args()
     rng = random.Random(args.seed)
     print(f"# reasoner update, {args.updates} updates per shelf, seed {args.seed}; "
@@ -94,4 +94,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

@@ -16,12 +16,11 @@ import json
 import os
 import platform
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
-from bench.stats import ROOT, percentile
+from bench.stats import ROOT, percentile, run_main
 from syrepoe.processes import Wiring, commands, free_port
 from syrepoe.shared.security import create_certificates
 from syrepoe.shared.stack import STACK
@@ -78,8 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", default="1,2,4,8", help="the fleet sizes to run, comma-separated")
     ap.add_argument("--episodes", type=int, default=20, help="episodes per robot")
-    ap.add_argument("--rows", type=int, default=2)
-    ap.add_argument("--depth", type=int, default=5)
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=5, help="objects per row (default 5)")
     args = ap.parse_args(argv)
     sizes = [int(n) for n in args.robots.split(",")]
     logs = ROOT / "out" / "bench-robots"
@@ -101,4 +100,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(run_main(main))

@@ -15,7 +15,7 @@ import os
 import platform
 import time
 
-from bench.stats import ROOT, percentile, run_episodes
+from bench.stats import ROOT, percentile, run_episodes, run_main
 from syrepoe.processes import prepare_tls
 
 MODES = {"peers": (), "via router": ("--via-router",), "secure (mTLS + ACL)": ("--secure",)}
@@ -23,9 +23,9 @@ MODES = {"peers": (), "via router": ("--via-router",), "secure (mTLS + ACL)": ("
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=200)
-    ap.add_argument("--rows", type=int, default=2)
-    ap.add_argument("--depth", type=int, default=5)
+    ap.add_argument("--episodes", type=int, default=200, help="episodes per mode (default 200)")
+    ap.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
+    ap.add_argument("--depth", type=int, default=5, help="objects per row (default 5)")
     ap.add_argument("--repeats", type=int, default=2, help="runs per mode, interleaved (the machine's speed drifts)")
     args = ap.parse_args(argv)
     logs = ROOT / "out" / "bench-security"
@@ -48,4 +48,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from bench import plots
-from bench.stats import ROOT, percentile, run_episodes
+from bench.stats import ROOT, percentile, run_episodes, run_main
 from syrepoe.services.arm.worlds.geometry import KinematicWorld, generate
 from syrepoe.shared.messages import ShelfSpec
 from syrepoe.shared.shelves import grid_shelf
@@ -87,10 +87,13 @@ def run(rows: int, depth: int, seeds: range, vision_only: bool, logs: Path) -> l
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf and mode (default 100)")
-    ap.add_argument("--sizes", default="2x3,2x5,5x10")
-    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--sizes", default="2x3,2x5,5x10",
+                    help="shelf sizes ROWSxDEPTH, comma-separated (default 2x3,2x5,5x10)")
+    ap.add_argument("--first-seed", type=int, default=1, help="the first episode's seed (default 1)")
     ap.add_argument("--modes", default="syrepoe,vision-only", help="syrepoe and/or vision-only (default both)")
+    plots.add_option(ap)
     args = ap.parse_args()
+    plots.configure(args.figures)
     modes = args.modes.split(",")
     if not set(modes) <= {"syrepoe", "vision-only"}:
         ap.error(f"--modes: expected syrepoe and/or vision-only, got {args.modes!r}")
@@ -137,4 +140,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_main(main))

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench.stats import run_main
 from syrepoe.shared.messages import RECONCILED_VERDICTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,8 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", default="1,2,3", help="the runs' seeds, comma-separated")
     ap.add_argument("--visits", type=int, default=5, help="visits to every shelf per run")
-    ap.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic")
-    ap.add_argument("--shelves", help="only these shelves (default: every shelf of the store)")
+    ap.add_argument("--world", choices=["kinematic", "pybullet"], default="kinematic",
+                    help="the simulated world (default kinematic)")
+    ap.add_argument("--shelves", help="only these shelves (default every shelf of the store)")
     ap.add_argument("--planogram", type=Path, default=PLANOGRAM, help="the store (a planogram CSV)")
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "bench_store.json", help="the figures as JSON")
     args = ap.parse_args(argv)
@@ -139,4 +141,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from bench.ipc import domain_of
+from bench.stats import run_main
 from syrepoe.planning.grounding import Task, ground
 from syrepoe.planning.pddl import parse_domain, parse_problem
 from syrepoe.planning.successors import SuccessorGenerator
@@ -59,4 +60,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_main(main))

@@ -1,17 +1,32 @@
-"""Figures of the benchmarks (matplotlib PNGs in docs/benchmarks/, linked from BENCHMARKS.md).
+"""Figures of the benchmarks (matplotlib PNGs; out/figures/ by default, the shipped ones in docs/benchmarks/).
 
 Each benchmark hands its measurements here as it prints its table; a figure is written only
 when matplotlib is installed (the ``bench`` extra), and says so on standard error."""
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from bench.stats import ROOT
 
-FIGURES = ROOT / "docs/benchmarks"
+SHIPPED = ROOT / "docs/benchmarks"  # the figures BENCHMARKS.md links: replaced only when asked (--figures)
+FIGURES = ROOT / "out/figures"  # where a run's figures go (set by --figures)
+
+
+def add_option(ap: argparse.ArgumentParser) -> None:
+    """``--figures DIR``: where the benchmark's figures go."""
+    ap.add_argument("--figures", type=Path, default=FIGURES,
+                    help=f"where the figures go (default out/figures; {SHIPPED.relative_to(ROOT)} holds the shipped "
+                         "ones that BENCHMARKS.md links: give it to replace them)")
+
+
+def configure(folder: Path) -> None:
+    """The figures go to ``folder`` from now on."""
+    global FIGURES
+    FIGURES = folder.resolve()
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -78,7 +93,7 @@ def _save(fig: object, name: str) -> Path:
     FIGURES.mkdir(parents=True, exist_ok=True)
     path = FIGURES / name
     fig.savefig(path, dpi=110, bbox_inches="tight")  # type: ignore[attr-defined]
-    print(f"# figure: {path.relative_to(ROOT)}", file=sys.stderr)
+    print(f"# figure: {path}", file=sys.stderr)
     return path
 
 

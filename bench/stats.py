@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 from tqdm import tqdm
@@ -47,3 +48,13 @@ def run_episodes(rows: int, depth: int, seeds: range, logs: Path, *extra: str,
     out = "".join(lines)
     (logs / "reports.jsonl").write_text(out, encoding="utf-8")  # every episode's report, to look into
     return [json.loads(line) for line in out.splitlines() if line.strip()], stderr
+
+
+def run_main(main: Callable[[], int | None]) -> int:
+    """A benchmark's ``main()``; Ctrl-C ends it with one line and status 130, not a traceback (the
+    stacks it started stop with it: each launcher stops its processes on the signal)."""
+    try:
+        return main() or 0
+    except KeyboardInterrupt:
+        print("\ninterrupted (Ctrl-C): the figures so far are above", file=sys.stderr)
+        return 130

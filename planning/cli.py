@@ -85,10 +85,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--no-decompose", action="store_true",
                    help="search the whole task at once instead of its independent sub-tasks")
     p.add_argument("--time-limit", type=positive_seconds,
-                   help="seconds for the whole run: parsing, grounding and search (default: none)")
+                   help="seconds for the whole run: parsing, grounding and search (default none)")
     p.add_argument("--memory-limit", type=positive_mib, metavar="MIB",
                    help="the most memory (address space, MiB) the planner may use, parsing, grounding and "
-                        "search (default: none)")
+                        "search (default none)")
     p.add_argument("--statistics", action="store_true", help="print search statistics on standard error")
     p.set_defaults(func=run)
 
@@ -127,6 +127,9 @@ def _solve(args: argparse.Namespace, texts: list[str], start: float,
         return returncodes.SEARCH_UNSUPPORTED, f"unsupported: {e}"
     except PddlError as e:
         return returncodes.TRANSLATE_INPUT_ERROR, str(e)
+    except RecursionError:  # a formula nested thousands deep: the parser and grounder recurse on it
+        return returncodes.TRANSLATE_INPUT_ERROR, (f"{args.domain} or {args.problem}: a formula nested too deeply "
+                                                   "(over Python's recursion limit)")
     except (SearchTimeout, OutOfTime):
         return _out_of_time(args, phase)
 

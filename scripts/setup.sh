@@ -9,6 +9,9 @@
 #                no nftables
 #   --deps-only  SWI-Prolog and the dependencies, not the project itself: a layer that a change
 #                of the source does not invalidate
+#   --bench      also the reference planners and matplotlib of the benchmarks (the [bench] extra),
+#                installed the same way (a plain `pip install -e '.[bench]'` would replace the
+#                set-up's install by one with an import hook: slower starts, and mypy loses the package)
 set -euo pipefail
 
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -45,13 +48,14 @@ apt_install() {
 }
 
 # The machine's own Debian mirror (first URI of its main Debian entry), so no host is hard-coded.
-runtime=0 deps_only=0
+runtime=0 deps_only=0 bench=0
 for arg in "$@"; do
   case "$arg" in
     --runtime) runtime=1 ;;
     --deps-only) deps_only=1 ;;
-    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) die "unknown option $arg (known: --runtime, --deps-only)" ;;
+    --bench) bench=1 ;;
+    -h|--help) sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) die "unknown option $arg (known: --runtime, --deps-only, --bench)" ;;
   esac
 done
 
@@ -142,6 +146,7 @@ if [ "$(id -u)" -eq 0 ] && [ "$runtime" -eq 0 ]; then command -v nft >/dev/null 
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
 extras="[dev]"; [ "$runtime" -eq 1 ] && extras=""
+[ "$bench" -eq 1 ] && extras="${extras%]}${extras:+,}bench]" && extras="${extras/#bench]/[bench]}"
 pip=("$venv/bin/python" -m pip install -q --disable-pip-version-check -c "$repo/constraints.txt")
 # The build backend, pinned, in the venv: the project installs without build isolation (no
 # download at that step, which a container image rebuilds at every change of the source).

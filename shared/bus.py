@@ -82,6 +82,8 @@ def client_config(router: str, peer_listen: str | None = None,
         c.insert_json5("connect/exit_on_failure", "true")
     if credentials is not None:
         secure_client(c, credentials)
+    elif router.startswith("tls/"):  # else the link fails as if the router were not there
+        raise ValueError(f"the router {router} is a TLS one: give this process its certificates (--tls-dir DIR)")
     return c
 
 
@@ -258,14 +260,14 @@ def router_parser() -> argparse.ArgumentParser:
                                  formatter_class=HelpFormatter)
     ap.add_argument("--listen", default=DEFAULT_ROUTER, help="endpoint to listen on")
     add_key_names(ap)
-    ap.add_argument("--tls", type=Path, metavar="DIR",
+    ap.add_argument("--tls-dir", "--tls", dest="tls", type=Path, metavar="DIR",
                     help="mutual TLS with the certificates in DIR (ca.crt, router.crt, router.key: `syrepoe certs "
                          "DIR`) and access control by certificate common name; listen on a tls/ endpoint")
     ap.add_argument("--passwords", type=Path, metavar="FILE",
                     help="user/password authentication (one user:password a line; users are <robot>.<role>) "
                          "and access control by user name")
     ap.add_argument("--robots", help="with --tls or --passwords: the robots whose services may connect, "
-                                     "comma-separated (default: --robot)")
+                                     "comma-separated (default --robot)")
     ap.add_argument("--access", type=Path, metavar="FILE",
                     help="with --tls or --passwords: the roles' rows of access (JSON, written by the launcher for "
                          "a stack other than the built-in one); default: the table of shared/stack.py")
@@ -304,7 +306,8 @@ def alive_parser() -> argparse.ArgumentParser:
     add_key_names(ap)
     ap.add_argument("--timeout", type=argtypes.seconds, default=2.0,
                     help="seconds to wait for the router and the token")
-    ap.add_argument("--tls", type=Path, metavar="DIR", help="connect with the robot's observer certificate in DIR")
+    ap.add_argument("--tls-dir", "--tls", dest="tls", type=Path, metavar="DIR",
+                    help="connect with the robot's observer certificate in DIR (a tls/ router needs it)")
     return ap
 
 

@@ -13,7 +13,7 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
         text = action.help or ""
         shown = action.default not in (None, False, argparse.SUPPRESS) and action.nargs != 0
         if shown and "default" not in text and "%(default)" not in text:
-            text += " (default: %(default)s)"
+            text += " (default %(default)s)"
         return text
 
 

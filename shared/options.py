@@ -18,7 +18,7 @@ def add_key_names(ap: argparse.ArgumentParser | argparse._ArgumentGroup, shelf_h
 
 def add_seed(ap: argparse.ArgumentParser | argparse._ArgumentGroup, about: str) -> None:
     """``--seed N`` (an integer >= 0, default 0): the same seed gives the same run."""
-    ap.add_argument("--seed", type=argtypes.seed, default=0, help=about)
+    ap.add_argument("--seed", type=argtypes.seed, default=0, help=f"{about} (default 0)")
 
 
 def add_store_visits(ap: argparse.ArgumentParser | argparse._ArgumentGroup, required: bool) -> None:
@@ -29,6 +29,6 @@ def add_store_visits(ap: argparse.ArgumentParser | argparse._ArgumentGroup, requ
                          "turn, --visits times, one work order (and one report) per shelf visit")
     ap.add_argument("--visits", type=int, default=1, help="visits to every shelf (default 1)")
     ap.add_argument("--shelves", metavar="NAMES", help="only these shelves, comma-separated, in this order "
-                                                      "(default: every shelf of the knowledge base, by name)")
+                                                      "(default every shelf of the knowledge base, by name)")
     ap.add_argument("--no-memory", action="store_true",
                     help="every visit starts from an empty world model (the baseline of the stored one)")

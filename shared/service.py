@@ -51,7 +51,7 @@ def service_parser(service: str, description: str | None, stack: Stack = STACK,
                                                  "them the service starts without a shelf and takes it from the "
                                                  "first work order (an episode reset naming a shelf)")
         ap.add_argument("--depth", type=int, help="objects per row (3: the real shelf); with --rows")
-    ap.add_argument("--tls", type=Path, metavar="DIR",
+    ap.add_argument("--tls-dir", "--tls", dest="tls", type=Path, metavar="DIR",
                     help="authenticate with mutual TLS: DIR holds ca.crt and this process's <robot>.<service>.crt "
                          "and .key (`syrepoe certs DIR`); the router must listen on a tls/ endpoint")
     ap.add_argument("--password-file", type=Path, metavar="FILE",
@@ -93,6 +93,8 @@ def serve(service: str, ap: argparse.ArgumentParser, argv: list[str] | None,
     stop_on_signals(stop)
     try:
         session = open_client(args.router, peer_listen=args.peer_listen, give_up=stop, credentials=credentials)
+    except ValueError as e:  # options that cannot work together (a tls/ router, no certificates)
+        ap.error(str(e))
     except ConnectionError as e:
         if stop.is_set():
             return 0  # told to stop before the router was reached

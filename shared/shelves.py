@@ -158,12 +158,18 @@ def knowledge_base_shelf(name: str, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSp
     return shelves[name]
 
 
+MOST_GRID = 64  # rows, and objects per row, of a shelf given by its size on the command line
+
+
 def grid_shelf(rows: int, depth: int, path: Path = KNOWLEDGE_BASE_FILE) -> ShelfSpec:
     """A shelf of ``rows`` x ``depth`` objects: the knowledge base's shelf of that size if
     there is one (2 x 3: the real shelf, 2 x 5: the simulated one), else a shelf of the
     simulated shelf's object type and inter-row distance, named ``grid_<rows>x<depth>``."""
     if rows < 1 or depth < 1:
         raise KnowledgeBaseError(f"a shelf has at least 1 row of 1 object, not {rows} x {depth}")
+    if rows > MOST_GRID or depth > MOST_GRID:  # --depth 100000 once took 4.1 GB before anything was said
+        raise KnowledgeBaseError(f"a shelf of {rows} x {depth}: at most {MOST_GRID} rows of {MOST_GRID} objects "
+                                 "(a store's shelf of another size: a planogram, `syrepoe store import`)")
     shelves = knowledge_base_shelves(path)
     for s in shelves.values():
         if (s.rows, s.row_capacity) == (rows, depth):

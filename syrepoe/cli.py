@@ -46,14 +46,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the addresses the router is reached at, comma-separated (its certificate's names)")
     certs.set_defaults(func=run_certs)
     merge = sub.add_parser("merge", help="merge the services' parts of a recording (compose's volume) into one .rrd",
-                           formatter_class=HelpFormatter)
+                           formatter_class=HelpFormatter,
+                           description="Every service records its own part (<service>.rrd, a restarted one "
+                                       "<service>.<n>.rrd) under one recording id: this joins them into one "
+                                       "recording with the stack's blueprint (the launcher does it at the end "
+                                       "of a run; compose leaves the parts on its volume).")
     merge.add_argument("parts", type=Path, help="the folder of the parts (<service>.rrd, <service>.<n>.rrd)")
     merge.add_argument("--out", type=Path, required=True, help="the merged recording")
     merge.add_argument("--recording-id", default="compose", help="the parts' recording id (for the blueprint)")
     merge.add_argument("--scene", action="store_true", help="the blueprint with the PyBullet world's 3-D scene")
     merge.set_defaults(func=run_merge)
     demo = sub.add_parser("demo", help="replay the bundled example (the paper's partly full shelf) and print the "
-                          "world model", formatter_class=HelpFormatter)
+                          "world model", formatter_class=HelpFormatter,
+                          description="The paper's real-robot run (three cartons, two in sight; the third inferred "
+                                      "after a blocked push), replayed from its event log through the reasoner "
+                                      "alone: no stack, no simulation. Prints the world model.")
     demo.add_argument("--json", action="store_true", help="print the world model as JSON")
     demo.set_defaults(func=run_demo)
     config = sub.add_parser("config", help="print the effective configuration: every setting of every service",
@@ -125,9 +132,44 @@ def run_demo(args: argparse.Namespace) -> int:
     return reasoner_cli.run_replay(ns)
 
 
+def _commands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The sub-commands of ``parser`` by name."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def _own_errors(parser: argparse.ArgumentParser) -> None:
+    """Every sub-command (and sub-sub-command) answers a wrong option with its own usage: it
+    remembers itself in the parsed arguments (the innermost one parsed wins)."""
+    for command in _commands(parser).values():
+        command.set_defaults(_parser=command)
+        _own_errors(command)
+
+
+def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """The arguments; a mistyped command gets "did you mean", a wrong option its command's usage."""
+    import difflib
+
+    level, words = parser, list(argv)
+    while (commands := _commands(level)) and (given := next((w for w in words if not w.startswith("-")), None)):
+        if given not in commands:
+            close = difflib.get_close_matches(given, list(commands), n=1)
+            level.error(f"unknown command {given!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
+                        + f"; the commands: {', '.join(commands)}")
+        level, words = commands[given], words[words.index(given) + 1:]
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``syrepoe`` console script."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    _own_errors(parser)
+    args = _parse(parser, sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args))
     except PrologUnavailable as e:

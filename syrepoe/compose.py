@@ -79,7 +79,7 @@ def compose_yaml(rows: int = 2, depth: int = 3, initial: str | None = ".xx,x..",
         if name == driver:  # a job: it exits with the episode's status, nothing restarts it
             lines += ["    restart: \"no\""]
             continue
-        probe = ["syrepoe-alive", name, "--router", COMPOSE_ROUTER, "--tls", str(CERTS)]
+        probe = ["syrepoe-alive", name, "--router", COMPOSE_ROUTER, "--tls-dir", str(CERTS)]
         lines += ["    healthcheck:", "      test: [\"CMD\", " + ", ".join(json.dumps(a) for a in probe) + "]",
                   "      interval: 5s", "      timeout: 4s", "      retries: 5", "      start_period: 30s",
                   "    restart: on-failure"]
@@ -95,5 +95,8 @@ def compose_main(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``compose``."""
     c = sub.add_parser("compose", help="print compose.yaml (generated from the launcher's commands)",
-                       formatter_class=HelpFormatter)
+                       formatter_class=HelpFormatter,
+                       description="compose.yaml for the stack in containers, generated from the table of services "
+                                   "and the launcher's command lines (what `syrepoe up` runs): secure, one image. "
+                                   "scripts/compose-check.sh brings it up for real.")
     c.set_defaults(func=compose_main)

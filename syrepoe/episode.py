@@ -19,7 +19,7 @@ from syrepoe.processes import (
     make_log_dir,
     prepare_tls,
 )
-from syrepoe.run import add_run_options, drive, write_settings
+from syrepoe.run import add_run_options, add_security_options, default_start, drive, write_settings
 from syrepoe.shared import jsonout
 from syrepoe.shared.config import StackConfig, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
@@ -38,6 +38,7 @@ def run_episode(args: argparse.Namespace) -> int:
             raise ValueError(f"--episodes must be at least 1, got {args.episodes}")
         settings = from_args(args)  # a ConfigError is a ValueError: a usage error
         shelf = grid_shelf(args.rows, args.depth)
+        default_start(args)
         if not args.random:
             from_spec(shelf, args.initial)  # the arm checks the rest (its robot's reach) when it starts
         if args.port is not None:
@@ -122,12 +123,18 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``episode``."""
     p = sub.add_parser("episode", help="run one complete episode through the real services, then exit",
-                       formatter_class=HelpFormatter)
+                       formatter_class=HelpFormatter,
+                       description="The router and the five services as processes on this host (a crashed one "
+                                   "restarted), one episode or --episodes N on one stack, then everything stopped. "
+                                   "Prints each report as its episode ends (a line, or JSON with --json) and "
+                                   "merges the services' recordings into one .rrd. Without --initial or --random: "
+                                   "the paper's partly full shelf on 2 x 3, the thesis generator on other sizes.")
     p.add_argument("--rows", type=int, default=2, help="rows of the shelf (default 2)")
     p.add_argument("--depth", type=int, default=3,
                    help="objects per row (default 3; 2 x 3 is the paper's real shelf, 2 x 5 its simulated one)")
-    g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or .")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--initial", help="SPEC: rows left to right, comma-separated, slots front to back, x or . "
+                                     "(default the paper's .xx,x.. on 2 x 3, else --random)")
     g.add_argument("--random", action="store_true", help="the thesis generator (Sec. 4.3.3)")
     add_seed(p, "the seed of the (first) episode's world")
     p.add_argument("--episodes", type=int, default=1,
@@ -142,11 +149,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     live.add_argument("--spawn", action="store_true",
                       help="start Rerun's web viewer on 127.0.0.1 and stream to it live (open the printed page in "
                            "a browser); on a terminal it stays up after the run until Ctrl-C")
-    p.add_argument("--secure", action="store_true",
-                   help="mutual TLS with a certificate per process and the router's access control (every message "
-                        "through the router; see docs/stack.md for what it costs)")
-    p.add_argument("--tls-dir", default="out/tls", help="with --secure: the certificates (made if missing)")
+    add_security_options(p, secure_by_default=False)
     p.add_argument("--via-router", action="store_true",
-                   help="services as Zenoh clients, every message through the router (default: peers on "
+                   help="services as Zenoh clients, every message through the router (default peers on "
                         "127.0.0.1 that the router introduces to each other, one hop per message)")
     p.set_defaults(func=run_episode)

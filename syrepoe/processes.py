@@ -69,7 +69,7 @@ def argv(service: Service, wiring: Wiring) -> list[str]:
     """One process's command line (without the run's parameters)."""
     w = wiring
     head = [service.script] if service.script is not None else ["python", "-m", service.module]
-    tls = [] if w.tls is None else ["--tls", str(w.tls)]
+    tls = [] if w.tls is None else ["--tls-dir", str(w.tls)]
     if service.router:
         return [*head, "--listen", w.listen or w.router, "--robot", w.robot, "--shelf", w.shelf, *tls,
                 *([] if w.access is None or w.tls is None else ["--access", str(w.access)])]

@@ -47,11 +47,42 @@ def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit
     add_options(settings, "arm", only=("world",))
     add_options(settings, "planner", only=("max_actions",))
     ap.add_argument("--json", action="store_true", help=f"one JSON line per {unit}")
-    ap.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default: a free one)")
+    ap.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default a free one)")
     ap.add_argument("--log-dir", default=log_dir, help=f"where the processes' logs go (default {log_dir})")
     ap.add_argument("--record", help=f"the merged Rerun recording (default <log-dir>/{record})")
     ap.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmarks use it)")
     ap.add_argument("--timeout", type=argtypes.seconds, default=300.0, help=f"seconds per {unit} (default 300)")
+
+
+def add_security_options(ap: argparse.ArgumentParser, secure_by_default: bool) -> None:
+    """``--secure`` / ``--insecure`` and ``--tls-dir``, the same on every command that starts a
+    stack (``up``: secure by default, a stack left running; ``episode`` and ``store run``: plain
+    by default, a run that ends on its own, on 127.0.0.1; see docs/stack.md for what it costs)."""
+    g = ap.add_argument_group("security", "mutual TLS with a certificate per process and the router's access "
+                                          "control; every message through the router (no direct peer links)")
+    x = g.add_mutually_exclusive_group()
+    x.add_argument("--secure", dest="secure", action="store_true", default=secure_by_default,
+                   help="authenticate every process and allow each only its own keys"
+                        + (" (default)" if secure_by_default else " (default plain, see docs/stack.md)"))
+    x.add_argument("--insecure", dest="secure", action="store_false",
+                   help="no authentication and no access control: any local process can read and publish"
+                        + (" (the default is --secure)" if secure_by_default else " (default)"))
+    g.add_argument("--tls-dir", default="out/tls",
+                   help="with --secure: the certificates (made if missing: a local CA and one per process; "
+                        "`syrepoe certs` makes them too; default out/tls)")
+
+
+PAPERS_SHELF = ".xx,x.."  # the paper's partly full real shelf (2 x 3): three cartons, one hidden
+
+
+def default_start(args: argparse.Namespace) -> None:
+    """Neither ``--initial`` nor ``--random``: the paper's partly full shelf on its 2 x 3, the
+    thesis generator on a shelf of another size (``episode`` and ``up`` alike)."""
+    if not args.random and args.initial is None:
+        if (args.rows, args.depth) == (2, 3):
+            args.initial = PAPERS_SHELF
+        else:
+            args.random = True
 
 
 def write_settings(settings: StackConfig, log_dir: Path) -> Path:

@@ -9,8 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from syrepoe.run import add_run_options
+from syrepoe.run import add_run_options, add_security_options
 from syrepoe.shared import planogram
+from syrepoe.shared.config import add_options
 from syrepoe.shared.helptext import HelpFormatter
 from syrepoe.shared.options import add_seed, add_store_visits
 
@@ -18,6 +19,9 @@ from syrepoe.shared.options import add_seed, add_store_visits
 def run_import(args: argparse.Namespace) -> int:
     """``syrepoe store import PLANOGRAM.csv --out KB.ttl``."""
     try:
+        if not args.planogram.is_file():  # a missing input is a usage error (2), as in every command
+            print(f"error: {args.planogram}: no such file", file=sys.stderr)
+            return 2
         shelves = planogram.import_planogram(args.planogram, args.out)
     except planogram.PlanogramError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -63,7 +67,15 @@ def run_store(args: argparse.Namespace) -> int:
     import shutil
     import uuid
 
-    from syrepoe.processes import Wiring, check_port_free, check_record_path, commands, free_port, make_log_dir
+    from syrepoe.processes import (
+        Wiring,
+        check_port_free,
+        check_record_path,
+        commands,
+        free_port,
+        make_log_dir,
+        prepare_tls,
+    )
     from syrepoe.run import drive, write_settings
     from syrepoe.services.planner.orders import store_shelves
     from syrepoe.shared import jsonout
@@ -82,6 +94,7 @@ def run_store(args: argparse.Namespace) -> int:
             check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
+        tls = prepare_tls(Path(args.tls_dir), args.robot) if args.secure else None
         if args.record is not None:
             check_record_path(Path(args.record))
     except ValueError as e:  # KnowledgeBaseError and ConfigError are ones
@@ -96,8 +109,8 @@ def run_store(args: argparse.Namespace) -> int:
     record = None if args.no_record else Path(args.record or log_dir / "store.rrd")
     parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
-    wiring = Wiring(f"tcp/127.0.0.1:{args.port or free_port()}", robot=args.robot, peer_listen="tcp/127.0.0.1:0",
-                    config=config, journal_dir=log_dir,
+    wiring = Wiring(f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}", robot=args.robot,
+                    peer_listen=None if tls else "tcp/127.0.0.1:0", tls=tls, config=config, journal_dir=log_dir,
                     recording=(recording_id, parts) if record is not None else None)
     planner = ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed)]
     if args.shelves is not None:
@@ -134,7 +147,11 @@ def run_store(args: argparse.Namespace) -> int:
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``store`` and its sub-commands."""
     store = sub.add_parser("store", help="a store: its knowledge base from a planogram, its stored world models",
-                           formatter_class=HelpFormatter)
+                           formatter_class=HelpFormatter,
+                           description="A store of many shelves: `import` writes its knowledge base from a "
+                                       "planogram, `run` visits its shelves in turn with customers in between, "
+                                       "`query` answers shipped SPARQL queries over the world models it stored "
+                                       "(docs/store.md).")
     commands = store.add_subparsers(dest="store_command", required=True)
     imp = commands.add_parser("import", help="write the knowledge base (Turtle) of a planogram (CSV)",
                               formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -163,4 +180,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                      help="the robot (its key expressions' name; default robot1): several robots share a store "
                           "by each running its own shelves (--shelves) with its own --log-dir")
     add_run_options(run, "out/store", "store.rrd", "shelf visit")
+    customers = run.add_argument_group("customers", "what they do to a shelf between two visits (the arm's world)")
+    add_options(customers, "arm", only=("customer_takes", "customer_misplace", "customer_interval"))
+    add_security_options(run, secure_by_default=False)
     run.set_defaults(func=run_store)

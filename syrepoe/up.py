@@ -10,7 +10,7 @@ import threading
 from pathlib import Path
 
 from syrepoe.processes import Wiring, check_port_free, commands, make_log_dir, prepare_tls
-from syrepoe.run import last_line, write_settings
+from syrepoe.run import add_security_options, default_start, last_line, write_settings
 from syrepoe.shared import argtypes
 from syrepoe.shared.config import add_config_options, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
@@ -31,10 +31,11 @@ def run_up(args: argparse.Namespace) -> int:
     try:
         settings = from_args(args)  # a ConfigError is a ValueError: a usage error
         shelf = grid_shelf(args.rows, args.depth)
+        default_start(args)
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
-        tls = None if args.insecure else prepare_tls(Path(args.tls_dir))
+        tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
     except ValueError as e:  # ConfigError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -107,12 +108,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     """Adds ``up``."""
     u = sub.add_parser("up", help="start the router and every service locally, restart any that crashes, until "
                                   "Ctrl-C",
-                       formatter_class=HelpFormatter)
+                       formatter_class=HelpFormatter,
+                       description="The router and the five services as processes on this host, secure by default "
+                                   "(mutual TLS, the router's access control), each restarted when it crashes; the "
+                                   "planner runs one episode and stays up. Prints a JSON line when the stack is up "
+                                   "and one per report; Ctrl-C stops every process.")
     u.add_argument("--rows", type=int, default=2, help="rows of the shelf")
     u.add_argument("--depth", type=int, default=3, help="objects per row")
     ug = u.add_mutually_exclusive_group()
-    ug.add_argument("--initial", default=".xx,x..", help="SPEC of the kinematic world (default: the paper's "
-                    "partly full shelf)")
+    ug.add_argument("--initial", help="SPEC of the world (default the paper's partly full .xx,x.. on 2 x 3, else "
+                                      "--random)")
     ug.add_argument("--random", action="store_true", help="the thesis generator")
     add_seed(u, "the seed of the arm's world")
     settings = u.add_argument_group("settings", "the stack's configuration, handed to every process (see "
@@ -121,9 +126,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_options(settings, "arm", only=("world",))
     u.add_argument("--port", type=argtypes.port, default=7447, help="the router's port on 127.0.0.1")
     u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
-    u.add_argument("--insecure", action="store_true",
-                   help="no authentication and no access control (default: mutual TLS with a certificate per "
-                        "process, and the router allows each only its own keys)")
-    u.add_argument("--tls-dir", default="out/tls", help="the certificates (made if missing: a local CA and one per "
-                                                        "process; `syrepoe certs` makes them too)")
+    add_security_options(u, secure_by_default=True)
     u.set_defaults(func=run_up)

@@ -68,3 +68,65 @@ def test_a_reader_that_stops_reading_gets_no_traceback(command: list[str]) -> No
     err = p.stderr.read().decode()
     p.stderr.close()
     assert p.wait(timeout=60) in (0, 141) and "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.parametrize("command", sorted(c for c in PARSERS if c.startswith("syrepoe ") and " " not in c[8:]))
+def test_every_command_describes_itself_and_writes_defaults_one_way(command: str) -> None:
+    parser = PARSERS[command]
+    assert parser.description, f"{command}: no description"
+    assert "(default: " not in parser.format_help().replace("\n", " "), f"{command}: '(default: X)', not '(default X)'"
+
+
+def test_every_command_that_starts_a_stack_has_the_same_security_options() -> None:
+    for command in ("syrepoe up", "syrepoe episode", "syrepoe store run"):
+        options = {o for a in PARSERS[command]._actions for o in a.option_strings}
+        assert {"--secure", "--insecure", "--tls-dir"} <= options, command
+    up, episode = (PARSERS[c].parse_args([]) for c in ("syrepoe up", "syrepoe episode"))
+    assert up.secure and not episode.secure  # the defaults docs/stack.md gives
+    for script in ("syrepoe-arm", "syrepoe-router", "syrepoe-alive"):  # --tls-dir, --tls still taken
+        assert PARSERS[script].parse_args(["--tls-dir", "d"] if script != "syrepoe-alive" else ["arm", "--tls", "d"]
+                                          ).tls is not None
+
+
+def _cli(*args: str) -> tuple[int, str]:
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "syrepoe.cli", *args], capture_output=True, text=True, timeout=60,
+                       check=False)
+    return p.returncode, p.stderr.strip().splitlines()[-1] if p.stderr.strip() else ""
+
+
+def test_a_mistyped_command_or_option_is_answered_where_it_was_given() -> None:
+    assert _cli("epsiode") == (2, "syrepoe: error: unknown command 'epsiode' (did you mean 'episode'?); the "
+                                  "commands: reasoner, plan, up, episode, compose, store, certs, merge, demo, config")
+    assert _cli("store", "rnu") == (2, "syrepoe store: error: unknown command 'rnu' (did you mean 'run'?); the "
+                                       "commands: import, query, run")
+    # before: the top-level usage, as if the option were syrepoe's
+    assert _cli("episode", "--bogus") == (2, "syrepoe episode: error: unrecognized arguments: --bogus")
+    assert _cli("store", "run", "--store", "x.ttl", "--bogus") == (
+        2, "syrepoe store run: error: unrecognized arguments: --bogus")
+
+
+def test_a_missing_input_file_is_a_usage_error_everywhere(tmp_path: object) -> None:
+    missing = "/nonexistent/input"
+    assert _cli("reasoner", "replay", missing)[0] == 2
+    assert _cli("store", "import", missing, "--out", "/tmp/x.ttl") == (2, f"error: {missing}: no such file")
+    assert _cli("store", "run", "--store", missing) == (2, f"error: {missing}: no such file")  # not "not valid Turtle"
+    assert _cli("episode", "--config", missing)[0] == 2
+
+
+def test_episode_and_up_start_from_the_papers_shelf_unless_told() -> None:
+    from syrepoe.run import default_start
+
+    for command in ("syrepoe up", "syrepoe episode"):
+        paper = PARSERS[command].parse_args([])
+        default_start(paper)
+        other = PARSERS[command].parse_args(["--rows", "4", "--depth", "6"])
+        default_start(other)
+        assert (paper.initial, paper.random) == (".xx,x..", False) and (other.initial, other.random) == (None, True)
+
+
+def test_the_customers_settings_are_options_of_the_store_run() -> None:
+    args = PARSERS["syrepoe store run"].parse_args(["--store", "kb.ttl", "--customer-takes", "0.5"])
+    assert vars(args)["arm.customer_takes"] == 0.5

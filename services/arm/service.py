@@ -346,7 +346,7 @@ def parser() -> argparse.ArgumentParser:
     """The options of ``syrepoe-arm``."""
     ap = service_parser("arm", __doc__, journal="log what the arm executes to FILE (the world and the results: a "
                                                 "restart repeats nothing)")
-    ap.add_argument("--initial", help="initial configuration SPEC (default: the thesis generator)")
+    ap.add_argument("--initial", help="initial configuration SPEC (default the thesis generator)")
     add_seed(ap, "the seed of the world (the generator, the camera's and the efforts' noise)")
     return ap
 

@@ -14,7 +14,10 @@ from syrepoe.shared.helptext import HelpFormatter
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``reasoner`` and its sub-commands."""
-    p = sub.add_parser("reasoner", help="the world model and the Prolog rules", formatter_class=HelpFormatter)
+    p = sub.add_parser("reasoner", help="the world model and the Prolog rules", formatter_class=HelpFormatter,
+                       description="The reasoner without the stack: `replay` feeds an event log (what the services "
+                                   "would send it) through the world model and the Prolog rules and prints what it "
+                                   "concluded (docs/reasoner.md).")
     rs = p.add_subparsers(dest="reasoner_command", required=True)
     r = rs.add_parser("replay", help="feed an event log (JSON lines) through the reasoner and print the world model",
                       formatter_class=HelpFormatter)

@@ -49,7 +49,7 @@ class WorldModelStore:
             path.mkdir(parents=True, exist_ok=True)
             self._ds = Dataset(store="Oxigraph")
             self._ds.open(str(path))
-        except (OSError, ValueError) as e:  # pyoxigraph raises OSError for a locked or unreadable database
+        except (OSError, ValueError, RuntimeError) as e:  # pyoxigraph: OSError locked, RuntimeError corrupt
             raise StoreError(f"{path}: cannot open the world-model database ({e})") from None
 
     def graph_iri(self, shelf: str) -> URIRef:

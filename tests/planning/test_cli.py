@@ -58,6 +58,15 @@ def test_exit_statuses(tmp_path: Path) -> None:
     timeout = plan(str(PDDL / "logistics-domain.pddl"), str(PDDL / "logistics-2.pddl"), "--search", "bfs",
                    "--time-limit", "0.000001")  # out before parsing is done: the translate phase's code
     assert timeout.returncode == returncodes.TRANSLATE_OUT_OF_TIME == 21 and "time limit" in timeout.stderr
+    # a formula nested thousands deep: before, a RecursionError traceback and exit 1
+    deep = tmp_path / "deep.pddl"
+    deep.write_text("(define (domain d) (:predicates (p)) (:action a :parameters () :precondition "
+                    + "(and " * 3000 + "(p)" + ")" * 3000 + " :effect (p)))")
+    problem = tmp_path / "p.pddl"
+    problem.write_text("(define (problem q) (:domain d) (:init) (:goal (p)))")
+    nested = plan(str(deep), str(problem))
+    assert nested.returncode == returncodes.TRANSLATE_INPUT_ERROR and "Traceback" not in nested.stderr
+    assert "a formula nested too deeply" in nested.stderr
 
 
 CUBE = """(define (domain cube) (:requirements :strips)

@@ -109,3 +109,15 @@ def test_the_queries_from_the_command_line(tmp_path: Path) -> None:
     run = subprocess.run([*syrepoe[:3], str(missing), "not_full"], capture_output=True, text=True, check=False)
     assert run.returncode == 2 and f"{missing}: no world-model database there" in run.stderr
     assert not missing.exists() and not missing.parent.exists()
+
+
+def test_a_corrupted_database_is_one_line(tmp_path: Path) -> None:
+    # before: a RuntimeError traceback from Oxigraph, and exit 0
+    db = tmp_path / "db"
+    db.mkdir()
+    (db / "CURRENT").write_text("garbage\n")
+    syrepoe = str(Path(sys.executable).parent / "syrepoe")
+    run = subprocess.run([syrepoe, "store", "query", str(db), "not_full"], capture_output=True, text=True, check=False)
+    assert run.returncode == 1 and "Traceback" not in run.stderr
+    assert run.stderr.strip().splitlines() == [
+        f"error: {db}: cannot open the world-model database (Corruption: CURRENT file corrupted)"]

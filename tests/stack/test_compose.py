@@ -39,7 +39,7 @@ def test_compose_file_is_valid_and_generated_from_the_table() -> None:
         assert svc["command"] == cmds[name]
         assert svc["restart"] == "on-failure"
         assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", name, "--router", COMPOSE_ROUTER,
-                                              "--tls", str(CERTS)]
+                                              "--tls-dir", str(CERTS)]
         if name == "router":
             assert svc["ports"] == [f"127.0.0.1:{env('SYREPOE_PORT')}:7447"]  # loopback only, configurable
         else:

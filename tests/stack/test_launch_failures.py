@@ -116,6 +116,9 @@ def test_no_process_outlives_up_killed_with_sigkill(tmp_path: Path) -> None:
     (["--timeout", "0"], "a duration is a number of seconds > 0"),
     (["--timeout", "-5"], "a duration is a number of seconds > 0"),
     (["--timeout", "nan"], "a duration is a number of seconds > 0"),
+    # before: --depth 100000 took 4.1 GB with no progress, --rows 100000 failed after 36 s with no reason
+    (["--depth", "100000"], "at most 64 rows of 64 objects"),
+    (["--rows", "100000"], "at most 64 rows of 64 objects"),
 ])
 def test_bad_numbers_are_usage_errors(args: list[str], says: str, tmp_path: Path) -> None:
     p = run("episode", "--initial", "x..,xx.", "--log-dir", str(tmp_path / "logs"), *args)
