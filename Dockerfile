@@ -7,15 +7,20 @@
 # a change of the source rebuilds the last two layers only (seconds), never the dependencies.
 
 FROM debian:bookworm-slim AS build
+# marked, so that the build can remove this stage's image (2.4 GB of compilers) once the final one is made
+LABEL syrepoe.stage=build
 # setup.sh installs the rest (SWI-Prolog's build dependencies). A proxy's CA, if the build
-# needs one, is mounted at /usr/local/share/ca-certificates by the build (compose-check.sh).
+# needs one for PyPI, is mounted at /run/host-ca by the build (scripts/compose.sh): trusted in
+# this stage only, it never reaches the final image.
 RUN apt-get update && apt-get install -y --no-install-recommends python3 python3-venv ca-certificates \
+    && if [ -d /run/host-ca ]; then cp /run/host-ca/*.crt /usr/local/share/ca-certificates/ 2>/dev/null || true; fi \
     && update-ca-certificates
 ENV PIP_CERT=/etc/ssl/certs/ca-certificates.crt PIP_NO_CACHE_DIR=1 SYREPOE_PREFIX=/opt/syrepoe
 WORKDIR /app
 COPY pyproject.toml constraints.txt ./
 COPY scripts/setup.sh scripts/
-RUN bash scripts/setup.sh --runtime --deps-only
+RUN bash scripts/setup.sh --runtime --deps-only \
+    && rm -rf /opt/syrepoe/swipl-*/lib/swipl/doc  # documentation, and its SSL examples' private keys
 # pybullet_data is 145 MB of models: the PyBullet world loads the Panda and the plane only
 RUN cd "$(.venv/bin/python -c 'import pybullet_data; print(pybullet_data.getDataPath())')" \
     && find . -mindepth 1 -maxdepth 1 ! -name franka_panda ! -name 'plane*' ! -name checker_blue.png \
@@ -26,7 +31,11 @@ FROM debian:bookworm-slim
 RUN apt-get update && apt-get install -y --no-install-recommends python3 python3-venv ca-certificates openssl \
         libgmp10 libssl3 zlib1g libreadline8 libyaml-0-2 libuuid1 libpcre2-8-0 libarchive13 libedit2 \
         libstdc++6 libgomp1 \
-    && rm -rf /var/lib/apt/lists/*
+    && rm -rf /var/lib/apt/lists/* \
+    && useradd --system --uid 10001 --user-group --home-dir /var/lib/syrepoe --create-home --shell /usr/sbin/nologin \
+         syrepoe \
+    && mkdir -p /recordings && chown syrepoe:syrepoe /recordings
+# the processes run as syrepoe (10001): the journals' volume (/var/lib/syrepoe) is its home
 COPY --from=build /opt/syrepoe /opt/syrepoe
 COPY --from=build /app/.venv /app/.venv
 WORKDIR /app
@@ -42,4 +51,5 @@ COPY examples examples
 # the project itself, editable over the dependencies installed above: nothing to download
 RUN PIP_NO_INDEX=1 bash scripts/setup.sh --runtime
 ENV PYTHONDONTWRITEBYTECODE=1
+USER 10001:10001
 CMD ["syrepoe", "--help"]

@@ -307,7 +307,9 @@ def alive_parser() -> argparse.ArgumentParser:
     ap.add_argument("--timeout", type=argtypes.seconds, default=2.0,
                     help="seconds to wait for the router and the token")
     ap.add_argument("--tls-dir", "--tls", dest="tls", type=Path, metavar="DIR",
-                    help="connect with the robot's observer certificate in DIR (a tls/ router needs it)")
+                    help="connect with a certificate in DIR (a tls/ router needs it): the observer's, or --as's")
+    ap.add_argument("--as", dest="role", default="observer", choices=("observer", *SERVICES),
+                    help="the role whose certificate connects (a service's container holds only its own)")
     return ap
 
 
@@ -316,7 +318,7 @@ def alive_main(argv: list[str] | None = None) -> int:
     args = alive_parser().parse_args(argv)
     keys = Keys(args.robot, args.shelf)
     try:
-        credentials = None if args.tls is None else Credentials(identity(args.robot, "observer"), args.tls)
+        credentials = None if args.tls is None else Credentials(identity(args.robot, args.role), args.tls)
         if credentials is not None:
             credentials.check()
         session = open_client(args.router, timeout=args.timeout, credentials=credentials)

@@ -90,6 +90,7 @@ class Received(Generic[M]):
     query: zenoh.Query | None = None
 
 
+HANG_LIMIT = 120.0  # s one turn of a service's loop may take (the longest: a PyBullet push, a store reset)
 INBOX_BYTES = 64 << 20  # what one inbox holds at most, in payload bytes ...
 INBOX_MESSAGES = 10_000  # ... and in messages: a sender faster than the service loses its excess
 
@@ -308,29 +309,47 @@ class Node:
 
     def run(self, inbox: Inbox[M], handle: Callable[[Received[M]], Message | bytes | None],
             idle: Callable[[], None] | None = None, rejects: tuple[type[Exception], ...] = (ValueError,),
-            poll: float = 0.1) -> None:
+            poll: float = 0.1, hang_limit: float | None = None) -> None:
         """Until ``stop``: takes each message, ``handle``\\ s it and counts it accepted, or rejected
         when it raises one of ``rejects`` (the state it would have changed stays as it was). A
         query is answered with what ``handle`` returned (a message, bytes, or an echo of the
-        request for None), or with the error. ``idle`` runs when nothing came for ``poll`` s."""
+        request for None), or with the error. ``idle`` runs when nothing came for ``poll`` s.
+
+        A watchdog ends the process (exit 1, every thread's stack on standard error) if one turn
+        of the loop takes over ``hang_limit`` s (default :data:`HANG_LIMIT`): a hung service is
+        then a crashed one, which the launcher and compose's restart policy start again (a
+        liveliness token alone would stay up). It runs in C, without the GIL: a hang that holds it
+        is caught too."""
+        import faulthandler
+
+        limit = HANG_LIMIT if hang_limit is None else hang_limit
         self.wake_on_stop(inbox)  # a stop (SIGTERM) ends the wait below at once, not after ``poll``
-        while not self.stop.is_set():
-            received = inbox.get(timeout=poll)
-            if received is None:
-                if idle is not None:
-                    idle()
-                continue
-            try:
-                reply = handle(received)
-            except rejects as e:
-                self.reject(received.key, str(e))
-                if received.query is not None:
-                    answer(received.query, str(e))
-                continue
-            self.accept(received.key)
+        try:
+            while not self.stop.is_set():
+                faulthandler.dump_traceback_later(limit, exit=True)
+                self._turn(inbox, handle, idle, rejects, poll)
+        finally:
+            faulthandler.cancel_dump_traceback_later()
+
+    def _turn(self, inbox: Inbox[M], handle: Callable[[Received[M]], Message | bytes | None],
+              idle: Callable[[], None] | None, rejects: tuple[type[Exception], ...], poll: float) -> None:
+        """One turn of :meth:`run`: the next message handled (or ``idle``)."""
+        received = inbox.get(timeout=poll)
+        if received is None:
+            if idle is not None:
+                idle()
+            return
+        try:
+            reply = handle(received)
+        except rejects as e:
+            self.reject(received.key, str(e))
             if received.query is not None:
-                answer(received.query, encode(received.message) if reply is None
-                       else reply if isinstance(reply, bytes) else encode(reply))
+                answer(received.query, str(e))
+            return
+        self.accept(received.key)
+        if received.query is not None:
+            answer(received.query, encode(received.message) if reply is None
+                   else reply if isinstance(reply, bytes) else encode(reply))
 
     def close(self) -> None:
         """Undeclares the liveliness token first, then everything else (the session stays open)."""

@@ -22,7 +22,9 @@ class EpisodeFailed(RuntimeError):
 class Liveness:
     """The required services during an episode, as their liveliness tokens tell: which are away
     and since when. A service that comes back (the launcher restarts what crashes) is reported
-    once, so that the planner sends its command again."""
+    once, so that the planner sends its command again; so is one whose token is declared anew
+    without the episode having seen it go (it died between the work order and the episode's
+    watch: the subscription has no history, so a new token is a new process)."""
 
     def __init__(self, wake: Inbox[ReasonerState], stop: threading.Event) -> None:
         self._changes: queue.Queue[tuple[str, bool]] = queue.Queue()
@@ -45,6 +47,9 @@ class Liveness:
                 log.warning("the %s service went away", service)
             elif service in self.away:
                 log.info("the %s service is back after %.2f s", service, time.monotonic() - self.away.pop(service))
+                back.append(service)
+            else:  # a token declared anew: it restarted before this episode watched it go (at the boundary)
+                log.info("the %s service started again", service)
                 back.append(service)
         return back
 

@@ -215,3 +215,17 @@ def _give(node: Node, order: EpisodeReset) -> BaseException | None:
     except BaseException as e:  # handed to the test
         return e
     return None
+
+
+def test_a_service_restarted_before_the_episode_watched_it_counts_as_back() -> None:
+    # killed right after the work order, restarted before the episode's liveliness watch began:
+    # the planner saw only its new token, never the old one go, and re-sent nothing (a 30 s stall)
+    from syrepoe.services.planner.liveness import Liveness
+    from syrepoe.shared.node import Inbox, Stats
+
+    liveness = Liveness(Inbox(Stats("planner")), threading.Event())
+    liveness.on_change("reasoner", True)
+    assert liveness.returned() == ["reasoner"] and not liveness.away
+    liveness.on_change("arm", False)
+    liveness.on_change("arm", True)
+    assert liveness.returned() == ["arm"] and liveness.returned() == []

@@ -79,3 +79,29 @@ def test_a_flood_on_a_subscription_is_bounded(monkeypatch: pytest.MonkeyPatch) -
         node.close()
     finally:
         session.close()
+
+
+HANGS = """
+import threading, time
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import EpisodeReset
+from syrepoe.shared.node import Node, local_session
+from syrepoe.shared.wire import encode
+session, keys = local_session(), Keys()
+node = Node("haptics", session, keys, threading.Event())
+box = node.requests(keys.reset("haptics"), EpisodeReset)
+session.get(keys.reset("haptics"), payload=encode(EpisodeReset(0, 1)), timeout=30)
+def hang(received):
+    threading.Event().wait()  # a handler that never returns: a deadlock, say
+node.run(box, hang, hang_limit=0.5)
+"""
+
+
+def test_a_service_whose_loop_hangs_ends_itself_so_that_it_is_restarted() -> None:
+    # before: its liveliness token stayed up and nothing noticed (compose runs no health check
+    # without systemd); now a hang is a crash, which the launcher and compose restart
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", HANGS], capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 1 and "Timeout (0:00:00.500000)!" in p.stderr and "in hang" in p.stderr, p.stderr

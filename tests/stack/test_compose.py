@@ -26,9 +26,17 @@ def test_compose_file_is_valid_and_generated_from_the_table() -> None:
     cmds = commands(Wiring(COMPOSE_ROUTER, listen="tls/0.0.0.0:7447", rows=2, depth=3, tls=CERTS, config=CONFIG,
                            recording=(env("SYREPOE_RECORDING_ID"), RECORDINGS), journal_dir=COMPOSE_JOURNALS),
                     {"arm": ["--seed", "1", "--initial", ".xx,x.."]})
+    assert doc["volumes"] == {"journals": {}}
     for name, svc in doc["services"].items():
-        assert svc["build"] == "." and svc["image"] == "syrepoe:latest"
-        assert f"{env('SYREPOE_TLS')}:{CERTS}:ro" in svc["volumes"]  # secure: every process has its certificate
+        # built once (by the router's entry), the one image for all
+        assert svc.get("build") == ("." if name == "router" else None) and svc["image"] == "syrepoe:latest"
+        # its own certificate and key and the CA's certificate, nothing else (never the CA's key)
+        own = "router" if name == "router" else f"robot1.{name}"
+        certs = sorted(v for v in svc["volumes"] if v.startswith(env("SYREPOE_TLS")))
+        assert certs == [f"{env('SYREPOE_TLS')}/{f}:{CERTS / f}:ro" for f in ("ca.crt", f"{own}.crt", f"{own}.key")]
+        # unprivileged, limited
+        assert svc["user"] == "10001:10001" and svc["init"] is True and svc["cap_drop"] == ["ALL"]
+        assert svc["security_opt"] == ["no-new-privileges:true"] and svc["mem_limit"] and svc["pids_limit"]
         if name == "planner":  # a job, each run a new episode in a fresh world; nothing restarts it
             assert svc["restart"] == "no" and "healthcheck" not in svc
             assert "--journal" not in svc["command"]
@@ -37,20 +45,26 @@ def test_compose_file_is_valid_and_generated_from_the_table() -> None:
             assert set(svc["depends_on"]) == set(ORDER) - {"planner"}
             continue
         assert svc["command"] == cmds[name]
-        assert svc["restart"] == "on-failure"
-        assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", name, "--router", COMPOSE_ROUTER,
-                                              "--tls-dir", str(CERTS)]
+        assert svc["restart"] == "always"  # on-failure left a container the runtime killed exited
         if name == "router":
             assert svc["ports"] == [f"127.0.0.1:{env('SYREPOE_PORT')}:7447"]  # loopback only, configurable
+            assert svc["healthcheck"]["test"][:2] == ["CMD", "python3"]
         else:
+            assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", name, "--router", COMPOSE_ROUTER,
+                                                  "--tls-dir", str(CERTS), "--as", name]
             assert svc["depends_on"]["router"]["condition"] == "service_healthy"
             assert f"{env('SYREPOE_RECORDINGS')}:{RECORDINGS}" in svc["volumes"]
             assert f"{env('SYREPOE_CONFIG')}:{CONFIG}:ro" in svc["volumes"]  # one configuration for all
+            assert f"journals:{COMPOSE_JOURNALS}" in svc["volumes"]  # kept across down and up
     for argv in cmds.values():  # every command is an installed console script
         assert (Path(sys.executable).parent / argv[0]).exists(), argv[0]
     dockerfile = (ROOT / "Dockerfile").read_text()
     # the dependency layer comes before the source: a change of the source does not rebuild it
     assert dockerfile.index("setup.sh --runtime --deps-only") < dockerfile.index("COPY shared")
+    # the host's proxy CA only where the build stage looks, the final stage run as the user
+    assert "/run/host-ca" in dockerfile and "/usr/local/share/ca-certificates:/usr/local" not in (
+        ROOT / "scripts/compose-lib.sh").read_text()
+    assert dockerfile.rstrip().splitlines()[-2] == "USER 10001:10001"
 
 
 def test_liveliness_probe() -> None:
@@ -62,6 +76,10 @@ def test_liveliness_probe() -> None:
         down = subprocess.run([str(alive), "haptics", "--router", stack.endpoint, "--timeout", "1"],
                               capture_output=True, text=True, check=False)
         assert down.returncode == 1 and "no liveliness token from haptics" in down.stderr
+    # a TLS router without certificates: said as such (before: "cannot reach the router")
+    tls = subprocess.run([str(alive), "arm", "--router", "tls/127.0.0.1:9", "--timeout", "1"], capture_output=True,
+                         text=True, check=False)
+    assert tls.returncode == 1 and "a TLS one: give this process its certificates (--tls-dir DIR)" in tls.stderr
 
 
 def test_the_planner_job_run_again_gets_a_fresh_world() -> None:
