@@ -7,7 +7,7 @@
 # a change of the source rebuilds the last two layers only (seconds), never the dependencies.
 
 FROM debian:bookworm-slim AS build
-# marked, so that the build can remove this stage's image (2.4 GB of compilers) once the final one is made
+# marked: scripts/compose.sh names this stage syrepoe-build:latest (the cache), none is left nameless
 LABEL syrepoe.stage=build
 # setup.sh installs the rest (SWI-Prolog's build dependencies). A proxy's CA, if the build
 # needs one for PyPI, is mounted at /run/host-ca by the build (scripts/compose.sh): trusted in

@@ -19,7 +19,7 @@ services:
     user: "10001:10001"
     ports: ["127.0.0.1:${SYREPOE_PORT:-7447}:7447"]
     healthcheck:
-      test: ["CMD", "python3", "-c", "import socket; socket.create_connection(('127.0.0.1', 7447), 3)"]
+      test: ["CMD", "syrepoe-alive", "router", "--router", "tcp/127.0.0.1:7447", "--listening"]
       interval: 5s
       timeout: 4s
       retries: 5

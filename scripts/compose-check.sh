@@ -55,7 +55,8 @@ trap 'exit 130' INT TERM
 # --- the image --------------------------------------------------------------------------------
 base_image
 build_image
-[ -z "$("$engine" images -q --filter label=syrepoe.stage=build)" ] || die "the build stage's image is left"
+[ -z "$("$engine" images -q --filter dangling=true --filter label=syrepoe.stage=build)" ] \
+  || die "a build stage's image is left without a name"
 in_image() { "$engine" run --rm --network none syrepoe:latest sh -c "$1"; }
 keys_in_image="$(in_image 'find /opt /app /etc /root /var -xdev \( -name "*.key" -o -name "*key.pem" \) 2>/dev/null | wc -l')"
 [ "$keys_in_image" -eq 0 ] || die "the image holds $keys_in_image private key files"
@@ -66,7 +67,7 @@ for ca in /usr/local/share/ca-certificates/*.crt; do  # the host's (a proxy's): 
   if in_image "grep -qF '$body' /etc/ssl/certs/ca-certificates.crt"; then die "the host's CA $(basename "$ca") is in the image"; fi
 done
 [ "$(in_image 'id -u')" = 10001 ] || die "the image's processes do not run as its user (10001)"
-log "image: no private key, no host CA, user 10001, no build stage left"
+log "image: no private key, no host CA, user 10001; no nameless build stage (the cache: syrepoe-build:latest)"
 
 # --- the stack --------------------------------------------------------------------------------
 prepare_host
@@ -97,7 +98,7 @@ for s in "${services_up[@]}"; do
   [ "$("$engine" exec "$c" sh -c 'grep NoNewPrivs /proc/1/status | tr -dc 0-9')" = 1 ] || die "$s may gain privileges"
   [ "$("$engine" exec "$c" sh -c 'grep CapEff /proc/1/status | cut -f2')" = 0000000000000000 ] || die "$s has capabilities"
   init="$("$engine" exec "$c" cat /proc/1/comm)"
-  case "$init" in catatonit|tini|docker-init|init) ;; *) die "$s has no init as process 1 ($init)" ;; esac
+  case "$init" in catatonit|tini|docker-init|podman-init|init) ;; *) die "$s has no init as process 1 ($init)" ;; esac
   [ "$("$engine" inspect -f '{{.HostConfig.Memory}}' "$c")" = 805306368 ] || die "$s has no memory limit"
 done
 log "containers: each holds only ca.crt and its own certificate and key, runs as 10001 with an init, no capabilities, no new privileges, 768 MB"
@@ -149,21 +150,27 @@ wait_restarted() {  # wait_restarted SERVICE BEFORE: its restart counter went pa
     sleep 0.2
   done
 }
-# a crash from the host, and a kill by the runtime: both restarted (on-failure left the second exited)
-log "killing the arm's process from the host, then perception with $engine kill: both must come back"
+# a crash from the host: the restart policy; a kill by the runtime: podman restarts none it killed on
+# request (an exited container stayed exited): the health round starts it
+log "killing the arm's process from the host (its restart policy), then perception with $engine kill (the health round): both must come back"
 before="$(restart_count arm)"
 kill -KILL "$("$engine" inspect -f '{{.State.Pid}}' "$(container arm)")"
 wait_restarted arm "$before"
-before_p="$(restart_count perception)"
 "$engine" kill "$(container perception)" >/dev/null
-wait_restarted perception "$before_p"
+if [ "$engine" = podman ]; then  # podman restarts no container it killed on request: the health round starts it
+  heal
+else
+  before_p="$(restart_count perception)"
+  wait_restarted perception "$before_p"
+fi
 wait_healthy
 restart_ok=false
 episode $((episodes + 2)) && restart_ok=true
 
 # a frozen service (SIGSTOP: its token goes when its lease runs out) is found by the health round
 log "freezing haptics: the health round must restart it"
-kill -STOP "$("$engine" inspect -f '{{.State.Pid}}' "$(container haptics)")"
+# the service's own process: process 1 of the container is its init, which only waits for it
+pkill -STOP -P "$("$engine" inspect -f '{{.State.Pid}}' "$(container haptics)")" || die "no process of haptics to freeze"
 deadline=$(( $(date +%s) + 60 ))
 while healthy haptics; do
   [ "$(date +%s)" -lt "$deadline" ] || die "a frozen haptics still passed its health check after 60 s"

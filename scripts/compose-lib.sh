@@ -53,20 +53,24 @@ base_image() {  # the Debian base image: pulled, or made with debootstrap where 
   rm -rf "$rootfs" "$work/rootfs.tar"
 }
 
-build_image() {  # syrepoe:latest, once; the build stage's image removed (2.4 GB, and the proxy's CA)
-  local build=(build -t syrepoe:latest)
+build_image() {  # syrepoe:latest; the build stage kept as syrepoe-build:latest (the layer cache), no stage left unnamed
+  local build=()
   # HTTPS from these machines may go through a proxy with its own CA: the build stage trusts what the
-  # host does (mounted where only that stage looks: /run/host-ca)
-  if [ -d /usr/local/share/ca-certificates ] && ls /usr/local/share/ca-certificates/*.crt >/dev/null 2>&1; then
-    if [ "$engine" = podman ]; then build+=(-v /usr/local/share/ca-certificates:/run/host-ca:ro); fi
+  # host does (mounted where only that stage looks: /run/host-ca; the final image never holds it)
+  if [ "$engine" = podman ] && ls /usr/local/share/ca-certificates/*.crt >/dev/null 2>&1; then
+    build+=(-v /usr/local/share/ca-certificates:/run/host-ca:ro)
   fi
   log "building the image (the first build takes minutes: SWI-Prolog is compiled)"
   local start; start=$(date +%s)
-  "$engine" "${build[@]}" "$repo" >"$work/build.log" 2>&1 || { tail -20 "$work/build.log" >&2; die "the image build failed (above)"; }
+  # the stage first, under a name: its 2.4 GB of compilers are the cache of the next build (a change
+  # of the source then rebuilds in seconds), not a nameless image; `compose.sh clean` removes both
+  "$engine" build "${build[@]}" --target build -t syrepoe-build:latest "$repo" >"$work/build.log" 2>&1 \
+    && "$engine" build "${build[@]}" -t syrepoe:latest "$repo" >>"$work/build.log" 2>&1 \
+    || { tail -20 "$work/build.log" >&2; die "the image build failed (above)"; }
   build_seconds=$(( $(date +%s) - start ))
-  "$engine" image prune -f --filter label=syrepoe.stage=build >/dev/null 2>&1 || true
+  "$engine" image prune -f >/dev/null 2>&1 || true  # an earlier build's images that lost their name
   image_mb=$(( $("$engine" image inspect syrepoe:latest --format '{{.Size}}') / 1000000 ))
-  log "image built in ${build_seconds} s: ${image_mb} MB"
+  log "image built in ${build_seconds} s: ${image_mb} MB (its build stage: syrepoe-build:latest)"
 }
 
 prepare_host() {  # the certificates (the CA's key stays on the host), the containers' user's keys and folder
@@ -105,14 +109,22 @@ healthy() {  # healthy SERVICE: its health check passes now (podman-compose runs
   else [ "$(docker inspect -f '{{.State.Health.Status}}' "$(container "$1")" 2>/dev/null)" = healthy ]; fi
 }
 
-heal() {  # every long-running service's health check once; a container that fails it is restarted
-  local s healed=0
+heal() {  # every long-running service once: a container that is not running is started (podman does not
+          # restart one the runtime killed on request), one that fails its health check is restarted
+  local s c healed=0
   for s in "${services_up[@]}"; do
-    if ! healthy "$s"; then
+    c="$(container "$s")"
+    [ -n "$c" ] || die "no container of $s in $project: bring the stack up first"
+    if [ "$("$engine" inspect -f '{{.State.Status}}' "$c")" != running ]; then
+      log "$s is not running: starting its container"
+      "$engine" start "$c" >/dev/null || die "starting $s failed"
+      healed=$((healed + 1))
+    elif ! healthy "$s" && ! { sleep 2; healthy "$s"; } && ! { sleep 2; healthy "$s"; }; then
+      # three failed probes in a row, as a health check's retries count: one slow probe on a busy host is no hang
       log "$s fails its health check: restarting its container"
-      "$engine" restart -t 5 "$(container "$s")" >/dev/null || die "restarting $s failed"
+      "$engine" restart -t 5 "$c" >/dev/null || die "restarting $s failed"
       healed=$((healed + 1))
     fi
   done
-  log "health: $((${#services_up[@]} - healed)) of ${#services_up[@]} healthy, $healed restarted"
+  log "health: $((${#services_up[@]} - healed)) of ${#services_up[@]} healthy, $healed started again"
 }

@@ -10,10 +10,12 @@
 #                                              is the episode's (0 only if every episode succeeded)
 #   bash scripts/compose.sh down [--volumes]   stop and remove the containers and the network (--volumes:
 #                                              the services' journals too)
-#   bash scripts/compose.sh health             run every service's health check once and restart a container
-#                                              whose check fails (podman runs none without systemd: call it
-#                                              from a timer or cron; Docker runs them, and restarts on exit)
+#   bash scripts/compose.sh health             every service once: start a container that is not running
+#                                              (podman restarts none it killed on request) and restart one
+#                                              whose health check fails (podman runs none without systemd:
+#                                              call it from a timer or cron; Docker runs them itself)
 #   bash scripts/compose.sh merge              the services' recording parts into out/compose/compose.rrd
+#   bash scripts/compose.sh clean              remove the images (syrepoe and its build stage, the cache)
 #
 # Docker Compose where a Docker engine runs, else podman-compose (installed if missing). Files:
 # out/compose/tls (the certificates; the CA's key stays there), out/compose/recordings, and
@@ -73,6 +75,11 @@ case "$command" in
     cp "$recordings/compose.rrd" "$out/compose.rrd"
     log "recording: $out/compose.rrd"
     ;;
-  -h|--help|"") sed -n '2,24p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; [ -n "$command" ] ;;
-  *) die "unknown command $command (up, episode, down, health, merge; see --help)" ;;
+  clean)
+    choose_engine
+    "$engine" rmi -f syrepoe:latest syrepoe-build:latest >/dev/null 2>&1 || true
+    log "images removed: syrepoe:latest, syrepoe-build:latest"
+    ;;
+  -h|--help|"") sed -n '2,26p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; [ -n "$command" ] ;;
+  *) die "unknown command $command (up, episode, down, health, merge, clean; see --help)" ;;
 esac

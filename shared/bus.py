@@ -310,12 +310,25 @@ def alive_parser() -> argparse.ArgumentParser:
                     help="connect with a certificate in DIR (a tls/ router needs it): the observer's, or --as's")
     ap.add_argument("--as", dest="role", default="observer", choices=("observer", *SERVICES),
                     help="the role whose certificate connects (a service's container holds only its own)")
+    ap.add_argument("--listening", action="store_true",
+                    help="with the router: only whether it accepts a TCP connection at --router's address (its "
+                         "own container's probe: the router's certificate is no client of the access table)")
     return ap
 
 
 def alive_main(argv: list[str] | None = None) -> int:
     """``syrepoe-alive SERVICE``: exit 0 if the service's liveliness token is up (compose healthchecks)."""
     args = alive_parser().parse_args(argv)
+    if args.listening:
+        import socket
+
+        host, _, port = args.router.split("/", 1)[-1].rpartition(":")
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=args.timeout).close()
+        except (OSError, ValueError) as e:
+            print(f"the router at {args.router} does not accept a connection: {e}", file=sys.stderr)
+            return 1
+        return 0
     keys = Keys(args.robot, args.shelf)
     try:
         credentials = None if args.tls is None else Credentials(identity(args.robot, args.role), args.tls)

@@ -96,7 +96,7 @@ def compose_yaml(rows: int = 2, depth: int = 3, initial: str | None = ".xx,x..",
             continue
         # the router: it listens (a probe of its own identity would be no client of the access table);
         # a service: its liveliness token, seen with its own certificate
-        probe = (["python3", "-c", "import socket; socket.create_connection(('127.0.0.1', 7447), 3)"]
+        probe = (["syrepoe-alive", "router", "--router", "tcp/127.0.0.1:7447", "--listening"]
                  if service.router else
                  ["syrepoe-alive", name, "--router", COMPOSE_ROUTER, "--tls-dir", str(CERTS), "--as", name])
         lines += ["    healthcheck:", "      test: [\"CMD\", " + ", ".join(json.dumps(a) for a in probe) + "]",

@@ -48,7 +48,8 @@ def test_compose_file_is_valid_and_generated_from_the_table() -> None:
         assert svc["restart"] == "always"  # on-failure left a container the runtime killed exited
         if name == "router":
             assert svc["ports"] == [f"127.0.0.1:{env('SYREPOE_PORT')}:7447"]  # loopback only, configurable
-            assert svc["healthcheck"]["test"][:2] == ["CMD", "python3"]
+            assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", "router", "--router", "tcp/127.0.0.1:7447",
+                                                  "--listening"]  # no space in an argument: podman splits them
         else:
             assert svc["healthcheck"]["test"] == ["CMD", "syrepoe-alive", name, "--router", COMPOSE_ROUTER,
                                                   "--tls-dir", str(CERTS), "--as", name]
@@ -76,6 +77,12 @@ def test_liveliness_probe() -> None:
         down = subprocess.run([str(alive), "haptics", "--router", stack.endpoint, "--timeout", "1"],
                               capture_output=True, text=True, check=False)
         assert down.returncode == 1 and "no liveliness token from haptics" in down.stderr
+        listening = subprocess.run([str(alive), "router", "--router", stack.endpoint, "--listening"],
+                                   capture_output=True, text=True, check=False)
+        assert listening.returncode == 0, listening.stderr
+    closed = subprocess.run([str(alive), "router", "--router", "tcp/127.0.0.1:9", "--listening", "--timeout", "1"],
+                            capture_output=True, text=True, check=False)
+    assert closed.returncode == 1 and "does not accept a connection" in closed.stderr
     # a TLS router without certificates: said as such (before: "cannot reach the router")
     tls = subprocess.run([str(alive), "arm", "--router", "tls/127.0.0.1:9", "--timeout", "1"], capture_output=True,
                          text=True, check=False)

@@ -10,6 +10,7 @@ import queue
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -103,29 +104,37 @@ def test_a_store_run_in_pybullet_executes_sideways_pushes(kb: Path, tmp_path: Pa
     assert sideways and all(a["result"] == "success" for a in sideways)
 
 
-def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: Path) -> None:
-    log_dir, port = tmp_path / "k", free_port()
+def _kill_during_a_store_run(kb: Path, log_dir: Path, process: str, visits: int, seed: int, shelves: str,
+                             when: Callable[[ReasonerState], bool]) -> tuple[int, str, list[dict[str, Any]]]:
+    """A store run whose ``process`` is killed (SIGKILL) at the first reasoner state ``when``
+    accepts; its exit status, standard error and reports."""
+    port = free_port()
     states: queue.Queue[ReasonerState] = queue.Queue()
     run = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "store", "run", "--store", str(kb), "--json",
-                            "--log-dir", str(log_dir), "--port", str(port), "--timeout", "120", "--visits", "4",
-                            "--seed", "2", "--shelves", "real_shelf,simulated_shelf", "--no-record"],
+                            "--log-dir", str(log_dir), "--port", str(port), "--timeout", "120", "--visits",
+                            str(visits), "--seed", str(seed), "--shelves", shelves, "--no-record"],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     session = None
     try:  # an observer beside the stack (a peer: the run's services are peers too)
         session = open_client(f"tcp/127.0.0.1:{port}", timeout=60.0, peer_listen="tcp/127.0.0.1:0")
         session.declare_subscriber(Keys().reasoner_state, lambda s: states.put(
             decode(s.payload.to_bytes(), ReasonerState)))
-        while not states.get(timeout=120).reconciled:  # the first revisit is under way
+        while not when(states.get(timeout=120)):
             pass
-        os.kill(json.loads((log_dir / "pids.json").read_text())["reasoner"], signal.SIGKILL)
+        os.kill(json.loads((log_dir / "pids.json").read_text())[process], signal.SIGKILL)
         out, err = run.communicate(timeout=300)
     finally:
         if session is not None:
             session.close()
         if run.poll() is None:
             run.kill()
-    reports = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
-    assert run.returncode == 0, err
+    return run.returncode, err, [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+
+
+def test_a_reasoner_killed_during_a_store_run_loses_nothing(kb: Path, tmp_path: Path) -> None:
+    code, err, reports = _kill_during_a_store_run(kb, tmp_path / "k", "reasoner", 4, 2, "real_shelf,simulated_shelf",
+                                                  lambda s: bool(s.reconciled))  # the first revisit under way
+    assert code == 0, err
     assert len(reports) == 8 and all(r["success"] and _exact(r) for r in reports)
     assert [r["process"] for r in reports[-1]["restarts"]] == ["reasoner"]
     # what was saved before the kill was there after it: the later revisits started from stored models
@@ -162,3 +171,24 @@ def test_store_run_errors_name_the_cause(kb: Path, tmp_path: Path) -> None:
     assert p.returncode == 2 and "missing.ttl" in p.stderr
     p = _syrepoe("store", "run", "--store", str(kb), "--robot", "Robot 1", "--log-dir", str(tmp_path))
     assert p.returncode == 2 and "robot" in p.stderr
+
+
+def test_a_perception_killed_mid_visit_has_its_shelf_when_it_is_back(kb: Path, tmp_path: Path) -> None:
+    # before: the restarted perception had no shelf and refused every frame until the next work
+    # order: the visit under way failed (3 of 3)
+    code, err, reports = _kill_during_a_store_run(kb, tmp_path / "p", "perception", 2, 3, "simulated_shelf,real_shelf",
+                                                  lambda s: s.applied_action >= 2)  # the first visit under way
+    assert code == 0, err
+    assert len(reports) == 4 and all(r["success"] and _exact(r) for r in reports)
+    assert [r["process"] for r in reports[-1]["restarts"]] == ["perception"]
+
+
+def test_a_secure_store_run(kb: Path, tmp_path: Path) -> None:
+    # before: store run had no secure mode; any local client could read and command its stack
+    p = _syrepoe("store", "run", "--store", str(kb), "--visits", "1", "--shelves", "real_shelf", "--secure",
+                 "--tls-dir", str(tmp_path / "tls"), "--log-dir", str(tmp_path / "s"), "--no-record", "--json")
+    assert p.returncode == 0, p.stderr
+    (report,) = [json.loads(line) for line in p.stdout.splitlines()]
+    assert report["success"] and _exact(report)
+    assert "router listening on tls/127.0.0.1:" in (tmp_path / "s" / "router.log").read_text()
+    assert (tmp_path / "tls" / "robot1.perception.key").exists()
