@@ -247,11 +247,13 @@ def main(argv: list[str] | None = None) -> int:
               f"recovery {'-' if run.recovery_s is None else f'{run.recovery_s * 1000:.0f} ms'}: {status}",
               file=sys.stderr, flush=True)
     ok = [r for r in runs if not r.problems]
-    print(f"# fault benchmark: {args.episodes} episodes on {args.rows}x{args.depth}, one SIGKILL each; "
-          f"{platform.node()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, "
+    what = (f"{args.episodes} runs of 2 episodes on {args.rows}x{args.depth}, one SIGKILL each at the boundary"
+            if args.boundary else f"{args.episodes} episodes on {args.rows}x{args.depth}, one SIGKILL each")
+    print(f"# fault benchmark: {what}; {platform.node()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}, "
           f"{time.monotonic() - started:.0f} s")
-    print(f"success with exact model and every action once: {len(ok)}/{len(runs)} "
-          f"({100 * len(ok) / len(runs):.0f}%)")
+    ok_means = ("both episodes succeeded with exact models" if args.boundary else
+                "success with exact model and every action once")
+    print(f"{ok_means}: {len(ok)}/{len(runs)} ({100 * len(ok) / len(runs):.0f}%)")
     print("| killed | episodes | ok | recovery p50 (ms) | recovery max (ms) |")
     print("|---|---|---|---|---|")
     for process in ORDER:
