@@ -150,11 +150,11 @@ def _own_errors(parser: argparse.ArgumentParser) -> None:
 
 def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
     """The arguments; a mistyped command gets "did you mean", a wrong option its command's usage."""
-    import difflib
-
     level, words = parser, list(argv)
     while (commands := _commands(level)) and (given := next((w for w in words if not w.startswith("-")), None)):
         if given not in commands:
+            import difflib  # only for the error: a command's start-up stays as it was
+
             close = difflib.get_close_matches(given, list(commands), n=1)
             level.error(f"unknown command {given!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
                         + f"; the commands: {', '.join(commands)}")
