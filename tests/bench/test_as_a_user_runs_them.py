@@ -4,6 +4,8 @@ the figures go where asked, never over the shipped ones by default."""
 
 from __future__ import annotations
 
+import json
+import os
 import shutil
 import signal
 import subprocess
@@ -41,9 +43,8 @@ def test_ctrl_c_ends_a_benchmark_with_one_line() -> None:
     # before: a KeyboardInterrupt traceback; the stack it runs is stopped by its launcher
     logs = ROOT / "out/bench-faults/000-router"
     shutil.rmtree(logs, ignore_errors=True)  # an earlier run's: its pids.json would say "started" too soon
-    run = subprocess.Popen([sys.executable, "-u", "-m", "bench.bench_faults", "--episodes", "1", "--rows", "2",
-                            "--depth", "3"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           start_new_session=True)
+    run = subprocess.Popen([sys.executable, "-u", "-m", "bench.bench_faults", "--episodes", "3"], cwd=ROOT,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         assert run.stderr is not None
         # its first line comes when the first run ends: interrupt it before, once it runs a stack
@@ -53,7 +54,7 @@ def test_ctrl_c_ends_a_benchmark_with_one_line() -> None:
         while not (logs / "pids.json").exists():  # polling a file another process makes: bounded
             assert time.monotonic() < deadline, "the benchmark started no stack"
             time.sleep(0.05)
-        run.send_signal(signal.SIGINT)
+        os.killpg(run.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group, the stack it runs too
         _, err = run.communicate(timeout=60)
     finally:
         if run.poll() is None:
@@ -61,6 +62,21 @@ def test_ctrl_c_ends_a_benchmark_with_one_line() -> None:
             run.wait()
     assert run.returncode == 130 and "Traceback" not in err, err
     assert err.strip().splitlines()[-1] == "interrupted (Ctrl-C): the figures so far are above"
+    pids = json.loads((logs / "pids.json").read_text())
+    for pid in pids.values():  # the stack's processes went with it
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            continue
+        deadline_gone = time.monotonic() + 20
+        while time.monotonic() < deadline_gone:  # they stop within their grace (bounded polling)
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            raise AssertionError(f"process {pid} of the interrupted run is still there")
 
 
 def test_figures_go_where_asked_and_not_over_the_shipped_ones(tmp_path: Path) -> None:

@@ -77,8 +77,18 @@ def test_keys_are_private_and_the_ca_signs_every_identity(tls: Path) -> None:
 def test_a_session_without_credentials_cannot_connect(secure: Stack, tls: Path) -> None:
     with _as(secure, tls, "robot1", "observer") as s:  # the router is up and lets its own in
         wait_alive(s, KEYS, ["arm"], timeout=30)
-    with pytest.raises(ConnectionError):
-        open_client(secure.endpoint, timeout=3)  # no certificate at all
+    with pytest.raises(ValueError, match="a TLS one: give this process its certificates"):
+        open_client(secure.endpoint, timeout=3)  # no certificate at all: said before anything connects
+    # TLS with the CA's certificate but none of its own: the router's mutual TLS refuses it
+    import zenoh
+
+    c = zenoh.Config()
+    c.insert_json5("mode", '"client"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("connect/endpoints", f'["{secure.endpoint}"]')
+    c.insert_json5("transport/link/tls/root_ca_certificate", f'"{tls / "ca.crt"}"')
+    with pytest.raises(zenoh.ZError):
+        zenoh.open(c)
     other = secure.endpoint.replace("tls/", "tcp/")
     with pytest.raises(ConnectionError):
         open_client(other, timeout=3)  # plain TCP on the TLS port
