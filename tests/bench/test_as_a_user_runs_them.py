@@ -43,8 +43,11 @@ def test_ctrl_c_ends_a_benchmark_with_one_line() -> None:
     # before: a KeyboardInterrupt traceback; the stack it runs is stopped by its launcher
     logs = ROOT / "out/bench-faults/000-router"
     shutil.rmtree(logs, ignore_errors=True)  # an earlier run's: its pids.json would say "started" too soon
+    # as from a terminal: SIGINT as it is by default (a shell's background job, CI's say, has it ignored,
+    # and Python then installs no KeyboardInterrupt at all)
     run = subprocess.Popen([sys.executable, "-u", "-m", "bench.bench_faults", "--episodes", "30"], cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert run.stderr is not None
         # its first line comes when the first run ends: interrupt it before, once it runs a stack
@@ -54,17 +57,8 @@ def test_ctrl_c_ends_a_benchmark_with_one_line() -> None:
         while not (logs / "pids.json").exists():  # polling a file another process makes: bounded
             assert time.monotonic() < deadline, "the benchmark started no stack"
             time.sleep(0.05)
-        # Ctrl-C: the whole foreground group, the stack it runs too. Once in CI the first one was lost
-        # (it landed, it seems, inside a call into Zenoh's Rust code): as a user would, press it again
-        for _ in range(5):
-            os.killpg(run.pid, signal.SIGINT)
-            try:
-                _, err = run.communicate(timeout=10)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        else:
-            raise AssertionError("five Ctrl-C did not end the benchmark")
+        os.killpg(run.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group, the stack it runs too
+        _, err = run.communicate(timeout=60)
     finally:
         if run.poll() is None:
             run.kill()
