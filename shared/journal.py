@@ -17,6 +17,8 @@ import msgspec
 
 from syrepoe.shared.messages import EpisodeReset
 
+log = logging.getLogger("syrepoe.journal")
+
 
 def rewrite(path: Path, first_line: bytes) -> None:
     """Replaces the journal at ``path`` by one line, atomically and durably."""
@@ -26,9 +28,6 @@ def rewrite(path: Path, first_line: bytes) -> None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
-
-
-log = logging.getLogger("syrepoe.journal")
 
 
 def read_lines(path: Path, decoder: msgspec.json.Decoder[Any], what: str) -> list[Any]:

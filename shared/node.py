@@ -213,10 +213,11 @@ class Node:
         return Node(self.service, self.session, self.keys, self.stop, self.rec, stack=self.stack,
                     _stats=self.stats, _waker=self._waker)
 
-    def _allowed(self, use: Use, key: str, kind: type[Message] | None = None) -> None:
-        """PermissionError unless ``service``'s row of the table (shared/stack.py) allows ``use`` of
-        ``key`` (the router would deny it in a secure deployment, so the code must not need it),
-        and ``kind`` is a message type the table says travels on it."""
+    def _allowed(self, use: Use, key: str, kind: type[Message] | None = None) -> str:
+        """``key``'s topic (the path after the prefix); PermissionError unless ``service``'s row of
+        the table (shared/stack.py) allows ``use`` of it (the router would deny it in a secure
+        deployment, so the code must not need it), TypeError unless ``kind`` is a message type the
+        table says travels on it."""
         topic = key.removeprefix(self.keys.prefix + "/")
         if topic == key or not self.access.allows(use, topic):
             raise PermissionError(f"{self.service} {use} {key}: not in its row of the table of services "
@@ -224,6 +225,7 @@ class Node:
         if kind is not None and kind not in self.stack.messages(topic):
             raise TypeError(f"{self.service} {use} {key} as {kind.__name__}: the table (shared/stack.py) has "
                             f"{', '.join(m.__name__ for m in self.stack.messages(topic))} there")
+        return topic
 
     def wake_on_stop(self, inbox: Inbox[Any]) -> None:
         """A wait on ``inbox`` ends (returns None) when ``stop`` is set: a SIGTERM ends it at once,
@@ -238,25 +240,19 @@ class Node:
 
     def subscribe(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Messages of type ``kind`` on ``key`` go to ``inbox`` (a new one by default)."""
-        self._allowed("subscribes", key, kind)
+        limit = self.stack.topic(self._allowed("subscribes", key, kind)).max_bytes
         box = inbox or self.inbox()
-        limit = self._limit(key)
         self._declared.append(self.session.declare_subscriber(
             key, lambda s: box.deliver(key, kind, _payload(s.payload, limit, key))))
         return box
 
     def requests(self, key: str, kind: type[M], inbox: Inbox[Any] | None = None) -> Inbox[Any]:
         """Queries on ``key`` carrying a ``kind`` go to ``inbox``; the worker answers each (see :meth:`run`)."""
-        self._allowed("serves", key, kind)
+        limit = self.stack.topic(self._allowed("serves", key, kind)).max_bytes
         box = inbox or self.inbox()
-        limit = self._limit(key)
         self._declared.append(self.session.declare_queryable(key, lambda q: box.deliver(
             key, kind, b"" if q.payload is None else _payload(q.payload, limit, key), q)))
         return box
-
-    def _limit(self, key: str) -> int:
-        """The largest payload the table allows on ``key``."""
-        return self.stack.topic(key.removeprefix(self.keys.prefix + "/")).max_bytes
 
     def serve(self, key: str, reply: Callable[[], bytes | str]) -> None:
         """Answers queries on ``key`` at once, in Zenoh's thread, with ``reply()`` (which must not

@@ -116,8 +116,7 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
         print(f"recording: {ran.recording}  (open it with: .venv/bin/rerun {ran.recording}; on a machine without a "
               f"screen, serve it to a browser: BROWSER=true .venv/bin/rerun --web-viewer --bind 127.0.0.1 "
               f"--port 9876 --web-viewer-port 9090 {ran.recording})")
-    whole = len(ran.reports) == args.episodes and ran.problem is None
-    return 0 if whole and all(r["success"] for r in ran.reports) else 1
+    return 0 if ran.succeeded else 1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -36,6 +36,13 @@ class RunResult:
     problem: str | None = None
     seconds: float = 0.0
     restarts: list[dict[str, Any]] = field(default_factory=list)
+    expected: int = 1  # the episodes (or visits) the run was to report
+
+    @property
+    def succeeded(self) -> bool:
+        """Every expected report came, each a success, and the recording merged."""
+        return (len(self.reports) == self.expected and self.problem is None
+                and all(r["success"] for r in self.reports))
 
 
 def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit: str) -> None:
@@ -195,7 +202,7 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
             interrupted = "Ctrl-C" if caught[0] == signal.SIGINT else "SIGTERM"
         elif sup.gave_up is not None:
             name, code, why = sup.gave_up
-            print(f"error: {disk + ': ' if (disk := disk_full(log_dir)) else ''}{name} exited with {code} before "
+            print(f"error: {_disk_problem(log_dir)}{name} exited with {code} before "
                   f"the {unit}s ended" + ("" if code == 2 else f" ({why})") + f": {last_line(log_dir, name)}",
                   file=sys.stderr)
             return 2 if code == 2 else 1
@@ -212,7 +219,7 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
               + (f"; the recording could not be merged: {problem}" if problem else ""), file=sys.stderr)
         return 130 if interrupted == "Ctrl-C" else 143
     if not reports:
-        print(f"error: {disk + ': ' if (disk := disk_full(log_dir)) else ''}the {driver} gave no report (exit "
+        print(f"error: {_disk_problem(log_dir)}the {driver} gave no report (exit "
               f"{sup.procs[driver].returncode}): {last_line(log_dir, driver)}", file=sys.stderr)
         return 1
     recording, problem = (None, None) if record is None else merge_parts(parts, recording_id, record, world, shelves)
@@ -221,7 +228,13 @@ def drive(cmds: dict[str, list[str]], log_dir: Path, episodes: int, timeout: flo
     if len(reports) < episodes:
         print(f"error: only {len(reports)} of {episodes} {unit}s ran (logs in {log_dir})", file=sys.stderr)
     return RunResult(reports, recording, problem, round(time.monotonic() - start, 3),
-                     [asdict(r) for r in sup.restarts])
+                     [asdict(r) for r in sup.restarts], episodes)
+
+
+def _disk_problem(log_dir: Path) -> str:
+    """The head of a failure's line when the log folder's disk is why (full, read-only), else ""."""
+    why = disk_full(log_dir)
+    return "" if why is None else f"{why}: "
 
 
 def last_line(log_dir: Path, name: str) -> str:

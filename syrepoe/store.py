@@ -140,8 +140,7 @@ def run_store(args: argparse.Namespace) -> int:
         ok = sum(bool(r["success"]) for r in ran.reports)
         print(f"{ok}/{len(ran.reports)} shelf visits succeeded in {ran.seconds:.1f} s; world models in {db}"
               + (f"; recording: {ran.recording}" if ran.recording else ""))
-    whole = len(ran.reports) == visits and ran.problem is None
-    return 0 if whole and all(r["success"] for r in ran.reports) else 1
+    return 0 if ran.succeeded else 1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
