@@ -192,7 +192,7 @@ def run_with_boundary_kill(process: str, seed: int, log_dir: Path, rows: int = 5
     for i, report in enumerate(reports):
         if not report.get("success"):
             problems.append(f"episode {i} failed: {report.get('error')}")
-        elif report.get("world_model") != report.get("ground_truth"):
+        elif not report.get("model_exact"):
             problems.append(f"episode {i}: world model {report.get('world_model')} is not the truth "
                             f"{report.get('ground_truth')}")
     # recovery: from the kill to the end of the run, less what the second episode took itself
@@ -209,7 +209,7 @@ def check_run(report: dict[str, object], log_dir: Path) -> list[str]:
     problems = []
     if not report.get("success"):
         problems.append(f"failed: {report.get('error')}")
-    if report.get("world_model") != report.get("ground_truth"):
+    if not report.get("model_exact"):
         problems.append(f"world model {report.get('world_model')} is not the truth {report.get('ground_truth')}")
     logged = ArmJournal(log_dir / "arm.journal").read()
     if logged is None:

@@ -93,7 +93,7 @@ def main() -> None:
                   file=sys.stderr)
         n = len(reports)
         ok = sum(bool(r["success"]) for r in reports)
-        exact = sum(bool(r.get("world_model")) and r["world_model"] == r.get("ground_truth") for r in reports)
+        exact = sum(bool(r.get("model_exact")) for r in reports)
         pushes = [p for r in reports for p in r.get("simulation", {}).get("pushes", [])]  # type: ignore[attr-defined]
         free = [p for p in pushes if p["should_block"] is False]
         blocking = [p for p in pushes if p["should_block"] is True]

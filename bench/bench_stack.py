@@ -116,7 +116,7 @@ def main() -> None:
                           LOGS / f"{rows}x{depth}-{'vision-only' if vision_only else 'syrepoe'}")
             elapsed = time.monotonic() - t0
             ok = [r for r in reports if r["success"]]
-            exact = [r for r in reports if r.get("world_model") and r["world_model"] == r.get("ground_truth")]
+            exact = [r for r in reports if r.get("model_exact")]
             known = sum(int(r.get("objects_known", 0)) for r in reports)  # type: ignore[call-overload]
             present = sum(int(r.get("objects_present", 0)) for r in reports)  # type: ignore[call-overload]
             done = [(len(r["actions"]), oracle[s]) for s, r in zip(oracle, reports, strict=True)  # type: ignore[arg-type]

@@ -50,7 +50,7 @@ def _run(kb: Path, seed: int, visits: int, world: str, shelves: str | None, memo
 
 def exact(r: dict[str, Any]) -> bool:
     """The shelf is full and the world model says exactly what is on it."""
-    return bool(r["success"] and r["world_model"] == r["ground_truth"] and r["objects_known"] == r["objects_present"])
+    return bool(r["success"] and r["model_exact"] and r["objects_known"] == r["objects_present"])
 
 
 def _misplaced_left(customers: list[dict[str, Any]]) -> int:

@@ -132,3 +132,21 @@ def planner_times(sizes: Sequence[str], times: Mapping[str, Sequence[float | Non
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, name)
+
+
+def sensing_success(curves: Mapping[str, Sequence[tuple[float, float]]], name: str = "sensing_success.png"
+                    ) -> Path | None:
+    """Honest success (%) against pose noise (mm at 1 m), a line per shelf, filter and miss rate."""
+    plt = _pyplot()
+    if plt is None or not curves:
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for label, points in curves.items():
+        xs, ys = zip(*sorted(points), strict=True)
+        ax.plot(xs, ys, marker="o", linestyle="--" if " last" in label else "-", label=label)
+    ax.set_xlabel("pose noise (mm at 1 m from the camera)")
+    ax.set_ylabel("success: done, full and the model exact (%)")
+    ax.set_ylim(0, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left", ncol=2)
+    return _save(fig, name)

@@ -64,6 +64,19 @@ class ReasonerSettings(Section, frozen=True):
                     "the arm's customers put a product back further off a row's centre than this")] = 0.2
     vision_only: Annotated[bool, Meta(description="baseline: ignore the haptic result of pushes (no inference of "
                                                   "hidden objects)")] = False
+    pose_filter: Annotated[Literal["kalman", "last"], Meta(
+        description="how a seen pose updates a belief: kalman (thesis Sec. 5.2: a Gaussian per object, the seen "
+                    "pose a measurement, association by Mahalanobis distance, a probability of existence) or "
+                    "last (the paper's rule: the last seen pose replaces the stored one)")] = "kalman"
+    sight_noise: Annotated[Annotated[float, Meta(gt=0.0, le=1000.0)], Meta(
+        description="the filter's model of a seen pose's error: its standard deviation per axis, mm at 1 m from "
+                    "the camera, growing with distance (perception's own; the simulated sensing model's "
+                    "arm.pose_noise is added to it)")] = 4.0
+    push_noise: Annotated[Annotated[float, Meta(ge=0.0, le=1.0)], Meta(
+        description="how much less certain a pushed object's pose becomes: the standard deviation added, as a "
+                    "share of the distance pushed")] = 0.1
+    existence_threshold: Annotated[Annotated[float, Meta(gt=0.0, lt=1.0)], Meta(
+        description="a belief whose probability of existence falls below this goes (kalman filter)")] = 0.2
     snapshot_every: Annotated[Count, Meta(description="events between two snapshots of the journal (bounds a "
                                                       "restart's replay)")] = 1000
     max_poses: Annotated[Count | None, Meta(description="the most poses one observation may hold (unset: 4 x the "
@@ -90,6 +103,16 @@ class ArmSettings(Section, frozen=True):
                                                          "off a row's centre")] = 0.35
     customer_interval: Annotated[NonNegative, Meta(description="simulated seconds between two visits to a "
                                                                "shelf")] = 3600.0
+    pose_noise: Annotated[Annotated[float, Meta(ge=0.0, le=1000.0)], Meta(
+        description="the sensing model: the standard deviation of a marker's pose error per axis, mm at 1 m from "
+                    "the camera, growing with distance (0: the rendered image only; see docs/worlds.md for "
+                    "realistic values)")] = 0.0
+    miss_rate: Annotated[Share, Meta(description="the sensing model: the chance that a visible marker is left out "
+                                                 "of an image")] = 0.0
+    spurious_rate: Annotated[Share, Meta(description="the sensing model: the chance that an image holds a false "
+                                                     "marker, at a plausible place")] = 0.0
+    false_trigger_rate: Annotated[Share, Meta(description="the sensing model: the chance that a push's effort "
+                                                          "signal shows a spike with nothing behind it")] = 0.0
 
 
 class PlannerSettings(Section, frozen=True):

@@ -190,17 +190,22 @@ class Observation(Typed, frozen=True, tag="observation"):
     ``action_id``: in the running system, the action after which the image was taken.
     ``markers``: the id of the marker each pose came from, in the same order (none, or one
     per pose), for the recording only: the reasoner never uses it to identify an object.
+    ``distances``: how far from the camera each marker was (m; none, or one per pose): a seen
+    pose's error grows with it (the reasoner's pose filter).
     """
 
     t: Finite
     poses: tuple[XY, ...]
     action_id: ActionId | None = None
     markers: tuple[Count, ...] = ()
+    distances: tuple[Positive, ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.markers and len(self.markers) != len(self.poses):
             raise ValueError(f"markers: {len(self.markers)} marker ids for {len(self.poses)} poses")
+        if self.distances and len(self.distances) != len(self.poses):
+            raise ValueError(f"distances: {len(self.distances)} distances for {len(self.poses)} poses")
 
 
 class _ActionResult(Message, frozen=True, kw_only=True, tag_field="action"):
@@ -302,6 +307,8 @@ class ObjectState(Part, frozen=True):
     manipulable: bool | None
     detection: DetectionMethod  # method of the latest detection
     t: Finite                   # time of the latest detection
+    sigma: tuple[NonNegative, NonNegative] | None = None  # the pose's standard deviations (x, y), m; None: unknown
+    existence: Annotated[float, Meta(ge=0.0, le=1.0)] = 1.0  # the probability that the object is there
 
 
 class RowState(Part, frozen=True):

@@ -53,12 +53,25 @@ def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit
     add_config_options(settings)
     add_options(settings, "arm", only=("world",))
     add_options(settings, "planner", only=("max_actions",))
+    add_sensing_options(ap)
     ap.add_argument("--json", action="store_true", help=f"one JSON line per {unit}")
     ap.add_argument("--port", type=argtypes.port, help="the router's port on 127.0.0.1 (default a free one)")
     ap.add_argument("--log-dir", default=log_dir, help=f"where the processes' logs go (default {log_dir})")
     ap.add_argument("--record", help=f"the merged Rerun recording (default <log-dir>/{record})")
     ap.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmarks use it)")
     ap.add_argument("--timeout", type=argtypes.seconds, default=300.0, help=f"seconds per {unit} (default 300)")
+
+
+SENSING = ("pose_noise", "miss_rate", "spurious_rate", "false_trigger_rate")
+
+
+def add_sensing_options(ap: argparse.ArgumentParser) -> None:
+    """The sensing model of the simulated worlds (``[arm]``) and how the world model takes it
+    (``--pose-filter``): the same on every command that starts a stack (docs/worlds.md)."""
+    g = ap.add_argument_group("sensing", "what the simulated camera and force signal get wrong (by default nothing "
+                                         "but the rendered image), and the world model's pose filter")
+    add_options(g, "arm", only=SENSING)
+    add_options(g, "reasoner", only=("pose_filter",))
 
 
 def add_security_options(ap: argparse.ArgumentParser, secure_by_default: bool) -> None:

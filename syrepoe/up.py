@@ -10,7 +10,7 @@ import threading
 from pathlib import Path
 
 from syrepoe.processes import Wiring, check_port_free, commands, make_log_dir, prepare_tls
-from syrepoe.run import add_security_options, default_start, last_line, write_settings
+from syrepoe.run import add_security_options, add_sensing_options, default_start, last_line, write_settings
 from syrepoe.shared import argtypes
 from syrepoe.shared.config import add_config_options, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
@@ -124,6 +124,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                                                 "examples/stack.toml and `syrepoe config`)")
     add_config_options(settings)
     add_options(settings, "arm", only=("world",))
+    add_sensing_options(u)
     u.add_argument("--port", type=argtypes.port, default=7447, help="the router's port on 127.0.0.1")
     u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
     add_security_options(u, secure_by_default=True)

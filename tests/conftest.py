@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import pytest
 
 from syrepoe.services.reasoner.world_model import WorldModel
@@ -38,3 +40,16 @@ def at(model: WorldModel, x: float, y: float, tol: float = 1e-6) -> ObjectState:
     matches = [o for o in model.objects() if abs(o.x - x) <= tol and abs(o.y - y) <= tol]
     assert len(matches) == 1, f"expected one object at ({x}, {y}), found {model.objects()}"
     return matches[0]
+
+
+@pytest.fixture
+def paper_rule() -> Iterator[None]:
+    """The paper's rule for seen poses (the last one replaces the stored one, association within
+    the pose margin) instead of the Kalman filter, for the world models made in the test."""
+    from syrepoe.services.reasoner.world_model import PoseFilter, use_pose_filter
+
+    use_pose_filter(PoseFilter(mode="last"))
+    try:
+        yield
+    finally:
+        use_pose_filter(PoseFilter())

@@ -32,6 +32,7 @@ class Detection:
     marker_ids: tuple[int, ...]
     corners: tuple[NDArray[np.float32], ...]
     pose_markers: tuple[int, ...] = ()  # the marker of each pose, in the order of ``poses``
+    distances: tuple[float, ...] = ()  # how far each pose's marker was from the camera (m), in that order
 
 
 def _square(size: float) -> NDArray[np.float64]:
@@ -88,7 +89,7 @@ class MarkerPerception:
         r_cs, t_cs = self._pose(quads[k], self.layout.shelf_marker_size, camera_matrix)
         # camera -> shelf: undo the shelf marker's pose in the camera, then place it on the shelf
         centre = np.array(self.layout.shelf_marker_centre)
-        poses: list[tuple[tuple[float, float], int]] = []
+        poses: list[tuple[tuple[float, float], int, float]] = []
         size = self.layout.object_marker_size(self.object_type)
         for j, marker_id in enumerate(found):
             if marker_id == SHELF_MARKER_ID:
@@ -96,7 +97,8 @@ class MarkerPerception:
             _, t_co = self._pose(quads[j], size, camera_matrix)
             in_marker = r_cs.T @ (t_co - t_cs)          # the object marker in the shelf marker's frame
             p = MARKER_TO_SHELF @ in_marker + centre     # ... in the shelf frame
-            poses.append(((float(p[0]), float(p[1] + self.object_type.depth / 2)), marker_id))
+            poses.append(((float(p[0]), float(p[1] + self.object_type.depth / 2)), marker_id,
+                          max(1e-3, float(np.linalg.norm(t_co)))))
         poses.sort()
-        return Detection(poses=tuple(p for p, _ in poses), marker_ids=tuple(found), corners=tuple(quads),
-                         pose_markers=tuple(m for _, m in poses))
+        return Detection(poses=tuple(p for p, _, _ in poses), marker_ids=tuple(found), corners=tuple(quads),
+                         pose_markers=tuple(m for _, m, _ in poses), distances=tuple(r for _, _, r in poses))

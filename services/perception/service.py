@@ -81,7 +81,7 @@ class PerceptionService:
         k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])
         detection = self.perception.detect(image, k)  # NoShelfMarker (a ValueError): rejected
         self.observations.put(Observation(t=frame.t, poses=detection.poses, action_id=frame.action_id,
-                                          markers=detection.pose_markers))
+                                          markers=detection.pose_markers, distances=detection.distances))
         if self.rec is not None:
             self.show(frame, image, detection)
 

@@ -20,9 +20,10 @@ from pathlib import Path
 import zenoh
 
 from syrepoe.services.planner.journal import Heard, PlannerJournal, Resume, Sent
+from syrepoe.services.planner.judge import check_model
 from syrepoe.services.planner.liveness import EpisodeFailed, Liveness
 from syrepoe.services.planner.orders import describe_order
-from syrepoe.services.planner.policy import next_command
+from syrepoe.services.planner.policy import Attempt, attempt_of, model_signature, next_command
 from syrepoe.shared.bus import query_stats, wait_alive
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.keys import Keys
@@ -60,14 +61,22 @@ class PlannerConfig:
     stay: bool = False
     recovery_timeout: float = DEFAULTS.planner.recovery_timeout  # s a required service may be away (restarting)
     journal: Path | None = None  # the planner's journal (syrepoe.services.planner.journal); None: keep none
+    pose_margin: float = DEFAULTS.reasoner.pose_margin  # the reasoner's: a belief this near its object is right
 
 
 @dataclass
 class EpisodeReport:
-    """What ``syrepoe episode --json`` prints."""
+    """What ``syrepoe episode --json`` prints. ``success`` is the thesis' criterion: the reasoner
+    reported the shelf done, the shelf is full (``full``) and the world model is exact
+    (``model_exact``: every object present in the model within the pose margin, no belief without
+    an object, every row's count right; :mod:`.judge`); a real world, with no ground truth, never
+    reports a success."""
 
     success: bool = False
     done_reported: bool = False
+    full: bool = False
+    model_exact: bool = False
+    max_pose_error_mm: float | None = None  # the farthest a belief is from its object (None: no truth)
     actions: list[dict[str, object]] = field(default_factory=list)
     world_model: dict[str, object] = field(default_factory=dict)
     ground_truth: dict[str, object] = field(default_factory=dict)
@@ -155,6 +164,9 @@ class Episode:
 
             at(rec, self.cmd.action_id, state.t)
             rec.log("log", rr.TextLog(f"episode {order.episode}: " + describe_order(order)))
+        failed: dict[Attempt, tuple[object, ...]] = {}  # attempt -> the model it failed on
+        observed_on: tuple[object, ...] | None = None  # the model a fresh image was asked for on
+        previous = state.state
         while not state.state.done:
             if self.node.stop.is_set():
                 raise EpisodeFailed("stopped")
@@ -162,10 +174,21 @@ class Episode:
                 raise EpisodeFailed(f"the shelf is not done after {config.max_actions} actions")
             _all_back(self.states, self.liveness, config.recovery_timeout)
             _result_of(self.cmd, self.results, self.commands, self.report, self.heard, self.journal)
+            signature = model_signature(state.state)
+            if self.report.actions and self.cmd.action != "observe" and self.report.actions[-1]["result"] == "failed":
+                failed[attempt_of(self.cmd, previous)] = signature  # not again until the model changes
+            elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on:
+                raise EpisodeFailed(f"stuck: {', '.join(f'{a} {r}' for a, r in sorted(failed, key=str))} failed, and "
+                                    "a fresh image changed nothing in the world model")
+            avoid = frozenset(a for a, on in failed.items() if on == signature)
             plan: list[str] = []
-            nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan)
+            nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan, avoid)
             if nxt is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
+            if nxt.action == "observe":
+                observed_on = signature
+                log.info("every action left failed on this world model: a fresh image")
+            previous = state.state
             self.cmd = nxt
             log.info("action %d: %s row %d", nxt.action_id, nxt.action, nxt.row)
             self.send(nxt)
@@ -202,7 +225,9 @@ class Episode:
         """The report's world model, results and ground truth; what the episode declared undeclared."""
         report, state = self.report, self.state
         if state is not None:
-            report.world_model = {"rows": [{"count": r.count} for r in state.state.rows]}
+            report.world_model = {"rows": [{"count": r.count} for r in state.state.rows],
+                                  "objects": [{"id": o.id, "x": round(o.x, 5), "y": round(o.y, 5),
+                                               "detection": o.detection} for o in state.state.objects]}
             report.objects_known = len(state.state.objects)
             if state.reconciled:
                 report.reconciled = Reconciled.tally(state.reconciled)
@@ -210,9 +235,16 @@ class Episode:
             _take_results(self.results, report, self.heard, self.journal, wait_for=self.cmd.action_id)
         truth = _ground_truth(self.node.session, self.node.keys)
         if truth is not None:
-            report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts]}
+            report.ground_truth = {"rows": [{"count": c} for c in truth.row_counts],
+                                   "objects": [{"x": round(x, 5), "y": round(y, 5)} for x, y in truth.objects]}
             report.objects_present = len(truth.objects)
-            report.success = report.done_reported and truth.full and not report.error
+            report.full = truth.full
+            if state is not None and self.shelf is not None:
+                checked = check_model(self.shelf, [(o.x, o.y) for o in state.state.objects],
+                                      [r.count for r in state.state.rows], truth.objects, truth.row_counts,
+                                      self.config.pose_margin)
+                report.model_exact, report.max_pose_error_mm = checked.exact, checked.max_pose_error_mm
+            report.success = report.done_reported and report.full and report.model_exact and not report.error
             report.simulation = {"sim_time": truth.sim_time, "pushes": [p.to_dict() for p in truth.pushes]}
             report.customers = [c.to_dict() for c in truth.customers]
         if self.started is not None:

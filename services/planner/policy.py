@@ -28,20 +28,48 @@ from syrepoe.shared.wire import decode, encode
 DOMAIN = parse_domain(DOMAIN_FILES["strips"].read_text(encoding="utf-8"), str(DOMAIN_FILES["strips"]))
 
 
+Attempt = tuple[str, int | str]
+"""What failed once, so that it is not tried again on the same model: ("place", row), ("push",
+row) or ("push_sideways", object id)."""
+
+
+def attempt_of(cmd: ArmCommand, state: WorldModelState) -> Attempt:
+    """The attempt ``cmd`` is (a sideways push by the object it moves: the one nearest its start)."""
+    if cmd.action == "push_sideways" and state.objects:
+        nearest = min(state.objects, key=lambda o: (o.x - cmd.x) ** 2 + (o.y - cmd.y) ** 2)
+        return ("push_sideways", nearest.id)
+    return (cmd.action, cmd.row)
+
+
+def model_signature(state: WorldModelState) -> tuple[object, ...]:
+    """What the world model says, to the millimetre: an attempt that failed is tried again only
+    once this has changed (thesis Sec. 5.1: no confidence in an action the model has not
+    given a new reason for)."""
+    return (tuple((o.id, round(o.x, 3), round(o.y, 3), o.manipulable) for o in state.objects),
+            tuple((r.count, r.front_occupied, r.front_blocked) for r in state.rows))
+
+
 def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
-                 plan_out: list[str] | None = None) -> ArmCommand | None:
+                 plan_out: list[str] | None = None, avoid: frozenset[Attempt] = frozenset()) -> ArmCommand | None:
     """The next action: a suggested sideways push, else the first step of an optimal plan; None if none.
-    ``plan_out`` receives the whole plan."""
-    if state.suggestions:
-        s = state.suggestions[0]
-        return ArmCommand(action_id, "push_sideways", x=s.x, y=s.y, dx=s.dx)
+    ``plan_out`` receives the whole plan. ``avoid``: attempts that failed on this very model: a row
+    whose first step is one is left for the next row's plan, a suggestion for the next one; if
+    every action left is one of them, a fresh image (``observe``) to learn something new."""
+    for s in state.suggestions:
+        if ("push_sideways", s.object_id) not in avoid:
+            return ArmCommand(action_id, "push_sideways", x=s.x, y=s.y, dx=s.dx)
     plan: list[str] = []
+    avoided = bool(avoid and state.suggestions)
     for i, r in enumerate(state.rows):
-        plan += _row_plan(Row.from_state(r), i)
+        steps = _row_plan(Row.from_state(r), i)
+        if steps and _attempt(steps[0]) in avoid:
+            avoided = True
+            continue
+        plan += steps
         if plan and plan_out is None:
             break  # the first step is all that is needed
     if not plan:
-        return None
+        return ArmCommand(action_id, "observe") if avoided else None
     if plan_out is not None:
         plan_out.extend(plan)
     words = plan[0].strip("()").split()
@@ -53,6 +81,11 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
     in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
     front = min(in_row, key=lambda o: o.y)
     return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=d)
+
+
+def _attempt(step: str) -> Attempt:
+    words = step.strip("()").split()
+    return ("place" if words[0] == "place" else "push", int(words[1].removeprefix("row")))
 
 
 @functools.lru_cache(maxsize=4096)

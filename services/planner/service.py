@@ -171,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
         if shelf is None and not resets:
             raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
         p = settings.planner
-        return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal)
+        return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
+                             settings.reasoner.pose_margin)
 
     return serve("planner", parser(), argv, configure, run)
 

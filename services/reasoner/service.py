@@ -19,7 +19,15 @@ from typing import TYPE_CHECKING
 from msgspec.structs import replace
 
 from syrepoe.services.reasoner.journal import Journal
-from syrepoe.services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
+from syrepoe.services.reasoner.world_model import (
+    DEFAULT_FILTER,
+    DEFAULT_LIMITS,
+    InputLimits,
+    PoseFilter,
+    ReasonerError,
+    WorldModel,
+    use_pose_filter,
+)
 from syrepoe.shared.config import DEFAULTS, StackConfig
 from syrepoe.shared.messages import (
     ArmResult,
@@ -55,6 +63,7 @@ class ReasonerConfig:
     journal: Path | None = None  # the journal (see syrepoe.services.reasoner.journal); None: keep none
     snapshot_every: int = DEFAULTS.reasoner.snapshot_every  # events between the journal's snapshots
     world_models: Path | None = None  # the store's world-model database (syrepoe.services.reasoner.memory); None: none
+    pose_filter: PoseFilter = DEFAULT_FILTER  # how seen poses update the beliefs
 
 
 NO_SHELF = "the reasoner has no shelf yet: it was started without one, and no work order has named one"
@@ -71,6 +80,7 @@ class ReasonerService:
         keys = node.keys
         self.node, self.rec, self.config, self.margin = node, node.rec, config, config.pose_margin
         warm_up(config)
+        use_pose_filter(config.pose_filter)  # after the warm-up: its throwaway model runs the same rules
         self.model = None if config.shelf is None else WorldModel(config.shelf, self.margin, config.limits)
         self.applied, self.observed, self.errors, self.last_t = -1, -1, 0, 0.0
         self.reconciled: tuple[Reconciled, ...] = ()  # the visit's, on every state after its first observation
@@ -273,6 +283,7 @@ def warm_up(config: ReasonerConfig) -> None:
     """The rules on a throwaway model (the first analysis is several times slower) and the
     decision path a few times: Python specializes code that runs often. janus holds one world
     model per process: the real one starts afresh after this."""
+    use_pose_filter(config.pose_filter)
     warm_shelf = config.shelf or knowledge_base_shelf("real_shelf")
     warm = WorldModel(warm_shelf, config.pose_margin)
     front = (warm_shelf.row_centre(0), warm_shelf.object_type.depth / 2)
@@ -334,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--world-models: {e}") from None
         r = settings.reasoner
         return ReasonerConfig(shelf, r.pose_margin, r.vision_only, InputLimits.of(r), args.journal, r.snapshot_every,
-                              args.world_models)
+                              args.world_models, PoseFilter.of(settings))
 
     return serve("reasoner", parser(), argv, configure, run)
 

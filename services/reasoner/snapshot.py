@@ -48,6 +48,10 @@ def export_graph(model: WorldModel) -> Graph:
         g.add((pose, SYR.hasYCoordinate, exact_double(st.y)))
         g.add((pose, SYR.hasZCoordinate, exact_double(z)))
         g.add((pose, SYR.hasThetaCoordinate, exact_double(0.0)))
+        if st.sigma is not None:
+            g.add((pose, SYR.hasXStandardDeviation, exact_double(st.sigma[0])))
+            g.add((pose, SYR.hasYStandardDeviation, exact_double(st.sigma[1])))
+        g.add((o, SYR.hasExistenceProbability, exact_double(st.existence)))
         g.add((o, SYR.hasManipulability, manip))
         g.add((manip, RDF.type, SYR.Manipulability))
         if st.manipulable is not None:
@@ -127,8 +131,16 @@ def import_graph(g: Graph, pose_margin: float = DEFAULT_POSE_MARGIN) -> WorldMod
         if not detections:
             raise KnowledgeBaseError(f"snapshot: object {oid} has no detection")
         latest = max(detections, key=lambda d: (d.t, ("inference", "action", "sight").index(d.method)))
+        sx, sy, p = (g.value(pose, SYR.hasXStandardDeviation), g.value(pose, SYR.hasYStandardDeviation),
+                     g.value(o, SYR.hasExistenceProbability))
+        sigma = None if sx is None or sy is None else (_float(sx, f"{oid} x standard deviation"),
+                                                       _float(sy, f"{oid} y standard deviation"))
+        existence = 1.0 if p is None else _float(p, f"{oid} existence probability")
+        if (sigma is not None and min(sigma) < 0) or not 0.0 <= existence <= 1.0:
+            raise KnowledgeBaseError(f"snapshot: {oid}: a standard deviation below 0 or an existence probability "
+                                     f"outside 0..1 ({sigma}, {existence})")
         state = ObjectState(id=oid, x=x, y=y, manipulable=_bool(g, manip, SYR.hasBackManipulability),
-                            detection=latest.method, t=latest.t)
+                            detection=latest.method, t=latest.t, sigma=sigma, existence=existence)
         objects.append(StoredObject(state=state, asserted_manipulability=_bool(g, manip, SYR.hasPushEvidence),
                                     detections=tuple(sorted(detections, key=lambda d: (d.t, d.method)))))
     model.load_objects(objects)

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
-from syrepoe.shared.config import DEFAULTS, POSE_MARGIN_MAX, ReasonerSettings
+from syrepoe.shared.config import DEFAULTS, POSE_MARGIN_MAX, ReasonerSettings, StackConfig
 from syrepoe.shared.messages import (
     DETECTION_METHODS,
     ActionResult,
@@ -68,6 +68,41 @@ DEFAULT_LIMITS = InputLimits()
 
 
 @dataclass(frozen=True)
+class PoseFilter:
+    """How seen poses update the beliefs (``rules/observation.pl``): ``mode`` kalman (a Gaussian per
+    object) or last (the paper's rule); ``sight_noise``: a seen pose's standard deviation per axis
+    at 1 m from the camera (m; an observation's ``distances`` scale it, 1 m without them);
+    ``push_noise``: the standard deviation a push adds, a share of its distance; ``threshold``: the
+    least probability of existence a belief keeps; ``miss_rate``, ``spurious_rate``: the detector's."""
+
+    mode: Literal["kalman", "last"] = DEFAULTS.reasoner.pose_filter
+    sight_noise: float = DEFAULTS.reasoner.sight_noise / 1000.0
+    push_noise: float = DEFAULTS.reasoner.push_noise
+    threshold: float = DEFAULTS.reasoner.existence_threshold
+    miss_rate: float = DEFAULTS.arm.miss_rate
+    spurious_rate: float = DEFAULTS.arm.spurious_rate
+
+    @classmethod
+    def of(cls, settings: StackConfig) -> PoseFilter:
+        """The filter of the stack's settings: perception's own noise and the simulated sensing
+        model's (``[arm]``, 0 on a real robot) together."""
+        r, a = settings.reasoner, settings.arm
+        return cls(r.pose_filter, math.hypot(r.sight_noise, a.pose_noise) / 1000.0, r.push_noise,
+                   r.existence_threshold, a.miss_rate, a.spurious_rate)
+
+
+DEFAULT_FILTER = PoseFilter()
+_filter = DEFAULT_FILTER
+
+
+def use_pose_filter(pose_filter: PoseFilter) -> None:
+    """The filter every world model of this process uses from now on (janus embeds one
+    SWI-Prolog per process: the filter is the process's, as the model is)."""
+    global _filter
+    _filter = pose_filter
+
+
+@dataclass(frozen=True)
 class StoredObject:
     """An object with everything the model keeps about it (for snapshots)."""
 
@@ -105,6 +140,9 @@ class WorldModel:
         self._call("reasoner:configure_shelf(W, D, C, G, Type, OW-OD-OH, M)",
                    W=shelf.width, D=shelf.depth, C=shelf.capacity, G=shelf.inter_row_distance,
                    Type=ot.name, OW=ot.width, OD=ot.depth, OH=ot.height, M=self.pose_margin)
+        self.pose_filter = f = _filter
+        self._call("reasoner:set_pose_filter(F, S, P, T, M, X)", F=f.mode, S=f.sight_noise, P=f.push_noise,
+                   T=f.threshold, M=f.miss_rate, X=f.spurious_rate)
 
     # --- Prolog calls -------------------------------------------------------------------
 
@@ -173,7 +211,10 @@ class WorldModel:
         """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""
         self._check_time(o.t, "observation")
         self.check_observation(o)
-        self._call("reasoner:apply_observation(P, T)", P=[[x, y] for x, y in o.poses], T=o.t)
+        sight = self.pose_filter.sight_noise
+        distances = o.distances or (1.0,) * len(o.poses)  # without them: as if at 1 m
+        self._call("reasoner:apply_observation(P, T)",
+                   P=[[x, y, sight * r] for (x, y), r in zip(o.poses, distances, strict=True)], T=o.t)
         self.last_t = o.t
 
     # --- queries -------------------------------------------------------------------------------
@@ -182,9 +223,10 @@ class WorldModel:
         """Every object with its evidence and all its kept detections, by id."""
         rows = self._call("reasoner:world_state(L)")["L"]
         out = []
-        for oid, x, y, m, method, t, asserted, dets in rows:
+        for oid, x, y, m, method, t, asserted, dets, sx, sy, p in rows:
             state = ObjectState(id=oid, x=float(x), y=float(y), manipulable=_bool_or_none(m),
-                                detection=_method(method), t=float(t))
+                                detection=_method(method), t=float(t), sigma=(float(sx), float(sy)),
+                                existence=float(p))
             out.append(StoredObject(state=state, asserted_manipulability=_bool_or_none(asserted),
                                     detections=tuple(sorted((Detection(_method(dm), float(dt)) for dm, dt in dets),
                                                             key=lambda d: (d.t, d.method)))))
@@ -220,7 +262,8 @@ class WorldModel:
         """The whole conclusion as one message (one Prolog call: it is on every decision's path)."""
         a = self._call("reasoner:state(O, R, B, S)")
         objs = [ObjectState(id=oid, x=float(x), y=float(y), manipulable=_bool_or_none(m), detection=_method(method),
-                            t=float(t)) for oid, x, y, m, method, t in a["O"]]
+                            t=float(t), sigma=(float(sx), float(sy)), existence=float(p))
+                for oid, x, y, m, method, t, sx, sy, p in a["O"]]
         return WorldModelState(objects=tuple(self._in_rows(objs)), rows=tuple(_rows(a["R"])), done=a["B"] == "true",
                                suggestions=tuple(_suggestions(a["S"])))
 
@@ -262,8 +305,9 @@ class WorldModel:
                    Type=ot.name, OW=ot.width, OD=ot.depth, OH=ot.height, M=self.pose_margin)
         for s in objects:
             asserted = {True: "true", False: "false", None: "unknown"}[s.asserted_manipulability]
-            self._call("reasoner:load_object(I, X, Y, A, Ds, _)", I=s.state.id, X=s.state.x, Y=s.state.y,
-                       A=asserted, Ds=[[d.method, d.t] for d in s.detections])
+            sx, sy = s.state.sigma if s.state.sigma is not None else (-1.0, -1.0)
+            self._call("reasoner:load_object(I, X, Y, A, Ds, SX, SY, P)", I=s.state.id, X=s.state.x, Y=s.state.y,
+                       A=asserted, Ds=[[d.method, d.t] for d in s.detections], SX=sx, SY=sy, P=s.state.existence)
         self._call("reasoner:finish_load")
         times = [d.t for s in objects for d in s.detections]
         self.last_t = max(times) if times else None

@@ -87,11 +87,13 @@ class StandIns:
             self.session.put(self.keys.result, encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, 1.5)))
             done = sum(c.action == "place" for c in self.commands) >= self.full_after
             rows = [(3, True, False), (3 if done else 0, done, False)]
-            self.truth = GroundTruth(((X0, D / 2),), (3, 3 if done else 0), done)
+            # the world as the model has it (the honest report compares them)
+            objects = [(REAL.row_centre(r), (k + 0.5) * D) for r, (c, _, _) in enumerate(rows) for k in range(c)]
+            self.truth = GroundTruth(tuple(objects), (3, 3 if done else 0), done)
             if cmd.action_id == 0:  # a malformed state first: the planner counts it and waits on
                 self.session.put(self.keys.reasoner_state, b"\x81\xa4type\xa5state")
             self.session.put(self.keys.reasoner_state,
-                             encode(ReasonerState(cmd.action_id, cmd.action_id, _state(rows))))
+                             encode(ReasonerState(cmd.action_id, cmd.action_id, _state(rows, objects))))
 
     def close(self) -> None:
         self._inbox.put(None)
@@ -111,7 +113,9 @@ def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened()
     assert [c.action for c in services.commands] == ["observe", "place"] and services.commands[1].row == 1
     assert report.success and report.done_reported and not report.error
     assert report.actions == [{"action": "place", "row": 1, "result": "success"}]
-    assert report.decision_ms == [1.5, 1.5] and report.ground_truth == {"rows": [{"count": 3}, {"count": 3}]}
+    assert report.decision_ms == [1.5, 1.5] and report.ground_truth["rows"] == [{"count": 3}, {"count": 3}]
+    assert report.full and report.model_exact and report.max_pose_error_mm == 0.0
+    assert len(report.ground_truth["objects"]) == len(report.world_model["objects"]) == 6  # type: ignore[arg-type]
     assert stats.rejected == {keys.reasoner_state: 1} and "no schema_version" in stats.last_error
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from syrepoe.services.reasoner.world_model import WorldModel
 from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec
 from tests.conftest import at, seen, slot
@@ -13,6 +15,7 @@ def test_unseen_poses_become_sight_objects(real_shelf: ShelfSpec) -> None:
     assert [(o.detection, o.t, o.manipulable) for o in m.objects()] == [("sight", 1.0, None)] * 2
 
 
+@pytest.mark.usefixtures("paper_rule")
 def test_pose_within_margin_is_the_same_object(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf)
     x, y = slot(real_shelf, 0, 0)
@@ -34,6 +37,7 @@ def test_pose_beyond_margin_is_another_object(real_shelf: ShelfSpec) -> None:
     assert o.id != first and o.y == y + 0.02
 
 
+@pytest.mark.usefixtures("paper_rule")
 def test_margin_is_configurable(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf, pose_margin=1 / 3)  # the real-robot experiments used a third (thesis 4.4.3)
     x, y = slot(real_shelf, 0, 0)
@@ -43,6 +47,7 @@ def test_margin_is_configurable(real_shelf: ShelfSpec) -> None:
     assert [o.id for o in m.objects()] == [first]
 
 
+@pytest.mark.usefixtures("paper_rule")
 def test_action_pose_confirmed_by_sight(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf)
     x, y = slot(real_shelf, 0, 0)

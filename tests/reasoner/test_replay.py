@@ -36,7 +36,7 @@ def test_cli_json_has_the_documented_shape() -> None:
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     assert set(d) == {"objects", "rows", "done", "suggestions"}
-    assert set(d["objects"][0]) == {"id", "x", "y", "manipulable", "detection", "t"}
+    assert set(d["objects"][0]) == {"id", "x", "y", "manipulable", "detection", "t", "sigma", "existence"}
     assert set(d["rows"][0]) == {"index", "x", "count", "capacity", "front_occupied", "front_blocked"}
     assert [r["index"] for r in d["rows"]] == [0, 1] and d["done"] is True
 

@@ -149,7 +149,7 @@ def test_a_secure_episode_stocks_the_shelf(tmp_path: Path, tls: Path) -> None:
                        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
     assert p.returncode == 0, p.stderr
     report = json.loads(p.stdout.strip().splitlines()[-1])
-    assert report["success"] and report["world_model"] == report["ground_truth"]
+    assert report["success"] and report["model_exact"]
     assert "tls/127.0.0.1" in (tmp_path / "router.log").read_text()
 
 

@@ -109,6 +109,6 @@ def test_the_planner_job_run_again_gets_a_fresh_world() -> None:
             reports.append(json.loads(run.stdout.strip().splitlines()[-1]))
         for r in reports:
             assert r["success"] and r["actions"], r
-            assert r["world_model"] == r["ground_truth"]
+            assert r["model_exact"]
         first, second = ((r["ground_truth"], r["actions"]) for r in reports)
         assert first != second  # two seeds, two worlds

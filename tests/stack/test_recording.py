@@ -74,7 +74,7 @@ def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path)
     out = tmp_path / "pybullet.rrd"
     r = episode(tmp_path, "--world", "pybullet", "--initial", ".xx,x..", "--seed", "1", "--record", str(out))
     assert r["success"] and r["done_reported"], r["error"]
-    assert r["world_model"] == r["ground_truth"] == {"rows": [{"count": 3}, {"count": 3}]}
+    assert r["model_exact"] and r["world_model"]["rows"] == r["ground_truth"]["rows"] == [{"count": 3}, {"count": 3}]
     pushes = r["simulation"]["pushes"]
     assert pushes and all(p["should_block"] in (None, p["blocked"]) for p in pushes), pushes  # no false or missed block
     assert r["simulation"]["sim_time"] > 0

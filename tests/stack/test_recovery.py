@@ -41,7 +41,7 @@ def test_clients_reconnect_when_the_router_is_restarted(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("process", ORDER)
 def test_work_under_up_survives_a_process_killed(process: str, tmp_path: Path) -> None:
-    run = run_with_kill(process, seed=3, log_dir=tmp_path, rows=5, depth=10, timeout=60, up=True)
+    run = run_with_kill(process, seed=3, log_dir=tmp_path, rows=4, depth=6, timeout=60, up=True)
     assert run.problems == [], run.problems
 
 

@@ -14,4 +14,4 @@ def test_two_robots_stock_their_shelves_through_one_router(tmp_path: Path) -> No
     create_certificates(tls, ["robot1", "robot2"])
     reports, _ = fleet(2, 2, 2, 3, tmp_path / "logs", tls, timeout=180)
     assert len(reports) == 4 and all(r["success"] for r in reports), [r["error"] for r in reports]
-    assert all(r["world_model"] == r["ground_truth"] for r in reports)
+    assert all(r["model_exact"] for r in reports)

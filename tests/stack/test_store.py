@@ -47,7 +47,7 @@ def store_run(kb: Path, log_dir: Path, *args: str) -> tuple[int, list[dict[str, 
 
 
 def _exact(r: dict[str, Any]) -> bool:
-    return bool(r["world_model"] == r["ground_truth"] and r["objects_known"] == r["objects_present"])
+    return bool(r["model_exact"] and r["objects_known"] == r["objects_present"])
 
 
 def test_a_store_run_visits_every_shelf_in_turn_and_stocks_each(kb: Path, tmp_path: Path) -> None:

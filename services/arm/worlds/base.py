@@ -17,9 +17,14 @@ from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
 
+import numpy as np
+from numpy.typing import NDArray
+
 from syrepoe.services.arm.worlds.customers import CustomerModel
 from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from syrepoe.services.arm.worlds.sensing import SensingModel
 from syrepoe.shared.config import DEFAULTS, StackConfig
+from syrepoe.shared.markers import MarkerLayout
 from syrepoe.shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
 
 WorldName = Literal["kinematic", "pybullet"]
@@ -45,6 +50,7 @@ class ArmConfig:
     objects: tuple[XY, ...] | None = None  # the objects the world starts with (a store visit's); before initial
     start_time: float = 0.0         # s on the world's clock at its start (a store visit goes on from the last)
     customers: CustomerModel = field(default_factory=CustomerModel)  # between two store visits
+    sensing: SensingModel = field(default_factory=SensingModel)  # what the camera and the force signal get wrong
 
     @classmethod
     def of(cls, settings: StackConfig, shelf: ShelfSpec | None, initial: str | None = None, seed: int = 0,
@@ -54,8 +60,15 @@ class ArmConfig:
         a = settings.arm
         customers = CustomerModel(a.customer_takes, a.customer_misplace, settings.reasoner.pose_margin,
                                   a.customer_interval)
+        sensing = SensingModel(a.pose_noise, a.miss_rate, a.spurious_rate, a.false_trigger_rate)
         return cls(shelf, initial, seed, a.world, a.sample_rate_hz, a.push_speed, verdict_timeout=a.verdict_timeout,
-                   journal=journal, customers=customers)
+                   journal=journal, customers=customers, sensing=sensing)
+
+    def sensed(self, image: NDArray[np.uint8], camera: NDArray[np.float64], rng: random.Random) -> NDArray[np.uint8]:
+        """A world's clean image as the sensing model's camera gives it (drawn from ``rng``)."""
+        shelf = self.world_shelf()
+        return self.sensing.apply(image, camera, MarkerLayout().object_marker_size(shelf.object_type),
+                                  shelf.row_pitch, rng)
 
     def world_shelf(self) -> ShelfSpec:
         """The shelf; ValueError if there is none (no world can be built yet)."""

@@ -57,8 +57,8 @@ class KinematicArm:
         self.clock += seconds
 
     def frame(self, action_id: int) -> CameraFrame:
-        img = self.camera.render(self.world, self.rng)
         k = self.camera.camera.matrix
+        img = self.config.sensed(self.camera.render(self.world, self.rng), k, self.rng)
         return CameraFrame(action_id, self.clock, img.shape[1], img.shape[0], float(k[0, 0]), float(k[1, 1]),
                            float(k[0, 2]), float(k[1, 2]), img.tobytes())
 
@@ -94,6 +94,11 @@ class KinematicPush:
         travel = np.minimum(k * self.step_length, cmd.distance)
         pressing = np.where(travel > self.limit, (travel - self.limit) / c.push_speed, -1.0)
         noise = np.random.default_rng(arm.rng.getrandbits(32)).normal(0.0, c.effort_noise, (self.steps, 7))
+        if c.sensing.false_trigger_rate > 0 and arm.rng.random() < c.sensing.false_trigger_rate:
+            # a bump with nothing behind it: the load of a press for 0.1 s, somewhere in the push
+            start = arm.rng.randrange(self.steps)
+            bump = np.arange(self.steps) - start
+            pressing = np.where((bump >= 0) & (bump < 0.1 * c.sample_rate_hz), bump / c.sample_rate_hz, pressing)
         self._times = (arm.clock + k / c.sample_rate_hz).tolist()
         self._efforts = [tuple(row) for row in (arm.load(pressing, 1) + noise).tolist()]
 

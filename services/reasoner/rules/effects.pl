@@ -53,6 +53,7 @@ push_chain(O, Delta, T, Moved0, Moved) :-
     has_pose(O, X, Y),
     Y1 is Y + Delta,
     set_pose(O, X, Y1),
+    widen(O, 0.0, Delta),
     add_detection(O, action, T),
     findall(YP-P, (behind_at(O, X, Y, P), \+ memberchk(P, Moved0), has_pose(P, _, YP)), Ps0),
     keysort(Ps0, Ps),
@@ -115,6 +116,7 @@ sideways_push_effect(X, Y, DX, Success, T) :-
     ;   retractall(failed_sideways(O, _)),
         has_pose(O, XO, YO), X1 is XO + DX,
         set_pose(O, X1, YO),
+        widen(O, DX, 0.0),
         add_detection(O, action, T),
         % its lane changed: what was known about pushing it back no longer holds
         clear_asserted_manipulability(O)

@@ -31,7 +31,12 @@
 %   first observation of the visit has been reconciled.
 begin_visit :-
     retractall(remembered(_, _, _)), retractall(visit_verdict(_, _, _)),
-    forall(has_pose(O, X, Y), assertz(remembered(O, X, Y))).
+    forall(has_pose(O, X, Y), assertz(remembered(O, X, Y))),
+    % the pose filter's prior: customers have been at the shelf since, a belief's pose is known
+    % no better than the margin (a seen pose then all but replaces it)
+    margins(MX, MY), VX is MX**2, VY is MY**2,
+    forall(( has_pose(O, _, _), retract(pose_var(O, VX0, VY0)) ),
+           ( VX1 is max(VX0, VX), VY1 is max(VY0, VY), assertz(pose_var(O, VX1, VY1)) )).
 
 reconciling :- remembered(_, _, _), !.
 

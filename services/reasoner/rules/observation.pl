@@ -11,8 +11,11 @@
 :- use_module(world_model).
 :- use_module(spatial).
 
-%!  observe(+Poses, +T)  Poses: [[X, Y], ...] in the shelf frame.
-observe(Poses, T) :-
+%!  observe(+Poses, +T)  Poses: [[X, Y], ...] or [[X, Y, S], ...] in the shelf frame, S the
+%   seen pose's standard deviation per axis (m; the Kalman filter's measurement noise).
+observe(Poses, T) :- kalman, !, observe_filtered(Poses, T).
+observe(Poses0, T) :-
+    maplist(xy, Poses0, Poses),
     margins(MX, MY),
     numbered(Poses, 0, Numbered),
     findall(Dist-(I-O),
@@ -55,4 +58,98 @@ reject_unseen(Seen) :-
     ->  remove_object(O),
         reject_unseen(Seen)
     ;   true
+    ).
+
+xy([X, Y|_], [X, Y]).
+
+/*  The Kalman filter (thesis Sec. 5.2, future work: "a Bayesian filter with the stored pose as
+    the prior"). Each object's pose is a Gaussian: the mean (has_pose/3) and a variance per
+    axis (pose_var/3). A seen pose is a measurement with its own variance S^2:
+    1. association by Mahalanobis distance (D^2 = dx^2/(vx + S^2) + dy^2/(vy + S^2)), one to
+       one, nearest first: a pose within the pose error margin (the paper's gate), or within
+       the 99% gate of two degrees of freedom (9.21) but never further than half an object away
+       (one product's place cannot be another's); at a store visit's first observation only the
+       margin (a product a customer put back off its place is another object: interference.pl);
+    2. a matched object's pose is updated (gain K = v/(v + S^2) per axis) and its probability of
+       existence raised (Bayes: the detector sees a present marker with 1 - MissRate, a false
+       one with SpuriousRate);
+    3. a pose that matches nothing is a new object, its variance S^2, its probability of
+       existence 1 - SpuriousRate (at least 0.5);
+    4. an object the view should show that no pose matched has its probability lowered, and
+       goes when it falls below the threshold (with MissRate 0, a camera that misses nothing:
+       at once, as the paper's rule).
+*/
+observe_filtered(Poses, T) :-
+    pose_filter(_, Sight, _, _, _, _),
+    object_dims(W, D), HW is W/2, HD is D/2, margins(MX, MY),
+    ( remembered(_, _, _) -> Reconciling = true ; Reconciling = false ),
+    numbered(Poses, 0, Numbered),
+    findall(M2-(I-O),
+            ( member(I-[X, Y|Rest], Numbered), noise(Rest, Sight, S),
+              has_pose(O, XO, YO), DX is X - XO, DY is Y - YO,
+              abs(DX) =< HW, abs(DY) =< HD,
+              ( pose_var(O, VX, VY) -> true ; VX is (MX/2)**2, VY is (MY/2)**2 ),
+              M2 is DX**2/(VX + S**2) + DY**2/(VY + S**2),
+              (   abs(DX) =< MX, abs(DY) =< MY
+              ->  true
+              ;   Reconciling == false, M2 =< 9.21
+              ) ),
+            Candidates0),
+    keysort(Candidates0, Candidates),
+    assign(Candidates, [], [], Matches),
+    forall(member(I-O, Matches),
+           ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, S), kalman_update(O, X, Y, S),
+             seen_again(O), add_detection(O, sight, T) )),
+    pairs_keys(Matches, MatchedPoses),
+    pose_filter(_, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
+    forall(( member(I-[X, Y|Rest], Numbered), \+ memberchk(I, MatchedPoses) ),
+           ( noise(Rest, Sight, S), new_object(X, Y, sight, T, O), V is S**2, set_uncertainty(O, V, V, P0) )),
+    findall(O, has_detection(O, sight, T), Seen),
+    doubt_unseen(Seen).
+
+noise([S|_], _, S) :- !.
+noise([], Sight, Sight).
+
+kalman_update(O, X, Y, S) :-
+    has_pose(O, XO, YO), pose_var(O, VX, VY), R is S**2,
+    KX is VX/(VX + R), KY is VY/(VY + R),
+    X1 is XO + KX*(X - XO), Y1 is YO + KY*(Y - YO),
+    VX1 is (1 - KX)*VX, VY1 is (1 - KY)*VY,
+    set_pose(O, X1, Y1),
+    retractall(pose_var(O,_,_)), assertz(pose_var(O, VX1, VY1)).
+
+%   Bayes on the probability of existence: seen with probability PD = 1 - MissRate when it is
+%   there, a false marker with PF = SpuriousRate (at least 1%: a belief is never certain).
+seen_again(O) :-
+    detector(PD, PF), existence(O, P),
+    P1 is min(0.999, PD*P / (PD*P + PF*(1 - P))),
+    retractall(existence(O,_)), assertz(existence(O, P1)).
+
+detector(PD, PF) :- pose_filter(_, _, _, _, Miss, Spurious), PD is 1 - Miss, PF is max(0.01, Spurious).
+
+%   As reject_unseen/1, but an object that should have been seen loses probability (once per
+%   observation) instead of going at once: it goes when it falls below the threshold.
+doubt_unseen(Seen) :- doubt_unseen(Seen, []).
+
+doubt_unseen(Seen, Doubted) :-
+    pose_margin(F), Threshold is min(1.0, 0.5 + F),
+    object_dims(W, _), pairs_within(W, Pairs), neighbour_map(Pairs, Map),
+    (   has_pose(O, _, _), \+ memberchk(O, Seen), \+ memberchk(O, Doubted),
+        neighbours(Map, O, Candidates),
+        visible_fraction(O, Candidates, V), V >= Threshold
+    ->  lower_existence(O),
+        doubt_unseen(Seen, [O|Doubted])
+    ;   true
+    ).
+
+lower_existence(O) :-
+    pose_filter(_, _, _, Threshold, Miss, _), detector(PD, PF),
+    ( existence(O, P) -> true ; P = 1.0 ),
+    (   Miss =:= 0
+    ->  remove_object(O)               % a camera that misses nothing: it is not there
+    ;   P1 is (1 - PD)*P / ((1 - PD)*P + (1 - PF)*(1 - P)),
+        (   P1 < Threshold
+        ->  remove_object(O)
+        ;   retractall(existence(O,_)), assertz(existence(O, P1))
+        )
     ).

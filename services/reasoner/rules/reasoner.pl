@@ -4,9 +4,9 @@
     occluded objects, repeated until nothing more is inferred.
 */
 :- module(reasoner,
-          [ configure_shelf/7, apply_push/6, apply_place/4, apply_sideways_push/5,
+          [ configure_shelf/7, set_pose_filter/6, apply_push/6, apply_place/4, apply_sideways_push/5,
             apply_observation/2, analyse/1, world_state/1, state/4, rows/1, done/1,
-            suggestions/1, relation/3, load_object/6, finish_load/0, model_facts/1,
+            suggestions/1, relation/3, load_object/8, finish_load/0, model_facts/1,
             restore_facts/1
           ]).
 :- use_module(world_model).
@@ -74,25 +74,32 @@ keep_best([O|Os], Conflicts, Kept) :-
     ).
 
 %!  world_state(-Objects)
-%   [[Id, X, Y, Manipulability, LatestMethod, LatestT, Asserted, Detections], ...]
+%   [[Id, X, Y, Manipulability, LatestMethod, LatestT, Asserted, Detections, SX, SY, P], ...]
+%   SX, SY: the pose's standard deviations (m); P: the probability of existence.
 world_state(Objects) :-
     object_list(L),
-    findall([O, X, Y, M, Method, T, A, Ds],
+    findall([O, X, Y, M, Method, T, A, Ds, SX, SY, P],
             ( member(O-X-Y, L),
               has_manipulability(O, M),
               latest_detection(O, Method, T),
               ( asserted_manipulability(O, A) -> true ; A = unknown ),
-              findall([DM, DT], has_detection(O, DM, DT), Ds) ),
+              findall([DM, DT], has_detection(O, DM, DT), Ds),
+              uncertainty(O, SX, SY, P) ),
             Objects).
+
+uncertainty(O, SX, SY, P) :-
+    ( pose_var(O, VX, VY) -> SX is sqrt(VX), SY is sqrt(VY) ; SX = 0.0, SY = 0.0 ),
+    ( existence(O, P0) -> P = P0 ; P = 1.0 ).
 
 %!  state(-Objects, -Rows, -Done, -Suggestions)
 %   The conclusion the planner gets, in one call: Objects [[Id, X, Y, Manipulability,
-%   LatestMethod, LatestT], ...] (world_state/1 without the detections), rows/1, done/1 and
+%   LatestMethod, LatestT, SX, SY, P], ...] (world_state/1 without the detections), rows/1, done/1 and
 %   suggestions/1.
 state(Objects, Rows, Done, Suggestions) :-
     object_list(L),
-    findall([O, X, Y, M, Method, T],
-            ( member(O-X-Y, L), has_manipulability(O, M), latest_detection(O, Method, T) ),
+    findall([O, X, Y, M, Method, T, SX, SY, P],
+            ( member(O-X-Y, L), has_manipulability(O, M), latest_detection(O, Method, T),
+              uncertainty(O, SX, SY, P) ),
             Objects),
     rows(Rows),
     done(Done),
@@ -116,9 +123,14 @@ relation(Name, A, Bs) :-
     ),
     findall(B, (has_pose(B, _, _), call(Name, A, B)), Bs0), sort(Bs0, Bs).
 
-%!  load_object(+Id, +X, +Y, +Asserted, +Detections, -Ok)  restores a snapshot object.
-load_object(Id, X, Y, Asserted, Detections, true) :-
+%!  load_object(+Id, +X, +Y, +Asserted, +Detections, +SX, +SY, +P)  restores a snapshot object
+%   (SX < 0: its uncertainty was not stored: half the margin, certain to exist).
+load_object(Id, X, Y, Asserted, Detections, SX, SY, P) :-
     assertz(has_pose(Id, X, Y)),
+    (   SX >= 0
+    ->  VX is SX**2, VY is SY**2, set_uncertainty(Id, VX, VY, P)
+    ;   margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2, set_uncertainty(Id, VX, VY, 1.0)
+    ),
     forall(member([M, T], Detections), add_detection(Id, M, T)),
     ( Asserted == unknown -> true ; set_asserted_manipulability(Id, Asserted) ),
     assertz(has_manipulability(Id, unknown)).
@@ -142,6 +154,8 @@ model_predicate(failed_place/2).
 model_predicate(failed_sideways/2).
 model_predicate(remembered/3).
 model_predicate(visit_verdict/3).
+model_predicate(pose_var/3).
+model_predicate(existence/2).
 
 %!  model_facts(-Text)  the world model's facts as Prolog text; ~q writes floats so that
 %   they read back as the same float.

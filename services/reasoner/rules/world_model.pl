@@ -16,6 +16,7 @@
           [ shelf/4, object_type/4, pose_margin/1,
             has_pose/3, has_detection/3, asserted_manipulability/2,
             has_manipulability/2, failed_place/2, failed_sideways/2, remembered/3, visit_verdict/3,
+            pose_var/3, existence/2, pose_filter/6, set_pose_filter/6, kalman/0, widen/3, set_uncertainty/4,
             configure/7, clear_objects/0,
             object_dims/2, margins/2, shelf_rows/1, row_capacity/1, row_pitch/1,
             new_object/5, remove_object/1, set_pose/3, add_detection/3,
@@ -35,6 +36,22 @@
 :- dynamic failed_sideways/2.           % failed_sideways(Object, Time): a sideways push of it did not move it
 :- dynamic remembered/3.                % remembered(Object, X, Y): a stored belief not yet reconciled (interference.pl)
 :- dynamic visit_verdict/3.             % visit_verdict(Object, Verdict, Reason): what the reconciliation decided
+:- dynamic pose_var/3.                  % pose_var(Object, VarX, VarY): the pose's variance per axis, m^2 (thesis Sec. 5.2)
+:- dynamic existence/2.                 % existence(Object, P): the probability that the object is there
+:- dynamic pose_filter/6.               % pose_filter(Mode, SightNoise, PushNoise, Threshold, MissRate, SpuriousRate)
+
+%   The pose filter (set_pose_filter/6 from the reasoner's settings): Mode kalman or last (the
+%   paper's rule); SightNoise: a seen pose's standard deviation per axis at 1 m from the camera
+%   (m); PushNoise: the standard deviation a push adds, a share of its distance; a belief whose
+%   existence falls below Threshold goes; MissRate and SpuriousRate: the sensing model's.
+pose_filter(last, 0.004, 0.1, 0.2, 0.0, 0.0).
+
+set_pose_filter(Mode, Sight, Push, Threshold, Miss, Spurious) :-
+    must_be(oneof([kalman, last]), Mode),
+    retractall(pose_filter(_, _, _, _, _, _)),
+    assertz(pose_filter(Mode, Sight, Push, Threshold, Miss, Spurious)).
+
+kalman :- pose_filter(kalman, _, _, _, _, _).
 
 %!  configure(+W, +D, +Capacity, +Gap, +TypeName, +ObjW-ObjD-ObjH, +Margin)
 %   Starts a new world model for a shelf: the thesis keeps no memory of
@@ -52,6 +69,7 @@ clear_objects :-
     retractall(asserted_manipulability(_,_)), retractall(has_manipulability(_,_)),
     retractall(failed_place(_,_)), retractall(failed_sideways(_,_)),
     retractall(remembered(_,_,_)), retractall(visit_verdict(_,_,_)),
+    retractall(pose_var(_,_,_)), retractall(existence(_,_)),
     retractall(next_object_id(_)), assertz(next_object_id(1)).
 
 object_dims(W, D) :- object_type(_, W, D, _).
@@ -69,11 +87,31 @@ new_object(X, Y, Method, T, O) :-
     format(atom(O), 'object_~d', [N]),
     assertz(has_pose(O, X, Y)),
     assertz(has_detection(O, Method, T)),
-    assertz(has_manipulability(O, unknown)).
+    assertz(has_manipulability(O, unknown)),
+    % an action or an inference puts an object within half the margin; a sighting sets its own
+    margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2,
+    ( Method == inference -> P = 0.9 ; P = 1.0 ),
+    set_uncertainty(O, VX, VY, P).
 
 remove_object(O) :-
     retractall(has_pose(O,_,_)), retractall(has_detection(O,_,_)), retractall(failed_sideways(O,_)),
-    retractall(asserted_manipulability(O,_)), retractall(has_manipulability(O,_)).
+    retractall(asserted_manipulability(O,_)), retractall(has_manipulability(O,_)),
+    retractall(pose_var(O,_,_)), retractall(existence(O,_)).
+
+%!  set_uncertainty(+O, +VarX, +VarY, +P)  the pose's variance and the probability of existence.
+set_uncertainty(O, VX, VY, P) :-
+    retractall(pose_var(O,_,_)), retractall(existence(O,_)),
+    assertz(pose_var(O, VX, VY)), assertz(existence(O, P)).
+
+%!  widen(+O, +DX, +DY)  a push of O by (DX, DY): its pose is less certain by PushNoise of the distance.
+widen(O, DX, DY) :-
+    pose_filter(_, _, K, _, _, _),
+    (   retract(pose_var(O, VX, VY))
+    ->  true
+    ;   margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2
+    ),
+    VX1 is VX + (K*DX)**2, VY1 is VY + (K*DY)**2,
+    assertz(pose_var(O, VX1, VY1)).
 
 set_pose(O, X, Y) :- retract(has_pose(O,_,_)), !, assertz(has_pose(O, X, Y)).
 

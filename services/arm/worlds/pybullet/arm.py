@@ -72,7 +72,11 @@ class PyBulletArm:
     def start_push(self, cmd: ArmCommand) -> PushMotion:
         t = self.shelf.object_type
         self.target = self.scene.to_world(cmd.x, cmd.y + cmd.distance, t.height / 2)
-        return PyBulletPush(self.scene, self.panda, cmd, self.config.push_speed, self.pushes)
+        push = PyBulletPush(self.scene, self.panda, cmd, self.config.push_speed, self.pushes)
+        rate = self.config.sensing.false_trigger_rate
+        if rate > 0 and self.rng.random() < rate:  # a bump with nothing behind it, somewhere in the push
+            push.bump_at = self.rng.randrange(push.steps)
+        return push
 
     def place(self, row: int) -> bool:
         s, t = self.settings, self.shelf.object_type
@@ -140,7 +144,7 @@ class PyBulletArm:
         self.scene.settle(seconds)
 
     def frame(self, action_id: int) -> CameraFrame:
-        return self.camera.frame(action_id, self.rng)
+        return self.camera.frame(action_id, self.rng, self.config.sensed)
 
     def show(self, rec: Recording) -> None:
         """The scene in 3D: shelf panels, objects, the Panda's links, the current action's target."""

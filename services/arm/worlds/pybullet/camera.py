@@ -18,7 +18,7 @@ Panda's: 15 ms an image). So:
 from __future__ import annotations
 
 import random
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import cv2
@@ -30,6 +30,7 @@ from syrepoe.shared.messages import CameraFrame
 if TYPE_CHECKING:
     from syrepoe.services.arm.worlds.pybullet.scene import Scene
 
+Sensed = Callable[[np.ndarray, np.ndarray, random.Random], np.ndarray]
 Pose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 MARGIN = 0.003  # m around an object's box that a redraw covers as well (its marker stands 0.5 mm off its face)
 
@@ -115,10 +116,14 @@ class Camera:
                 self.shown[b] = now[b]
         return self.last.copy()
 
-    def frame(self, action_id: int, rng: random.Random) -> CameraFrame:
-        """The image now, with pixel noise from ``rng``, and the camera's intrinsics."""
-        grey = add_pixel_noise(self.image(), self.scene.settings.pixel_noise, rng)
+    def frame(self, action_id: int, rng: random.Random, sensed: Sensed | None = None) -> CameraFrame:
+        """The image now, with pixel noise from ``rng``, and the camera's intrinsics; ``sensed``: the
+        sensing model's errors, applied to the clean image first."""
         p = np.array(self.proj).reshape(4, 4).T
         w, h = self.width, self.height
-        return CameraFrame(action_id, self.scene.clock, w, h, float(p[0, 0] * w / 2), float(p[1, 1] * h / 2),
-                           (w - 1) / 2, (h - 1) / 2, grey.tobytes())
+        fx, fy = float(p[0, 0] * w / 2), float(p[1, 1] * h / 2)
+        clean = self.image()
+        if sensed is not None:
+            clean = sensed(clean, np.array([[fx, 0.0, (w - 1) / 2], [0.0, fy, (h - 1) / 2], [0.0, 0.0, 1.0]]), rng)
+        grey = add_pixel_noise(clean, self.scene.settings.pixel_noise, rng)
+        return CameraFrame(action_id, self.scene.clock, w, h, fx, fy, (w - 1) / 2, (h - 1) / 2, grey.tobytes())

@@ -48,6 +48,7 @@ class PyBulletPush:
     face_x: float = 0.0
     saved: tuple[int, int, float, float | None] | None = None  # state, k, clock, contact_t before a preview
     ahead: int = 0  # samples of the last preview
+    bump_at: int | None = None  # the sensing model's false trigger: a bump's first sample (None: none)
 
     def __post_init__(self) -> None:
         a, s, t = self.scene, self.scene.settings, self.scene.shelf.object_type
@@ -83,7 +84,13 @@ class PyBulletPush:
             moved = a.to_shelf(a.p.getBasePositionAndOrientation(body)[0])[1] - self.true_y0
             if moved >= self.free_travel - 0.0003 and a.p.getContactPoints(self.panda.body, body):
                 self.contact_t = a.clock
-        return a.clock, self.panda.efforts()
+        efforts = self.panda.efforts()
+        if self.bump_at is not None and 0 <= (into := self.k - self.bump_at) < 0.1 / s.time_step:
+            # the load of a press (250 Nm/s) along the posture's load, for 0.1 s
+            norm = math.sqrt(sum(e * e for e in efforts)) or 1.0
+            extra = min(15.0, 250.0 * into * s.time_step)
+            efforts = tuple(e + extra * e / norm for e in efforts)
+        return a.clock, efforts
 
     def preview(self) -> list[tuple[float, tuple[float, ...]]]:
         """The next ``LOOK_AHEAD`` samples, simulated from a state saved first (the world goes

@@ -1,0 +1,47 @@
+"""The decision policy under uncertainty (``planner/policy.py``): an attempt that failed is not
+made again on the same world model; when nothing else is left, a fresh image."""
+
+from __future__ import annotations
+
+from syrepoe.services.planner.policy import attempt_of, model_signature, next_command
+from syrepoe.shared.messages import ObjectState, RowState, SidewaysPushSuggestion, WorldModelState
+from syrepoe.shared.shelves import knowledge_base_shelf
+
+REAL = knowledge_base_shelf("real_shelf")  # 2 rows x 3
+X0, X1, D = REAL.row_centre(0), REAL.row_centre(1), REAL.object_type.depth
+
+
+def _state(counts: tuple[int, int], suggestions: tuple[SidewaysPushSuggestion, ...] = ()) -> WorldModelState:
+    objects = tuple(ObjectState(f"object_{r}{k}", REAL.row_centre(r), (k + 0.5) * D, None, "sight", 1.0)
+                    for r, c in enumerate(counts) for k in range(c))
+    rows = tuple(RowState(r, REAL.row_centre(r), c, 3, c > 0, False) for r, c in enumerate(counts))
+    return WorldModelState(objects, rows, False, suggestions)
+
+
+def test_a_failed_place_moves_on_to_the_next_row() -> None:
+    s = _state((0, 0))
+    first = next_command(s, REAL, 1)
+    assert first is not None and (first.action, first.row) == ("place", 0)
+    again = next_command(s, REAL, 2, avoid=frozenset({attempt_of(first, s)}))
+    assert again is not None and (again.action, again.row) == ("place", 1)
+
+
+def test_when_every_action_left_failed_on_this_model_a_fresh_image() -> None:
+    s = _state((0, 0))
+    nxt = next_command(s, REAL, 3, avoid=frozenset({("place", 0), ("place", 1)}))
+    assert nxt is not None and nxt.action == "observe"
+
+
+def test_a_failed_sideways_push_leaves_the_next_suggestion_or_the_plan() -> None:
+    off = SidewaysPushSuggestion("object_00", X0 + 0.02, D / 2, -0.02)
+    s = _state((1, 0), (off,))
+    first = next_command(s, REAL, 1)
+    assert first is not None and first.action == "push_sideways" and attempt_of(first, s) == ("push_sideways",
+                                                                                               "object_00")
+    nxt = next_command(s, REAL, 2, avoid=frozenset({attempt_of(first, s)}))
+    assert nxt is not None and nxt.action in ("place", "push")
+
+
+def test_the_signature_changes_with_the_model_only() -> None:
+    assert model_signature(_state((1, 0))) == model_signature(_state((1, 0)))
+    assert model_signature(_state((1, 0))) != model_signature(_state((1, 1)))

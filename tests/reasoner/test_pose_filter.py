@@ -1,0 +1,112 @@
+"""The Kalman pose filter (thesis Sec. 5.2; ``rules/observation.pl``): a Gaussian per object,
+association by Mahalanobis distance, pushes widen it, and a probability of existence."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+from syrepoe.services.reasoner.world_model import PoseFilter, WorldModel, use_pose_filter
+from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
+from tests.conftest import seen, slot
+
+
+@pytest.fixture
+def noisy_camera() -> Iterator[PoseFilter]:
+    """A camera that misses a marker one time in ten and sees a false one one time in a hundred."""
+    f = PoseFilter(sight_noise=0.008, miss_rate=0.1, spurious_rate=0.01)
+    use_pose_filter(f)
+    yield f
+    use_pose_filter(PoseFilter())
+
+
+def test_two_sightings_are_averaged_and_the_pose_grows_certain(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    m.observe(Observation(1.0, ((x, y),), distances=(0.5,)))
+    (first,) = m.objects()
+    m.observe(Observation(2.0, ((x + 0.004, y - 0.004),), distances=(0.5,)))
+    (o,) = m.objects()
+    assert o.id == first.id
+    assert o.x == pytest.approx(x + 0.002) and o.y == pytest.approx(y - 0.002)  # equal variances: the mean
+    assert first.sigma is not None and o.sigma is not None
+    assert o.sigma[0] == pytest.approx(first.sigma[0] / 2 ** 0.5)  # two measurements: sigma / sqrt 2
+    assert first.sigma[0] == pytest.approx(0.004 * 0.5)  # sight_noise x the marker's distance
+
+
+def test_a_pose_beyond_the_margin_but_within_the_noise_is_the_same_object(real_shelf: ShelfSpec,
+                                                                         noisy_camera: PoseFilter) -> None:
+    # 20 mm > the margin's 14 mm (the paper's rule makes it another object), but the camera's noise
+    # at 1 m is 8 mm: the Mahalanobis distance is within the gate
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    seen(m, 1.0, (x, y))
+    first = m.objects()[0].id
+    seen(m, 2.0, (x, y + 0.02))
+    assert [o.id for o in m.objects()] == [first]
+
+
+@pytest.mark.usefixtures("paper_rule")
+def test_the_paper_rule_makes_it_another_object(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    seen(m, 1.0, (x, y))
+    first = m.objects()[0].id
+    seen(m, 2.0, (x, y + 0.02))
+    (o,) = m.objects()
+    assert o.id != first and o.y == y + 0.02
+
+
+def test_a_push_widens_the_pose_in_proportion_to_its_distance(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    m.apply_action(PlaceResult(1.0, x, y))
+    (placed,) = m.objects()
+    d = real_shelf.object_type.depth
+    m.apply_action(PushResult(2.0, x, y, d, True))
+    (pushed,) = m.objects()
+    assert placed.sigma is not None and pushed.sigma is not None
+    assert pushed.sigma[0] == pytest.approx(placed.sigma[0])  # along x: as certain as before
+    assert pushed.sigma[1] ** 2 == pytest.approx(placed.sigma[1] ** 2 + (0.1 * d) ** 2)
+
+
+def test_a_missed_marker_lowers_the_belief_and_repeated_misses_remove_it(real_shelf: ShelfSpec,
+                                                                         noisy_camera: PoseFilter) -> None:
+    m = WorldModel(real_shelf)
+    front = slot(real_shelf, 0, 0)
+    seen(m, 1.0, front)
+    seen(m, 2.0, front)
+    before = m.objects()[0].existence
+    seen(m, 3.0)  # nothing hides it, yet no marker: a miss, or it is gone
+    (o,) = m.objects()
+    assert o.existence < before
+    for t in (4.0, 5.0, 6.0):
+        seen(m, t)
+    assert m.objects() == []
+
+
+def test_without_misses_an_unseen_object_goes_at_once(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)  # the default sensing model misses nothing
+    seen(m, 1.0, slot(real_shelf, 0, 0))
+    seen(m, 2.0)
+    assert m.objects() == []
+
+
+def test_a_new_sighting_is_only_as_likely_as_the_camera_is_honest(real_shelf: ShelfSpec,
+                                                                  noisy_camera: PoseFilter) -> None:
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, slot(real_shelf, 0, 0))
+    assert m.objects()[0].existence == pytest.approx(0.99)
+    seen(m, 2.0, slot(real_shelf, 0, 0))
+    assert m.objects()[0].existence > 0.99
+
+
+def test_a_store_visit_widens_the_stored_poses(real_shelf: ShelfSpec) -> None:
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, slot(real_shelf, 0, 0))
+    seen(m, 2.0, slot(real_shelf, 0, 0))
+    m.begin_visit()
+    (o,) = m.objects()
+    margin = m.pose_margin * real_shelf.object_type.width
+    assert o.sigma is not None and o.sigma[0] == pytest.approx(margin)
