@@ -10,6 +10,7 @@ import pytest
 from syrepoe.services.reasoner.world_model import PoseFilter, WorldModel, use_pose_filter
 from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
 from tests.conftest import seen, slot
+from tests.reasoner.test_observation import test_pose_beyond_margin_is_another_object as beyond_the_margin
 
 
 @pytest.fixture
@@ -49,13 +50,7 @@ def test_a_pose_beyond_the_margin_but_within_the_noise_is_the_same_object(real_s
 
 @pytest.mark.usefixtures("paper_rule")
 def test_the_paper_rule_makes_it_another_object(real_shelf: ShelfSpec) -> None:
-    m = WorldModel(real_shelf)
-    x, y = slot(real_shelf, 0, 0)
-    seen(m, 1.0, (x, y))
-    first = m.objects()[0].id
-    seen(m, 2.0, (x, y + 0.02))
-    (o,) = m.objects()
-    assert o.id != first and o.y == y + 0.02
+    beyond_the_margin(real_shelf)  # the same case as under the filter, under the paper's rule
 
 
 def test_a_push_widens_the_pose_in_proportion_to_its_distance(real_shelf: ShelfSpec) -> None:
