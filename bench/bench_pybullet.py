@@ -72,12 +72,20 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf (default 100)")
     ap.add_argument("--sizes", default="2x3,2x5", help="shelf sizes ROWSxDEPTH, comma-separated (default 2x3,2x5)")
     ap.add_argument("--first-seed", type=int, default=1, help="the first episode's seed (default 1)")
+    ap.add_argument("--pose-noise", type=float, default=0.0,
+                    help="the sensing model's pose noise, mm at 1 m (default 0)")
+    ap.add_argument("--miss-rate", type=float, default=0.0, help="the sensing model's miss rate (default 0)")
+    ap.add_argument("--pose-filter", choices=("kalman", "last"), default="kalman",
+                    help="the world model's pose filter (default kalman)")
     plots.add_option(ap)
     args = ap.parse_args()
     plots.configure(args.figures)
     sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
     print(f"# {args.episodes} episodes per shelf, seeds {args.first_seed}..{args.first_seed + args.episodes - 1}; "
+          f"pose noise {args.pose_noise:g} mm at 1 m, miss rate {args.miss_rate:g}, pose filter {args.pose_filter}; "
           f"{platform.machine()}, Python {platform.python_version()}")
+    sensing = ("--pose-noise", str(args.pose_noise), "--miss-rate", str(args.miss_rate),
+               "--pose-filter", args.pose_filter)
     print("| shelf | episodes | success | exact world model | false triggers | missed blocks "
           "| contact to stop p50 / p95 / max (ms) | sim / wall | wall per episode (s) "
           "| pose error median / p95 / max (mm) |")
@@ -87,7 +95,8 @@ def main() -> None:
     stops: dict[str, list[float]] = {}
     for rows, depth in sizes:
         reports, stderr = run_episodes(rows, depth, range(args.first_seed, args.first_seed + args.episodes),
-                                       logs / f"{rows}x{depth}", "--world", "pybullet", timeout_per_episode=900)
+                                       logs / f"{rows}x{depth}", "--world", "pybullet", *sensing,
+                                       timeout_per_episode=900)
         if len(reports) < args.episodes:
             print(f"  only {len(reports)} of {args.episodes} episodes reported: {stderr.strip()[-300:]}",
                   file=sys.stderr)

@@ -127,7 +127,9 @@ class ShelfSpec(Typed, frozen=True, tag="shelf"):
     """An ontology Shelf: its size, capacity, inter-row distance and object type.
 
     Rows are lanes of width ``object_type.width + inter_row_distance`` side by side;
-    row N is centred at x = (N + 0.5)(w + G) (thesis Eq. 3.2).
+    row N is centred at x = (N + 0.5)(w + G) (thesis Eq. 3.2). The last row needs no gap to its
+    wall: a shelf holds floor((width + G) / (w + G)) rows, and a last row whose centre would put
+    its product into the wall is centred at width - w/2 (a row exactly one product wide).
     """
 
     width: Positive
@@ -148,7 +150,8 @@ class ShelfSpec(Typed, frozen=True, tag="shelf"):
         """(rows, objects per row) that a shelf of this size holds: what its capacity must be made of.
         ValueError (which a message's decoding turns into a rejection) for a shelf of more than
         :data:`MOST_PER_SIDE` rows or objects per row: a width of 1e308 m would overflow."""
-        rows, per_row = width / (object_type.width + inter_row_distance), depth / object_type.depth
+        rows = (width + inter_row_distance) / (object_type.width + inter_row_distance)
+        per_row = depth / object_type.depth
         if not (rows < MOST_PER_SIDE and per_row < MOST_PER_SIDE):  # NaN and infinity fail too
             raise ValueError(f"a shelf {width:g} m wide and {depth:g} m deep holds {rows:.3g} rows of {per_row:.3g} "
                              f"objects of {object_type.width:g} x {object_type.depth:g} m: at most {MOST_PER_SIDE} "
@@ -164,17 +167,17 @@ class ShelfSpec(Typed, frozen=True, tag="shelf"):
         return self.geometry(self.width, self.depth, self.object_type, self.inter_row_distance)[1]
 
     def row_centre(self, row: int) -> float:
-        return (row + 0.5) * self.row_pitch
+        """Where row ``row`` (0 = leftmost) is centred along x."""
+        return min((row + 0.5) * self.row_pitch, self.width - self.object_type.width / 2)
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.row_capacity < 1:
             raise ValueError(
                 f"shelf {self.name!r}: depth {self.depth} holds no object of depth {self.object_type.depth}")
-        if self.width + 1e-9 < self.row_pitch:
+        if self.width + 1e-9 < self.object_type.width:
             raise ValueError(
-                f"shelf {self.name!r}: width {self.width} is less than one row "
-                f"(object width {self.object_type.width} + inter-row distance {self.inter_row_distance})")
+                f"shelf {self.name!r}: width {self.width} is less than one product's width {self.object_type.width}")
         fits = self.rows * self.row_capacity
         if self.capacity != fits:
             raise ValueError(

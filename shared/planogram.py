@@ -141,8 +141,12 @@ def read_planogram(path: Path) -> list[PlanogramShelf]:
         except MessageError as e:
             raise PlanogramError(f"{where('product_width')}: {e}") from None
         if gtin in products and products[gtin][1] != kind:
-            raise PlanogramError(f"{where('product_width')}: product {gtin} has other dimensions on line "
-                                 f"{products[gtin][0]}")
+            first_line, first = products[gtin][0], products[gtin][1]
+            column = next(c for c, a, b in (("product_width", kind.width, first.width),
+                                            ("product_depth", kind.depth, first.depth),
+                                            ("product_height", kind.height, first.height)) if a != b)
+            raise PlanogramError(f"{where(column)}: product {gtin} is {getattr(first, column[8:]):g} m on line "
+                                 f"{first_line}, {getattr(kind, column[8:]):g} m here (a GTIN is one product)")
         products.setdefault(gtin, (number, kind, product))
         rows_, per_row = count_of("rows"), count_of("objects_per_row")
         height = number_of("height")

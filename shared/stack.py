@@ -289,8 +289,8 @@ STACK = Stack((
             journaled=True, settings="arm", script="syrepoe-arm"),
     Service("planner", "syrepoe.services.planner.service", "plans on the rows and drives the episodes",
             publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"),
-            queries=("arm/ground_truth", "*/reset", "*/stats", "*/config"), work_order=False, journaled=True,
-            required=False, driver=True, settings="planner", script="syrepoe-planner"),
+            queries=("reasoner/state", "arm/ground_truth", "*/reset", "*/stats", "*/config"), work_order=False,
+            journaled=True, required=False, driver=True, settings="planner", script="syrepoe-planner"),
 ))
 """The stack syrepoe runs."""
 

@@ -5,7 +5,11 @@ with customers in between (``syrepoe store run``)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
+import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +18,34 @@ from syrepoe.shared import planogram
 from syrepoe.shared.config import add_options
 from syrepoe.shared.helptext import HelpFormatter
 from syrepoe.shared.options import add_seed, add_store_visits
+
+
+@contextlib.contextmanager
+def _c_output_discarded() -> Iterator[None]:
+    """PyBullet's C code prints banners on the process' stdout and stderr: none of the import's business."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    try:
+        yield
+    finally:
+        ctypes.CDLL(None).fflush(None)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+def _out_of_reach(shelves: list[planogram.PlanogramShelf]) -> list[tuple[int, str]]:
+    """(line, why) for every shelf the PyBullet world's Panda cannot reach (the world's own check)."""
+    with _c_output_discarded():
+        from syrepoe.services.arm.worlds.pybullet import reach_problem
+
+        problems = [(s.line, reach_problem(s.spec)) for s in shelves]
+    return [(line, why) for line, why in problems if why is not None]
 
 
 def run_import(args: argparse.Namespace) -> int:
@@ -26,6 +58,9 @@ def run_import(args: argparse.Namespace) -> int:
     except planogram.PlanogramError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
+    for line, why in _out_of_reach(shelves):
+        print(f"warning: {args.planogram}:{line}: {why}; the kinematic world stocks it, "
+              "--world pybullet would fail at its first visit", file=sys.stderr)
     aisles = sorted({s.aisle for s in shelves})
     products = {s.gtin for s in shelves}
     print(f"{args.out}: {len(shelves)} shelves in {len(aisles)} aisles ({', '.join(aisles)}), {len(products)} "

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from syrepoe.services.planner.journal import Heard, PlannerJournal, Resume, Sent
 from syrepoe.services.planner.judge import check_model
 from syrepoe.services.planner.liveness import EpisodeFailed, Liveness
 from syrepoe.services.planner.orders import describe_order
-from syrepoe.services.planner.policy import Attempt, attempt_of, model_signature, next_command
+from syrepoe.services.planner.policy import Attempt, attempt_of, model_signature, next_command, probe_command
 from syrepoe.shared.bus import query_stats, wait_alive
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.keys import Keys
@@ -43,6 +44,7 @@ from syrepoe.shared.stack import REQUIRED, STACK
 from syrepoe.shared.wire import WireError, decode
 
 log = logging.getLogger("syrepoe.planner")
+STATE_POLL = 1.0  # s without the state a command waits for before the planner asks the reasoner for it
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,9 @@ class PlannerConfig:
     recovery_timeout: float = DEFAULTS.planner.recovery_timeout  # s a required service may be away (restarting)
     journal: Path | None = None  # the planner's journal (syrepoe.services.planner.journal); None: keep none
     pose_margin: float = DEFAULTS.reasoner.pose_margin  # the reasoner's: a belief this near its object is right
+    # done short of the capacity is checked (policy.probe_command) under the reasoner's pose filter;
+    # the paper's rule (reasoner.pose_filter = "last") stops there, as the paper does
+    probe_short_done: bool = DEFAULTS.reasoner.pose_filter == "kalman"
 
 
 @dataclass
@@ -166,8 +171,15 @@ class Episode:
             rec.log("log", rr.TextLog(f"episode {order.episode}: " + describe_order(order)))
         failed: dict[Attempt, tuple[object, ...]] = {}  # attempt -> the model it failed on
         observed_on: tuple[object, ...] | None = None  # the model a fresh image was asked for on
+        probed: set[Attempt] = set()  # what was tried to check a "done" short of the capacity
         previous = state.state
-        while not state.state.done:
+        while True:
+            probe = None  # done, but short of the capacity: information to gather first
+            if state.state.done:
+                if config.probe_short_done:
+                    probe = probe_command(state.state, shelf, self.cmd.action_id + 1, probed)
+                if probe is None:
+                    break
             if self.node.stop.is_set():
                 raise EpisodeFailed("stopped")
             if self.cmd.action_id >= config.max_actions:
@@ -177,12 +189,19 @@ class Episode:
             signature = model_signature(state.state)
             if self.report.actions and self.cmd.action != "observe" and self.report.actions[-1]["result"] == "failed":
                 failed[attempt_of(self.cmd, previous)] = signature  # not again until the model changes
-            elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on:
+            elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on \
+                    and not state.state.done:
                 raise EpisodeFailed(f"stuck: {', '.join(f'{a} {r}' for a, r in sorted(failed, key=str))} failed, and "
                                     "a fresh image changed nothing in the world model")
             avoid = frozenset(a for a, on in failed.items() if on == signature)
             plan: list[str] = []
-            nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan, avoid)
+            if probe is not None:
+                nxt: ArmCommand | None = probe
+                log.info("the reasoner says done with %d of %d objects: %s to check", sum(
+                    r.count for r in state.state.rows), shelf.capacity, "a fresh image" if probe.action == "observe"
+                    else f"a push of row {probe.row}")
+            else:
+                nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan, avoid)
             if nxt is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
             if nxt.action == "observe":
@@ -213,13 +232,24 @@ class Episode:
         while True:
             try:
                 self.state = _await_state(self.states, self.liveness, self.cmd.action_id, self.config.step_timeout,
-                                          self.config.recovery_timeout)
+                                          self.config.recovery_timeout, self.ask_state)
                 return self.state
             except _Returned as e:  # a service is back: what it may have missed comes again
                 log.info("%s back: action %d sent again", ", ".join(e.services), self.cmd.action_id)
                 self.commands.put(self.cmd)
             finally:
                 _take_results(self.results, self.report, self.heard, self.journal)
+
+    def ask_state(self) -> ReasonerState | None:
+        """The reasoner's state as its queryable answers now (None: no answer, or none yet)."""
+        session, keys = self.node.session, self.node.keys
+        try:
+            for reply in session.get(keys.reasoner_state, timeout=STATE_POLL):
+                if reply.ok is not None:
+                    return decode(reply.ok.payload.to_bytes(), ReasonerState, keys.reasoner_state)
+        except WireError as e:
+            log.error("the reasoner's state, asked for: %s", e)
+        return None
 
     def finish(self) -> None:
         """The report's world model, results and ground truth; what the episode declared undeclared."""
@@ -297,11 +327,18 @@ class _Returned(Exception):
 
 
 def _await_state(states: Inbox[ReasonerState], liveness: Liveness, action_id: int, timeout: float,
-                 recovery_timeout: float) -> ReasonerState:
+                 recovery_timeout: float, ask: Callable[[], ReasonerState | None] | None = None) -> ReasonerState:
     """The reasoner's state once it has applied action ``action_id`` and the observation after it.
     _Returned when a service that was away comes back (it may have missed the action's messages);
     EpisodeFailed if one stays away over ``recovery_timeout`` s; TimeoutError after ``timeout`` s
-    without the state while every service is up."""
+    without the state while every service is up.
+
+    A state not published within :data:`STATE_POLL` s is asked for (``ask``: the reasoner's
+    queryable). A publication can miss its subscriber: the episode's subscription is new at each
+    store visit, and Zenoh delivers a sample only to the subscriptions the publisher's session
+    knows already; a visit's first command (an observe, answered at once) let the reasoner publish
+    its state before the declaration reached it, now and then, and the planner waited out the
+    step's 30 s. A query's answer comes back on the query's own route."""
     deadline = time.monotonic() + timeout
     while True:
         if back := liveness.returned():
@@ -313,9 +350,14 @@ def _await_state(states: Inbox[ReasonerState], liveness: Liveness, action_id: in
         if left <= 0:
             raise TimeoutError(f"the reasoner did not report action {action_id} and the observation after it "
                                f"within {timeout:g} s")
-        received = states.get(timeout=min(left, 1.0) if liveness.away else left)
-        if received is None:
-            continue  # woken by a liveliness change, or time to look again
+        received = states.get(timeout=min(left, 1.0 if liveness.away else STATE_POLL))
+        if received is None:  # woken by a liveliness change, or time to look again
+            if ask is not None and not liveness.away and (asked := ask()) is not None and \
+                    asked.applied_action >= action_id and asked.observed_after >= action_id:
+                log.warning("the reasoner's state after action %d came by a query: its publication did not "
+                            "arrive", action_id)
+                return asked
+            continue
         s = received.message
         log.debug("reasoner state: applied %d, observed after %d", s.applied_action, s.observed_after)
         if s.applied_action >= action_id and s.observed_after >= action_id:

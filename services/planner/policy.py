@@ -83,6 +83,29 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
     return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=d)
 
 
+def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, probed: set[Attempt]) -> ArmCommand | None:
+    """Information to gather when the reasoner says done but the model holds fewer objects than
+    the shelf's capacity (thesis Eq. 3.1's second case: every front blocked): a model that says
+    the shelf cannot change yet counts fewer objects than fit may be wrong, not the shelf (thesis
+    Sec. 5.1). First a fresh image, then a push that tests each row short of its capacity (its
+    front object again: a push that now moves, or a blocked one from a better-known pose, tells
+    the reasoner more), each once per episode (``probed``: what was tried, updated here); None
+    once the model is full or everything was tried (then done is done)."""
+    if sum(r.count for r in state.rows) >= shelf.capacity:
+        return None
+    if ("observe", 0) not in probed:
+        probed.add(("observe", 0))
+        return ArmCommand(action_id, "observe")
+    d = shelf.object_type.depth
+    for r in state.rows:
+        in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(r.index)) < shelf.row_pitch / 2]
+        if r.count < r.capacity and in_row and ("push", r.index) not in probed:
+            probed.add(("push", r.index))
+            front = min(in_row, key=lambda o: o.y)
+            return ArmCommand(action_id, "push", row=r.index, x=front.x, y=front.y, distance=d)
+    return None
+
+
 def _attempt(step: str) -> Attempt:
     words = step.strip("()").split()
     return ("place" if words[0] == "place" else "push", int(words[1].removeprefix("row")))

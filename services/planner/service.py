@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
         p = settings.planner
         return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
-                             settings.reasoner.pose_margin)
+                             settings.reasoner.pose_margin, settings.reasoner.pose_filter == "kalman")
 
     return serve("planner", parser(), argv, configure, run)
 

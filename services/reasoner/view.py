@@ -31,7 +31,8 @@ def markers_seen(state: WorldModelState, observation: Observation, margin: float
 def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, action_id: int, t: float,
                      markers: dict[str, int]) -> None:
     """The world model seen from above, front at the bottom (the view's y grows towards the
-    front), and in 3D; ``markers``: the marker each object was last seen by."""
+    front), each pose's uncertainty as a box of two standard deviations, and in 3D; ``markers``:
+    the marker each object was last seen by."""
     at(rec, action_id, t)
     w, d, h = shelf.object_type.width, shelf.object_type.depth, shelf.object_type.height
     rec.log("world_model/shelf", rr.Boxes2D(mins=[[0.0, 0.0]], sizes=[[shelf.width, shelf.depth]],
@@ -47,6 +48,16 @@ def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, a
         centers=centres, half_sizes=[[w / 2 - GAP, d / 2 - GAP]] * len(centres), radii=0.0015,
         colors=[BORDER_BLOCKED if o.manipulable is False else BORDER_FREE for o in state.objects],
         labels=[o.id for o in state.objects], show_labels=False))
+    # the pose's uncertainty: a box of two standard deviations each side of the mean (about 95%
+    # per axis), labelled with the probability that the object is there when it is below 1
+    uncertain = [(c, o) for c, o in zip(centres, state.objects, strict=True) if o.sigma is not None]
+    rec.log("world_model/objects/uncertainty", rr.Boxes2D(
+        centers=[c for c, _ in uncertain], half_sizes=[[2 * o.sigma[0], 2 * o.sigma[1]]  # type: ignore[index]
+                                                         for _, o in uncertain],
+        radii=0.0006, colors=[(200, 40, 40)] * len(uncertain),
+        labels=[f"{o.id}: sd {1000 * o.sigma[0]:.1f} x {1000 * o.sigma[1]:.1f} mm"  # type: ignore[index]
+                + (f", p {o.existence:.2f}" if o.existence < 1.0 else "") for _, o in uncertain],
+        show_labels=False))
     # the state in words inside each object: a point's label hangs below it, so the point sits
     # just inside the object's top edge (the view's y grows towards the front)
     rec.log("world_model/objects/state", rr.Points2D(

@@ -6,7 +6,10 @@ import random
 
 import pytest
 
+from syrepoe.services.arm.worlds.base import ArmConfig
 from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
+from syrepoe.services.arm.worlds.kinematic import KinematicArm, KinematicPush
+from syrepoe.shared.messages import ArmCommand, ObjectType, ShelfSpec
 from syrepoe.shared.shelves import knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")     # 2 rows x 3, w = d = 0.07
@@ -73,6 +76,54 @@ def test_sideways_push() -> None:
     ((x, y),) = w.objects
     assert x == pytest.approx(0.075) and y == 0.035
     assert not w.push_sideways(0.2, 0.2, 0.01)
+
+
+def _zero_gap() -> ShelfSpec:
+    kind = ObjectType(width=0.06, depth=0.06, height=0.15, name="tea")
+    return ShelfSpec(width=0.18, depth=0.18, capacity=9, inter_row_distance=0.0, object_type=kind, name="zero_gap")
+
+
+def test_a_neighbour_a_fraction_of_a_millimetre_into_the_lane_is_nudged_aside() -> None:
+    """Rows 0 mm apart: a product 0.3 mm into the next lane gives way to a product slid in beside it
+    (placed or pushed), as real products do; one 3 mm into the lane blocks it."""
+    shelf = _zero_gap()
+    w = KinematicWorld(shelf, [(0.0903, 0.03), (0.15, 0.09)])
+    assert w.place(2)
+    assert sorted(w.objects) == [(pytest.approx(0.09), 0.03), (0.15, 0.03), (0.15, 0.09)]
+    w = KinematicWorld(shelf, [(0.0903, 0.09), (0.15, 0.03)])
+    assert not w.push(2, 0.06).blocked and sorted(w.objects) == [(pytest.approx(0.09), 0.09), (0.15, 0.09)]
+    w = KinematicWorld(shelf, [(0.093, 0.03)])
+    assert not w.place(2)
+    # a neighbour against its wall cannot give way: the pushed product, 0.4 mm off its centre, does
+    w = KinematicWorld(shelf, [(0.0904, 0.03), (0.15, 0.09)])
+    assert not w.push(1, 0.06).blocked and w.objects[0] == pytest.approx((0.09, 0.09))
+
+
+def test_the_push_the_arm_feels_is_the_one_after_the_neighbour_gave_way() -> None:
+    # the block the effort signal shows is decided when the push starts: after the nudge, not before
+    # (before, the graze blocked the push at once and the row stayed short)
+    arm = KinematicArm(ArmConfig(_zero_gap(), objects=((0.09, 0.03), (0.1503, 0.09)), effort_noise=0.0))
+    push = arm.start_push(ArmCommand(1, "push", row=1, x=0.09, y=0.03, distance=0.06))
+    assert isinstance(push, KinematicPush) and push.limit == pytest.approx(0.12)
+
+
+def test_the_generator_keeps_a_row_exactly_one_product_wide_inside_its_walls() -> None:
+    kind = ObjectType(width=0.07, depth=0.07, height=0.2, name="milk")
+    one_wide = ShelfSpec(width=0.07, depth=0.21, capacity=3, inter_row_distance=0.02, object_type=kind)
+    for seed in range(200):  # the jitter of 7 mm put objects through a wall: the arm refused every episode
+        assert all(x == pytest.approx(0.035) for x, _ in generate(one_wide, random.Random(seed)).objects)
+
+
+def test_a_sideways_push_that_would_overshoot_by_a_millimetre_stops_against_the_neighbour() -> None:
+    shelf = _zero_gap()
+    w = KinematicWorld(shelf, [(0.03, 0.03), (0.105, 0.03)])
+    assert w.push_sideways(0.105, 0.03, -0.0159)  # 0.9 mm past the centre, into row 0's product
+    assert sorted(w.objects) == [(0.03, 0.03), (pytest.approx(0.09), 0.03)]
+    w = KinematicWorld(shelf, [(0.03, 0.03), (0.105, 0.03)])
+    assert not w.push_sideways(0.105, 0.03, -0.02)  # 5 mm into it: refused
+    w = KinematicWorld(shelf, [(0.145, 0.03)])
+    assert w.push_sideways(0.145, 0.03, 0.0055)  # 0.5 mm into the wall: it stops against it
+    assert w.objects[0][0] == pytest.approx(0.15)
 
 
 def test_line_of_sight_needs_half_the_front_face() -> None:

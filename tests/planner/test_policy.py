@@ -3,7 +3,7 @@ made again on the same world model; when nothing else is left, a fresh image."""
 
 from __future__ import annotations
 
-from syrepoe.services.planner.policy import attempt_of, model_signature, next_command
+from syrepoe.services.planner.policy import attempt_of, model_signature, next_command, probe_command
 from syrepoe.shared.messages import ObjectState, RowState, SidewaysPushSuggestion, WorldModelState
 from syrepoe.shared.shelves import knowledge_base_shelf
 
@@ -45,3 +45,16 @@ def test_a_failed_sideways_push_leaves_the_next_suggestion_or_the_plan() -> None
 def test_the_signature_changes_with_the_model_only() -> None:
     assert model_signature(_state((1, 0))) == model_signature(_state((1, 0)))
     assert model_signature(_state((1, 0))) != model_signature(_state((1, 1)))
+
+
+def test_done_short_of_the_capacity_is_checked_first_by_an_image_then_a_push_per_short_row() -> None:
+    """Thesis Eq. 3.1's second case (every front blocked) with fewer objects than fit: the model may
+    be wrong, not the shelf. A fresh image, then a push of each row short of its capacity, each once;
+    then done is done. A full model needs no check."""
+    short = _state((3, 1))
+    probed: set[tuple[str, int | str]] = set()
+    steps: list[tuple[str, int]] = []
+    while (cmd := probe_command(short, REAL, len(steps) + 1, probed)) is not None:
+        steps.append((cmd.action, cmd.row))
+    assert steps == [("observe", 0), ("push", 1)]
+    assert probe_command(_state((3, 3)), REAL, 1, set()) is None

@@ -89,3 +89,32 @@ def test_the_state_in_one_call_is_the_queries_one_by_one(real_shelf: ShelfSpec) 
     assert state.suggestions and any(o.detection == "inference" for o in state.objects)
     assert (list(state.objects), list(state.rows), state.done, list(state.suggestions)) == (
         m.objects(), m.rows(), m.done(), m.suggestions())
+
+
+def _blocked_with_two_known_objects_13_mm_off(sim_shelf: ShelfSpec) -> WorldModel:
+    # two known objects 13 mm off their slots (1 and 4), each within twice the margin (24 mm), but
+    # the gap between them 26 mm off a whole number and the one in front of the first too short:
+    # Eq. (9)-(10) infer nothing
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(0)
+    m.apply_action(PlaceResult(t=1.0, x=x, y=0.27 - 0.013))
+    m.apply_action(PlaceResult(t=1.1, x=x, y=0.09 + 0.013))
+    seen(m, 2.0, slot(sim_shelf, 0, 0))
+    m.apply_action(PushResult(t=3.0, x=x, y=0.03, distance=0.06, success=False))
+    return m
+
+
+def test_a_blocked_push_closes_the_chain_to_the_back(sim_shelf: ShelfSpec) -> None:
+    """Under the pose filter a blocked push means the lane is a chain in contact from the pushed
+    object to the back wall (the gum shelf's rows: poses a few millimetres off added up to no whole
+    number of objects, and 6 of 12 stayed unknown): the known objects take their slots in it and
+    the rest of the slots are inferred."""
+    m = _blocked_with_two_known_objects_13_mm_off(sim_shelf)
+    kinds = {round(o.y, 3): o.detection for o in m.objects()}
+    assert kinds == {0.03: "sight", 0.09: "action", 0.15: "inference", 0.21: "inference", 0.27: "action"}
+    assert m.rows()[0].count == 5
+
+
+def test_the_paper_rule_infers_only_whole_gaps(sim_shelf: ShelfSpec, paper_rule: None) -> None:
+    m = _blocked_with_two_known_objects_13_mm_off(sim_shelf)
+    assert sorted(round(o.y, 3) for o in m.objects()) == [0.03, 0.103, 0.257]

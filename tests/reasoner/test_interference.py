@@ -54,7 +54,11 @@ def test_what_is_hidden_behind_a_product_put_back_is_dropped() -> None:
     assert len(dropped) == 3  # the taken front (seen no more where it was) and both objects behind it
     assert sum("reached into the lane" in r.reason for r in dropped) == 2
     assert [r.verdict for r in verdicts if r.verdict != "dropped"] == ["confirmed"]  # row 1's front
-    assert [(round(s.dx, 4)) for s in m.suggestions()] == [round(X0 - askew, 4)]  # Eq. 3.2 for the put-back
+    # Eq. 3.2 for the put-back, aimed short of the centre by its pose's standard deviation along x
+    sigma = next(o.sigma for o in m.objects() if o.x == askew)
+    assert sigma is not None
+    sigma_x = sigma[0]
+    assert [(round(s.dx, 4)) for s in m.suggestions()] == [round(X0 - askew + sigma_x, 4)]
 
 
 def test_a_belief_seen_off_its_pose_within_the_margin_is_revised() -> None:

@@ -27,6 +27,7 @@ def test_pose_within_margin_is_the_same_object(real_shelf: ShelfSpec) -> None:
     assert (o.id, o.x, o.y, o.t) == (first, x + 0.01, y - 0.01, 2.0)
 
 
+@pytest.mark.usefixtures("paper_rule")
 def test_pose_beyond_margin_is_another_object(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf)
     x, y = slot(real_shelf, 0, 0)

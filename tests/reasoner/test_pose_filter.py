@@ -53,6 +53,27 @@ def test_the_paper_rule_makes_it_another_object(real_shelf: ShelfSpec) -> None:
     beyond_the_margin(real_shelf)  # the same case as under the filter, under the paper's rule
 
 
+def test_an_outlier_beyond_the_gate_moves_a_known_pose_only_as_far_as_the_gate(real_shelf: ShelfSpec) -> None:
+    """A sighting 20 mm off a pose seen twice (4 mm noise at 0.5 m: 2 mm) is far beyond the 99%
+    gate: before, a new object, and the conflict rule dropped the well-known one (at the last
+    image before it was hidden, the model kept it 20 mm off). Now the same object, moved by a
+    Huber update (as a pose on the gate would move it, not 20 mm), its variance opened up to a
+    third of the residual so that the next sightings correct it at once."""
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    for t in (1.0, 2.0):
+        m.observe(Observation(t, ((x, y),), distances=(0.5,)))
+    (known,) = m.objects()
+    m.observe(Observation(3.0, ((x, y + 0.02),), distances=(0.5,)))
+    (o,) = m.objects()
+    assert o.id == known.id and 0 < o.y - y < 0.01, o
+    assert o.sigma is not None and o.sigma[1] == pytest.approx(0.02 / 3)
+    for t in (4.0, 5.0, 6.0):  # the camera was wrong: three good sightings bring it back
+        m.observe(Observation(t, ((x, y),), distances=(0.5,)))
+    (o,) = m.objects()
+    assert abs(o.y - y) < 0.002, o
+
+
 def test_a_push_widens_the_pose_in_proportion_to_its_distance(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf)
     x, y = slot(real_shelf, 0, 0)

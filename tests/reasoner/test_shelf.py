@@ -79,6 +79,19 @@ def test_sideways_suggestion_for_an_object_off_its_row(real_shelf: ShelfSpec) ->
     m = WorldModel(real_shelf)
     seen(m, 1.0, (0.10, 0.035), (0.225 + 0.005, 0.035))  # 25 mm off; 5 mm is within the margin
     (s,) = m.suggestions()
+    # aimed short of the centre by the pose's standard deviation along x: an estimate that is off
+    # must not take the object past the centre (into a neighbour 0 mm away)
+    sigma = next(o for o in m.objects() if o.x == 0.10).sigma
+    assert sigma is not None
+    sigma_x = sigma[0]
+    assert 0 < sigma_x <= 0.1 * real_shelf.object_type.width
+    assert s.x == 0.10 and s.dx == pytest.approx(0.075 - 0.10 + sigma_x)
+
+
+def test_the_paper_rule_aims_a_sideways_push_at_the_centre(real_shelf: ShelfSpec, paper_rule: None) -> None:
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, (0.10, 0.035), (0.225 + 0.005, 0.035))
+    (s,) = m.suggestions()
     assert s.x == 0.10 and s.dx == pytest.approx(0.075 - 0.10)
 
 

@@ -16,6 +16,7 @@ from syrepoe.shared.shelves import KNOWLEDGE_BASE_FILE, knowledge_base_shelf, kn
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "store" / "planogram.csv"
+EDGES = ROOT / "examples" / "store" / "edge_shelves.csv"
 
 
 def test_the_example_store_imports_and_every_service_reads_its_shelves(tmp_path: Path,
@@ -68,15 +69,43 @@ def _edited(tmp_path: Path, line: int, column: str, value: str) -> Path:
     (11, "product_height", "0.4", "taller than the shelf"),
     (12, "shelf", "real_shelf", "shelf real_shelf is on line 2 already"),
     (13, "shelf", "snacks nuts", "is not a shelf name"),
-    (13, "gtin", "4012345000016", "product 4012345000016 has other dimensions on line 2"),
+    (13, "gtin", "4012345000016", "product 4012345000016 is 0.07 m on line 2, 0.08 m here"),
     (3, "width", "1e308", "holds inf rows"),  # before: an OverflowError traceback
     (4, "x", "1e308", "expected metres within +-1e+06 of the store's origin"),  # before: accepted
 ])
 def test_errors_name_the_line_and_column(tmp_path: Path, line: int, column: str, value: str, message: str) -> None:
     with pytest.raises(PlanogramError) as e:
         read_planogram(_edited(tmp_path, line, column, value))
-    where = f"planogram.csv:{line}, column {column if column != 'gtin' or 'other' not in message else 'product_width'}"
+    named = "product_width" if column == "gtin" and "on line 2," in message else column
+    where = f"planogram.csv:{line}, column {named}"
     assert where in str(e.value) and message in str(e.value), str(e.value)
+
+
+def test_a_gtin_with_another_depth_is_reported_under_product_depth(tmp_path: Path) -> None:
+    rows = list(csv.reader(EXAMPLE.read_text().splitlines()))
+    head, line13 = rows[0], rows[12]
+    for column, value in (("gtin", "4012345000016"), ("product_width", "0.07"), ("product_height", "0.14")):
+        line13[head.index(column)] = value  # the product of line 2 but 6 cm deep, not 7
+    path = tmp_path / "planogram.csv"
+    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    with pytest.raises(PlanogramError, match=r"planogram\.csv:13, column product_depth: product 4012345000016 is "
+                                             r"0\.07 m on line 2, 0\.06 m here"):
+        read_planogram(path)
+
+
+def test_a_row_exactly_one_product_wide_is_a_shelf(tmp_path: Path) -> None:
+    """A one-row shelf as wide as its product (no inter-row gap fits beside it) holds one row,
+    centred so that the product touches neither wall; narrower than the product is refused."""
+    (shelf,) = read_planogram(EDGES)[-1:]
+    assert shelf.spec.name == "edge_one_wide" and (shelf.spec.rows, shelf.spec.row_capacity) == (1, 3)
+    assert shelf.spec.row_centre(0) == pytest.approx(shelf.spec.width / 2)
+    rows = list(csv.reader(EDGES.read_text().splitlines()))
+    rows[-1][rows[0].index("width")] = "0.069"
+    path = tmp_path / "edges.csv"
+    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    with pytest.raises(PlanogramError, match=r"edges\.csv:9, column width: .*width 0\.069 is less than one "
+                                             r"product's width 0\.07"):
+        read_planogram(path)
 
 
 def test_header_problems_and_empty_files(tmp_path: Path) -> None:
@@ -119,6 +148,11 @@ def test_the_command_writes_nothing_when_the_planogram_is_wrong(tmp_path: Path) 
     out = tmp_path / "kb.ttl"
     ok = subprocess.run([*syrepoe, str(EXAMPLE), "--out", str(out)], capture_output=True, text=True, check=False)
     assert ok.returncode == 0 and "12 shelves in 4 aisles" in ok.stdout and out.exists(), ok.stderr
+    # accepted, since the kinematic world stocks them, but a shelf the Panda cannot reach is named
+    warnings = ok.stderr.splitlines()
+    assert f"warning: {EXAMPLE}:4: the dairy_yoghurt shelf (6 x 5) is out of the Panda's reach" in ok.stderr
+    assert len(warnings) == 7 and all(w.startswith("warning: ") for w in warnings), ok.stderr  # no PyBullet banner
+    assert "real_shelf" not in ok.stderr and "simulated_shelf" not in ok.stderr
     out.unlink()
     bad = subprocess.run([*syrepoe, str(_edited(tmp_path, 3, "rows", "7")), "--out", str(out)], capture_output=True,
                          text=True, check=False)

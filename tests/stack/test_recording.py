@@ -38,7 +38,8 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
             last[path] = ch.to_record_batch()
         batches.setdefault(path, []).append(ch.to_record_batch())
     for path in ("/camera/image", "/camera/markers", "/camera/marker_ids", "/world_model/objects/fill",
-                 "/world_model/objects/border", "/world_model/objects/state", "/world_model/rows",
+                 "/world_model/objects/border", "/world_model/objects/uncertainty", "/world_model/objects/state",
+                 "/world_model/rows",
                  "/world_model/done", "/world_model/shelf", "/haptics/effort", "/haptics/filtered",
                  "/haptics/threshold", "/log", "/plan"):
         assert path in timelines, f"nothing logged on {path}"
@@ -67,6 +68,9 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     fill = last["/world_model/objects/fill"]
     assert border.column("Boxes2D:colors").to_pylist()[-1] == [_rgba(BORDER_BLOCKED)] * 6  # type: ignore[attr-defined]
     assert _rgba(FILL["inference"]) in fill.column("Boxes2D:colors").to_pylist()[-1]  # type: ignore[attr-defined]
+    # each pose's uncertainty: a box of two standard deviations, within the pose margin at the end
+    halves = last["/world_model/objects/uncertainty"].column("Boxes2D:half_sizes").to_pylist()[-1]  # type: ignore[attr-defined]
+    assert len(halves) == 6 and all(0 < hx <= 0.2 * 0.07 and 0 < hy <= 0.2 * 0.07 for hx, hy in halves), halves
 
 
 def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path) -> None:

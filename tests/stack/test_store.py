@@ -192,3 +192,20 @@ def test_a_secure_store_run(kb: Path, tmp_path: Path) -> None:
     assert report["success"] and _exact(report)
     assert "router listening on tls/127.0.0.1:" in (tmp_path / "s" / "router.log").read_text()
     assert (tmp_path / "tls" / "robot1.perception.key").exists()
+
+
+def test_the_edges_of_real_shelves_are_stocked_visit_after_visit(tmp_path: Path) -> None:
+    """Rows 0 mm apart (a product a fraction of a millimetre off its row's centre blocked the next
+    row, and visits ended done on a shelf that was not full), 4 cm gum (half a row stayed unknown)
+    and a row exactly one product wide (refused by the import): every visit succeeds in the honest
+    sense (done, full, the model exact), none ends by the action bound."""
+    kb = tmp_path / "edges.ttl"
+    p = _syrepoe("store", "import", str(PLANOGRAM.with_name("edge_shelves.csv")), "--out", str(kb))
+    assert p.returncode == 0, p.stderr
+    shelves = ["edge_zero_gap", "edge_gum", "edge_one_wide"]
+    code, reports, err = store_run(kb, tmp_path / "e", "--visits", "3", "--seed", "1", "--shelves", ",".join(shelves),
+                                   "--no-record")
+    assert code == 0, err
+    assert [(r["shelf"], r["visit"]) for r in reports] == [(s, v) for v in range(3) for s in shelves]
+    assert all(r["success"] and r["full"] and r["model_exact"] for r in reports), [
+        (r["shelf"], r["visit"], r["error"], r["max_pose_error_mm"]) for r in reports if not r["success"]]

@@ -18,6 +18,11 @@ from dataclasses import dataclass
 from syrepoe.shared.messages import ShelfSpec
 
 EPS = 1e-9
+# A neighbour whose side reaches less than this into a lane is nudged aside by a product slid
+# along the lane (placed or pushed), as real products give and slide: on a shelf whose rows are
+# 0 mm apart, a product a fraction of a millimetre off its row's centre otherwise blocks its
+# neighbour's row for good.
+SIDE_GIVE = 0.002
 
 
 @dataclass(frozen=True)
@@ -92,6 +97,7 @@ class KinematicWorld:
         back out of the way (as a gripper would), if the chain behind it can move.
         """
         x, y = self.shelf.row_centre(row), self.d / 2
+        self._nudge_aside(x, -self.d, y + self.d)
         lane = [i for i in self._lane(x) if self.objects[i][1] < y + self.d - EPS]
         if lane:
             first = min(lane, key=lambda i: self.objects[i][1])
@@ -109,6 +115,7 @@ class KinematicWorld:
         first = self.front_object(row)
         if first is None:
             return PushOutcome(blocked=False, moved=0.0, contact_at=None)
+        self.make_way(row)
         # How far the pusher can go before the chain it gathers is against the back wall:
         # walking back from the pushed object, each object in contact adds its depth.
         limit = self.free_travel(first, {})
@@ -116,6 +123,36 @@ class KinematicWorld:
         self._shove(first, moved, set())
         blocked = limit < distance - EPS
         return PushOutcome(blocked=blocked, moved=moved, contact_at=limit if blocked else None)
+
+    def make_way(self, row: int) -> None:
+        """Before a push of ``row``: what only grazes the lane of its front object (at most
+        :data:`SIDE_GIVE` into it), behind it, gives way: the neighbour where it has the room, else
+        the pushed object itself (what the push then meets is the chain)."""
+        first = self.front_object(row)
+        if first is not None:
+            x, y = self.objects[first]
+            self._nudge_aside(x, y - self.d, self.shelf.depth, mover=first)
+
+    def _fits(self, x: float, y: float, exclude: int) -> bool:
+        return (self.w / 2 - EPS <= x <= self.shelf.width - self.w / 2 + EPS
+                and not self.intersects(x, y, exclude=exclude))
+
+    def _nudge_aside(self, x: float, y_from: float, y_to: float, mover: int | None = None) -> None:
+        """Moves each object between ``y_from`` and ``y_to`` whose side reaches at most
+        :data:`SIDE_GIVE` into the lane at ``x`` out of it, where it has the room; where it has not
+        (a wall, its own neighbour), ``mover`` (the object that will slide along the lane) moves
+        aside instead, where it has the room (see SIDE_GIVE)."""
+        for j in range(len(self.objects)):
+            ox, oy = self.objects[j]
+            intrusion = self.w - abs(ox - x)
+            if j == mover or not (EPS < intrusion <= SIDE_GIVE + EPS and y_from < oy < y_to):
+                continue
+            away = math.copysign(self.w, ox - x)
+            if self._fits(x + away, oy, j):
+                self.objects[j] = (x + away, oy)
+            elif mover is not None and self._fits(ox - away, self.objects[mover][1], mover):
+                x = ox - away
+                self.objects[mover] = (x, self.objects[mover][1])
 
     def free_travel(self, i: int, memo: dict[int, float]) -> float:
         """How far object i can move back until it, or the chain it pushes, meets the back wall."""
@@ -145,7 +182,8 @@ class KinematicWorld:
                 self._shove(j, y1 + self.d - yj, moved)
 
     def push_sideways(self, x: float, y: float, dx: float) -> bool:
-        """Moves the object nearest (x, y) along x by dx; False if none is there or it would collide."""
+        """Moves the object nearest (x, y) along x by dx; False if none is there or it would collide.
+        A push that would take it at most :data:`SIDE_GIVE` into a wall or a neighbour stops against it."""
         near = [(abs(ox - x) + abs(oy - y), i) for i, (ox, oy) in enumerate(self.objects)
                 if abs(ox - x) < self.w / 2 and abs(oy - y) < self.d / 2]
         if not near:
@@ -153,7 +191,14 @@ class KinematicWorld:
         _, i = min(near)
         ox, oy = self.objects[i]
         nx = ox + dx
-        if not (self.w / 2 - EPS <= nx <= self.shelf.width - self.w / 2 + EPS) or self.intersects(nx, oy, exclude=i):
+        lo, hi = self.w / 2, self.shelf.width - self.w / 2
+        if lo - SIDE_GIVE <= nx < lo or hi < nx <= hi + SIDE_GIVE:  # it stops against the wall
+            nx = min(max(nx, lo), hi)
+        ahead = [ox2 for j, (ox2, oy2) in enumerate(self.objects) if j != i and abs(oy2 - oy) < self.d - EPS
+                 and 0 < self.w - abs(ox2 - nx) <= SIDE_GIVE + EPS and (ox2 - ox) * dx > 0]
+        if ahead:  # or against the neighbour it meets
+            nx = min(ahead, key=lambda a: abs(a - ox)) - math.copysign(self.w, dx)
+        if not (lo - EPS <= nx <= hi + EPS) or self.intersects(nx, oy, exclude=i):
             return False
         self.objects[i] = (nx, oy)
         return True
@@ -193,7 +238,7 @@ def generate(shelf: ShelfSpec, rng: random.Random) -> KinematicWorld:
     Every grid pose holds an object with probability 0.5; every object is moved
     sideways by up to a tenth of its width (uniform; on a shelf whose rows are closer
     than that allows, by less than half the inter-row distance, so that neighbours do
-    not intersect); every object that is not at the back and has no object behind it is
+    not intersect; never through a wall); every object that is not at the back and has no object behind it is
     moved back, with probability 0.8, by up to one object depth (uniform).
     """
     w, d = shelf.object_type.width, shelf.object_type.depth
@@ -205,6 +250,7 @@ def generate(shelf: ShelfSpec, rng: random.Random) -> KinematicWorld:
             if not occupied:
                 continue
             x = shelf.row_centre(r) + rng.uniform(-jitter, jitter)
+            x = min(max(x, w / 2), shelf.width - w / 2)  # a wall stops it (a row exactly one product wide)
             y = (k + 0.5) * d
             at_back = k == shelf.row_capacity - 1
             if not at_back and not slots[k + 1] and rng.random() < 0.8:

@@ -84,6 +84,7 @@ class KinematicPush:
     def __init__(self, arm: KinematicArm, cmd: ArmCommand) -> None:
         c = arm.config
         self.arm, self.cmd = arm, cmd
+        arm.world.make_way(cmd.row)  # before the block is known: a neighbour that only grazes the lane gives way
         self.first = arm.world.front_object(cmd.row)
         self.limit = arm.world.free_travel(self.first, {}) if self.first is not None else math.inf
         self.step_length = c.push_speed / c.sample_rate_hz

@@ -24,12 +24,66 @@ push_effect(X, Y, Delta, Success, Travel, T) :-
             keep_behind_back(Moved)
         ;   true
         ),
-        set_asserted_manipulability(O, false)
+        set_asserted_manipulability(O, false),
+        ( kalman -> close_chain(O, T) ; true )
     ;   % Eq. (3)-(5): the pushed object and every object it reaches move.
         push_chain(O, Delta, T, Moved),
         keep_behind_back(Moved),
         set_asserted_manipulability(O, true)
     ).
+
+%!  close_chain(+O, +T)
+%   Under the pose filter a blocked push says more than Eq. (2): what stops a push in a lane is
+%   the chain from O to the back wall, in contact. So the lane holds N = round((SD - D/2 - Y)/D) + 1
+%   objects from O back, the k-th at SD - D/2 - (N - 1 - k) D. The known objects behind O (in
+%   order) take the nearest of those slots and their poses; each slot left is an inferred object
+%   at the row's centre. Where the gaps between poses that are each off by a few millimetres
+%   add up to no whole number of objects (Eq. (9)-(10) then infer nothing), the chain still does.
+%   Nothing is concluded when O, or a known object behind it, stands farther from the chain's
+%   slots than its pose can be off (something else is there), when the model holds more objects
+%   in the lane than the chain, or when an object of another lane is in the way (the
+%   observations decide).
+close_chain(O, T) :-
+    has_pose(O, X, Y), shelf(_, SD, _, _), object_dims(_, D),
+    N is max(1, round((SD - D/2 - Y) / D) + 1),
+    findall(YP-P, (behind_at(O, X, Y, P), has_pose(P, _, YP)), Ps0),
+    keysort(Ps0, Ps),
+    length(Ps, M),
+    Back is SD - D/2, Y0 is Back - (N - 1)*D, margins(_, MY),
+    (   M =< N - 1, abs(Y0 - Y) =< 2*MY   % O is where a chain of N ends, within the margin twice
+    ->  take_slots(Ps, 0, Y0, D, Taken),
+        row_of_x(X, R), row_centre(R, XC),
+        findall(XC-YK, ( between(1, N, K1), K is K1 - 1, K >= 1, \+ memberchk(K-_, Taken),
+                         YK is Y0 + K*D ), Inferred),
+        pairs_values(Ps, Chain),
+        findall(XP-YK, ( member(K-P, Taken), has_pose(P, XP, _), YK is Y0 + K*D ), Moved),
+        append([X-Y0|Moved], Inferred, Poses),
+        (   forall(member(K-P, Taken), ( YK is Y0 + K*D, within_its_error(P, YK, MY) )),
+            forall(member(XN-YN, Poses), \+ clashes(XN, YN, [O|Chain]))
+        ->  set_pose(O, X, Y0),
+            forall(member(K-P, Taken), ( has_pose(P, XP, _), YK is Y0 + K*D, set_pose(P, XP, YK) )),
+            forall(member(XN-YN, Inferred), new_object(XN, YN, inference, T, _))
+        ;   true  % an object of another lane stands in the way: the observations decide
+        )
+    ;   true
+    ).
+
+%   a known object may take a slot as far from its pose as the pose may be off: twice the margin,
+%   or three standard deviations
+within_its_error(P, Y, MY) :-
+    has_pose(P, _, YP),
+    ( pose_var(P, _, VY) -> true ; VY = 0.0 ),
+    abs(YP - Y) =< max(2*MY, 3*sqrt(VY)).
+
+%   K-P: the slot K each known object P behind takes, in order (the nearest one after the one
+%   before it, leaving room for the ones after it).
+take_slots(Ps, Prev, Y0, D, Taken) :- length(Ps, M), take_slots(Ps, Prev, M, Y0, D, Taken).
+take_slots([], _, _, _, _, []).
+take_slots([YP-P|Ps], Prev, M, Y0, D, [K-P|Ks]) :-
+    length(Ps, Left),
+    shelf(_, SD, _, _), Last is round((SD - D/2 - Y0) / D),
+    K is min(max(round((YP - Y0) / D), Prev + 1), Last - Left),
+    take_slots(Ps, K, M, Y0, D, Ks).
 
 %!  object_at(+X, +Y, -O)  the known object nearest to (X, Y), within the margin.
 object_at(X, Y, O) :-

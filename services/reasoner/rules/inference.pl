@@ -38,9 +38,17 @@ block_behind(Map, O, N, Span) :-
     abs(Gap - N*D) =< 2*MY,
     Span is Gap + D.
 
+%   The inferred objects stand in O's lane at O's x (the paper's rule); under the pose filter at
+%   the row's centre, where objects are put (O's x, itself seen with an error, says nothing of
+%   how each hidden object stands askew in the lane), unless an object of the model is there.
 fill_block(T, O-N-Span, A0, A) :-
-    has_pose(O, X, Y),
+    has_pose(O, X0, Y),
     Step is Span / (N + 1),
     forall(between(1, N, K),
-           ( YK is Y + K*Step, new_object(X, YK, inference, T, _) )),
+           ( YK is Y + K*Step,
+             (   kalman, row_of_x(X0, R), row_centre(R, XC), \+ clashes(XC, YK, [O])
+             ->  X = XC
+             ;   X = X0
+             ),
+             new_object(X, YK, inference, T, _) )),
     A is A0 + N.

@@ -66,11 +66,11 @@ xy([X, Y|_], [X, Y]).
     the prior"). Each object's pose is a Gaussian: the mean (has_pose/3) and a variance per
     axis (pose_var/3). A seen pose is a measurement with its own variance S^2:
     1. association by Mahalanobis distance (D^2 = dx^2/(vx + S^2) + dy^2/(vy + S^2)), one to
-       one, nearest first: a pose within the pose error margin (the paper's gate), or within
-       the 99% gate of two degrees of freedom (9.21) but never further than half an object away
-       (one product's place cannot be another's); at a store visit's first observation only the
-       margin (a product a customer put back off its place is another object: interference.pl);
-    2. a matched object's pose is updated (gain K = v/(v + S^2) per axis) and its probability of
+       one, nearest first, never further than half an object away (one product's place cannot
+       be another's); at a store visit's first observation only within the pose error margin
+       (a product a customer put back off its place is another object: interference.pl);
+    2. a matched object's pose is updated (gain K = v/(v + S^2) per axis; beyond the 99% gate
+       of two degrees of freedom, 9.21, robustly: robust_update/4) and its probability of
        existence raised (Bayes: the detector sees a present marker with 1 - MissRate, a false
        one with SpuriousRate);
     3. a pose that matches nothing is a new object, its variance S^2, its probability of
@@ -92,13 +92,13 @@ observe_filtered(Poses, T) :-
               M2 is DX**2/(VX + S**2) + DY**2/(VY + S**2),
               (   abs(DX) =< MX, abs(DY) =< MY
               ->  true
-              ;   Reconciling == false, M2 =< 9.21
+              ;   Reconciling == false
               ) ),
             Candidates0),
     keysort(Candidates0, Candidates),
     assign(Candidates, [], [], Matches),
     forall(member(I-O, Matches),
-           ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, S), kalman_update(O, X, Y, S),
+           ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, S), robust_update(O, X, Y, S),
              seen_again(O), add_detection(O, sight, T) )),
     pairs_keys(Matches, MatchedPoses),
     pose_filter(_, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
@@ -109,6 +109,24 @@ observe_filtered(Poses, T) :-
 
 noise([S|_], _, S) :- !.
 noise([], Sight, Sight).
+
+%   Beyond the 99% gate (9.21) a seen pose is an outlier of the camera, or the belief is wrong:
+%   the update is Huber's (the measurement's variance scaled by D^2/9.21, so that it pulls as a
+%   pose on the gate would), and the variance is kept at least a third of the residual squared,
+%   so that the next sightings move the belief quickly if it was the belief that was wrong. (A
+%   new object and the conflict rule instead replaced a well-known belief by one outlier: the
+%   last image before the object was hidden then left it 20 mm off.)
+robust_update(O, X, Y, S) :-
+    has_pose(O, XO, YO), pose_var(O, VX, VY),
+    DX is X - XO, DY is Y - YO, M2 is DX**2/(VX + S**2) + DY**2/(VY + S**2),
+    (   M2 =< 9.21
+    ->  kalman_update(O, X, Y, S)
+    ;   S1 is S*sqrt(M2/9.21),
+        kalman_update(O, X, Y, S1),
+        pose_var(O, VX1, VY1),
+        VX2 is max(VX1, (DX/3)**2), VY2 is max(VY1, (DY/3)**2),
+        retractall(pose_var(O,_,_)), assertz(pose_var(O, VX2, VY2))
+    ).
 
 kalman_update(O, X, Y, S) :-
     has_pose(O, XO, YO), pose_var(O, VX, VY), R is S**2,

@@ -51,13 +51,23 @@ shelf_done :-
 %   to be pushed to the nearest row centre x = (N + 0.5)(w + G); unless a sideways
 %   push of it failed and no action has moved or placed an object since (what was in
 %   its way is still there: the same push would fail again).
+%   Under the pose filter the push is aimed short of the centre by the pose's standard deviation
+%   along x (at most half the margin, so it still ends within it): an estimate that is off must
+%   not take the object past the centre into a wall or a neighbour 0 mm away.
 sideways_suggestions(S) :-
     margins(MX, _),
     findall(push_sideways(O, X, Y, DX),
             ( has_pose(O, X, Y), row_of_x(X, R), row_centre(R, XE),
-              DX is XE - X, abs(DX) > MX,
-              \+ sideways_refused(O) ),
+              DX0 is XE - X, abs(DX0) > MX,
+              \+ sideways_refused(O),
+              aimed_short(O, DX0, MX, DX) ),
             S).
+
+aimed_short(O, DX0, MX, DX) :-
+    (   kalman, pose_var(O, VX, _)
+    ->  Short is min(sqrt(VX), MX/2), DX is DX0 - sign(DX0)*Short
+    ;   DX = DX0
+    ).
 
 sideways_refused(O) :-
     failed_sideways(O, TF),

@@ -4,7 +4,7 @@
 :- module(spatial,
           [ same_lane/2, directly_behind/2, behind/2, right_of/2, in_contact/2,
             intersect/2, at_back/1, in_front/1, lane_pairs/1, pairs_within/2,
-            neighbour_map/2, neighbours/3, visible_fraction/3, row_of_x/2, row_centre/2
+            neighbour_map/2, neighbours/3, visible_fraction/3, row_of_x/2, row_centre/2, clashes/3
           ]).
 :- use_module(world_model).
 
@@ -48,6 +48,13 @@ intersect(A, B) :-
     has_pose(A, XA, YA), has_pose(B, XB, YB), A \== B,
     object_dims(W, D), margins(MX, MY),
     abs(XA - XB) < W - MX, abs(YA - YB) < D - MY.
+
+%!  clashes(+X, +Y, +Except)  an object of the model, other than those in Except, that an
+%   object at (X, Y) would intersect (as intersect/2).
+clashes(X, Y, Except) :-
+    object_dims(W, D), margins(MX, MY),
+    has_pose(Q, XQ, YQ), \+ memberchk(Q, Except),
+    abs(XQ - X) < W - MX, abs(YQ - Y) < D - MY, !.
 
 at_back(O) :-
     has_pose(O, _, Y), shelf(_, SD, _, _), object_dims(_, D), margins(_, MY),
@@ -118,4 +125,6 @@ row_of_x(X, Row) :-
     row_pitch(P), shelf_rows(K),
     Row is max(0, min(K - 1, floor(X / P))).
 
-row_centre(Row, X) :- row_pitch(P), X is (Row + 0.5) * P.
+row_centre(Row, X) :-
+    row_pitch(P), shelf(SW, _, _, _), object_dims(W, _),
+    X is min((Row + 0.5) * P, SW - W/2).

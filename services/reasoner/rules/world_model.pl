@@ -77,9 +77,10 @@ object_dims(W, D) :- object_type(_, W, D, _).
 %!  margins(-MX, -MY)  the pose error margin along x and y, in metres.
 margins(MX, MY) :- pose_margin(F), object_dims(W, D), MX is F*W, MY is F*D.
 
-%   Rows are lanes of width w + G; row N is centred at x = (N + 0.5)(w + G).
+%   Rows are lanes of width w + G; row N is centred at x = (N + 0.5)(w + G), the last one
+%   no closer to its wall than w/2 (no gap needed there: shared/messages.py ShelfSpec).
 row_pitch(P) :- object_dims(W, _), shelf(_, _, _, G), P is W + G.
-shelf_rows(K) :- shelf(SW, _, _, _), row_pitch(P), K is max(1, floor(SW/P + 1.0e-9)).
+shelf_rows(K) :- shelf(SW, _, _, G), row_pitch(P), K is max(1, floor((SW + G)/P + 1.0e-9)).
 row_capacity(R) :- shelf(_, SD, _, _), object_dims(_, D), R is floor(SD/D + 1.0e-9).
 
 new_object(X, Y, Method, T, O) :-

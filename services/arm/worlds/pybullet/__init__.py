@@ -32,7 +32,7 @@ shelf, z up from the floor. World: the robot's base frame.
 """
 
 from syrepoe.services.arm.worlds.base import GRAZING
-from syrepoe.services.arm.worlds.pybullet.arm import PyBulletArm
+from syrepoe.services.arm.worlds.pybullet.arm import PyBulletArm, reach_problem
 from syrepoe.services.arm.worlds.pybullet.scene import PyBulletSettings
 
-__all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings"]
+__all__ = ["GRAZING", "PyBulletArm", "PyBulletSettings", "reach_problem"]

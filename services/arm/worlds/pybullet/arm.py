@@ -26,6 +26,23 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
 
 
+def reach_problem(shelf: ShelfSpec, settings: PyBulletSettings | None = None) -> str | None:
+    """Why the PyBullet world's Panda cannot stock ``shelf`` (standing where the world parks it in
+    front of a shelf), or None when it reaches every row's front and back: the check an episode
+    makes when it starts, for a planogram's import to warn before a run fails."""
+    s = settings or PyBulletSettings()
+    if shelf.location is not None:
+        s = replace(s, shelf_floor=shelf.location[2])
+    scene = Scene(shelf, s)
+    try:
+        Panda(scene).check_reach()
+    except ValueError as e:
+        return str(e)
+    finally:
+        scene.close()
+    return None
+
+
 class PyBulletArm:
     """The PyBullet backend of the arm service (see the package docstring)."""
 
