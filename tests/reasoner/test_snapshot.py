@@ -54,6 +54,6 @@ def test_bad_snapshot_is_reported(tmp_path: Path) -> None:
     p.write_text(text.replace("syr:hasXCoordinate", "syr:hasWrongCoordinate", 1))
     with pytest.raises(KnowledgeBaseError, match="hasXCoordinate"):
         import_turtle(p)
-    p.write_text(text[: len(text) // 2])
+    p.write_text(text[: text.index(" ;", len(text) // 2)] + " ; syr:")  # cut inside a statement
     with pytest.raises(KnowledgeBaseError, match="not valid Turtle"):
         import_turtle(p)

@@ -52,7 +52,7 @@ def test_shelf_geometry() -> None:
     ({"location": [0, 0, 0]}, "shelf.location: expected [x, y, z, theta]"),
     # too large to count (before: an OverflowError that escaped decoding and stopped the service)
     ({"width": 1e308}, "shelf: a shelf 1e.308 m wide and 0.21 m deep holds inf rows of 3 objects"),
-    ({"depth": 1e300}, "holds 2 rows of 1.43e.301 objects"),
+    ({"depth": 1e300}, "holds 2.53 rows of 1.43e.301 objects"),
 ])
 def test_bad_shelf(change: dict[str, object], message: str) -> None:
     with pytest.raises(MessageError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")

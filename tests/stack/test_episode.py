@@ -67,9 +67,9 @@ def test_wide_shelf_with_hidden_rows(tmp_path: Path) -> None:
     r = episode(tmp_path, "--rows", "5", "--depth", "10", "--random", "--seed", "4")
     assert r["done_reported"] and r["full"], r["error"]
     assert r["objects_known"] == r["objects_present"] == 50
-    # the honest criterion: here one belief ends more than the margin (12 mm) off its object (the
-    # markers are ~0.9 m from the camera): no success, and the report says why (issue 23, open)
-    assert not r["success"] and not r["model_exact"] and r["max_pose_error_mm"] < 24.0
+    # the honest criterion: one belief ended more than the margin (12 mm) off its object (the
+    # markers are ~0.9 m from the camera), until hidden objects were inferred at their row's centre
+    assert r["success"] and r["model_exact"] and r["max_pose_error_mm"] < 12.0, r["max_pose_error_mm"]
 
 
 def test_episodes_on_one_stack_match_fresh_ones(tmp_path: Path) -> None:

@@ -195,14 +195,15 @@ def test_a_secure_store_run(kb: Path, tmp_path: Path) -> None:
 
 
 def test_the_edges_of_real_shelves_are_stocked_visit_after_visit(tmp_path: Path) -> None:
-    """Rows 0 mm apart (a product a fraction of a millimetre off its row's centre blocked the next
-    row, and visits ended done on a shelf that was not full), 4 cm gum (half a row stayed unknown)
-    and a row exactly one product wide (refused by the import): every visit succeeds in the honest
-    sense (done, full, the model exact), none ends by the action bound."""
+    """Rows 0 and 1 mm apart (a product a fraction of a millimetre off its row's centre blocked the
+    next row, and visits ended done on a shelf that was not full), 4 cm gum (half a row stayed
+    unknown), 12 rows of 1, a 1 x 1 shelf and a row exactly one product wide (refused by the
+    import): every visit succeeds in the honest sense (done, full, the model exact), none ends by
+    the action bound."""
     kb = tmp_path / "edges.ttl"
     p = _syrepoe("store", "import", str(PLANOGRAM.with_name("edge_shelves.csv")), "--out", str(kb))
     assert p.returncode == 0, p.stderr
-    shelves = ["edge_zero_gap", "edge_gum", "edge_one_wide"]
+    shelves = ["edge_zero_gap", "edge_one_mm", "edge_gum", "edge_singles", "edge_one_by_one", "edge_one_wide"]
     code, reports, err = store_run(kb, tmp_path / "e", "--visits", "3", "--seed", "1", "--shelves", ",".join(shelves),
                                    "--no-record")
     assert code == 0, err

@@ -36,8 +36,8 @@ push_effect(X, Y, Delta, Success, Travel, T) :-
 %   Under the pose filter a blocked push says more than Eq. (2): what stops a push in a lane is
 %   the chain from O to the back wall, in contact. So the lane holds N = round((SD - D/2 - Y)/D) + 1
 %   objects from O back, the k-th at SD - D/2 - (N - 1 - k) D. The known objects behind O (in
-%   order) take the nearest of those slots and their poses; each slot left is an inferred object
-%   at the row's centre. Where the gaps between poses that are each off by a few millimetres
+%   order) take the nearest of those slots (and its pose, when theirs is off it by more than half
+%   the margin); each slot left is an inferred object at the row's centre. Where the gaps between poses that are each off by a few millimetres
 %   add up to no whole number of objects (Eq. (9)-(10) then infer nothing), the chain still does.
 %   Nothing is concluded when O, or a known object behind it, stands farther from the chain's
 %   slots than its pose can be off (something else is there), when the model holds more objects
@@ -60,8 +60,8 @@ close_chain(O, T) :-
         append([X-Y0|Moved], Inferred, Poses),
         (   forall(member(K-P, Taken), ( YK is Y0 + K*D, within_its_error(P, YK, MY) )),
             forall(member(XN-YN, Poses), \+ clashes(XN, YN, [O|Chain]))
-        ->  set_pose(O, X, Y0),
-            forall(member(K-P, Taken), ( has_pose(P, XP, _), YK is Y0 + K*D, set_pose(P, XP, YK) )),
+        ->  to_slot(O, Y0, MY),
+            forall(member(K-P, Taken), ( YK is Y0 + K*D, to_slot(P, YK, MY) )),
             forall(member(XN-YN, Inferred), new_object(XN, YN, inference, T, _))
         ;   true  % an object of another lane stands in the way: the observations decide
         )
@@ -74,6 +74,12 @@ within_its_error(P, Y, MY) :-
     has_pose(P, _, YP),
     ( pose_var(P, _, VY) -> true ; VY = 0.0 ),
     abs(YP - Y) =< max(2*MY, 3*sqrt(VY)).
+
+%   a known object off its slot by more than half the margin is moved to it; nearer, its pose
+%   stays (products are not all exactly one depth deep: a pose seen well says more)
+to_slot(P, Y, MY) :-
+    has_pose(P, X, YP),
+    ( abs(YP - Y) > MY/2 -> set_pose(P, X, Y) ; true ).
 
 %   K-P: the slot K each known object P behind takes, in order (the nearest one after the one
 %   before it, leaving room for the ones after it).
