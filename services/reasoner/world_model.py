@@ -199,22 +199,28 @@ class WorldModel:
         self.last_t = a.t
 
     def check_observation(self, o: Observation) -> None:
-        """Raises ReasonerError if ``o`` has too many poses or one off the shelf (without applying it)."""
+        """Raises ReasonerError if ``o`` has too many poses or one off the shelf by more than half an
+        object (without applying it); :meth:`observe` takes a pose beyond an edge by less as on it."""
         most = self.limits.poses_for(self.shelf)
         if len(o.poses) > most:
             raise ReasonerError(f"observation: {len(o.poses)} poses, more than the {most} an observation of this "
                                 "shelf may hold (InputLimits.max_poses)")
+        s, ot = self.shelf, self.shelf.object_type
         for i, (x, y) in enumerate(o.poses):
-            self._check_pose(x, y, f"observation pose {i}")
+            # a seen pose is a measurement: a marker at the back seen from ~1 m may come out a few
+            # millimetres beyond the shelf; up to half an object beyond an edge it is on that edge
+            if not (-ot.width / 2 <= x <= s.width + ot.width / 2 and -ot.depth / 2 <= y <= s.depth + ot.depth / 2):
+                self._check_pose(x, y, f"observation pose {i}")
 
     def observe(self, o: Observation) -> None:
         """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""
         self._check_time(o.t, "observation")
         self.check_observation(o)
-        sight = self.pose_filter.sight_noise
+        sight, w, d = self.pose_filter.sight_noise, self.shelf.width, self.shelf.depth
         distances = o.distances or (1.0,) * len(o.poses)  # without them: as if at 1 m
         self._call("reasoner:apply_observation(P, T)",
-                   P=[[x, y, sight * r] for (x, y), r in zip(o.poses, distances, strict=True)], T=o.t)
+                   P=[[min(max(x, 0.0), w), min(max(y, 0.0), d), sight * r]
+                      for (x, y), r in zip(o.poses, distances, strict=True)], T=o.t)
         self.last_t = o.t
 
     # --- queries -------------------------------------------------------------------------------

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from syrepoe.services.reasoner.world_model import ReasonerError, WorldModel
-from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
+from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec, SidewaysPushResult
 from tests.conftest import at, by_pose, seen, slot
 
 
@@ -135,8 +135,22 @@ def test_events_out_of_time_order_or_off_the_shelf_are_rejected(real_shelf: Shel
     with pytest.raises(ReasonerError, match="outside the shelf"):
         m.apply_action(PlaceResult(t=6.0, x=0.075, y=0.5))
     with pytest.raises(ReasonerError, match="outside the shelf"):
-        seen(m, 6.0, (-0.01, 0.035))
+        seen(m, 6.0, (-0.04, 0.035))  # more than half an object (35 mm) beyond the left edge
     assert m.state() == before
+
+
+def test_a_seen_pose_a_little_beyond_the_shelf_is_on_its_edge(real_shelf: ShelfSpec) -> None:
+    # a marker at the back seen from ~1 m with 8 mm of noise came out 2 mm beyond the back: the
+    # whole observation was rejected, and the planner waited 30 s for it (PyBullet, 2 of 30)
+    m = WorldModel(real_shelf)
+    x = real_shelf.row_centre(0)
+    d = real_shelf.object_type.depth
+    seen(m, 1.0, (x, real_shelf.depth + 0.002))
+    (o,) = m.objects()
+    assert (o.x, o.y) == (x, pytest.approx(real_shelf.depth - d / 2))  # and the filter: against the back wall
+    m.observe(Observation(2.0, ((x, real_shelf.depth - d / 2 + 0.02),)))
+    (o,) = m.objects()
+    assert o.y == pytest.approx(real_shelf.depth - d / 2)  # an update keeps it where a centre can be
 
 
 def test_a_failed_sideways_push_is_not_suggested_again_until_an_action_changed_the_shelf(

@@ -102,3 +102,18 @@ def test_without_a_visit_there_is_nothing_to_reconcile() -> None:
     m.observe(Observation(5.0, ((X0, 1.5 * D),)))
     assert m.reconciliation() == []
     assert isinstance(Reconciled("o", "kept", "hidden"), Reconciled)
+
+
+def test_a_camera_that_misses_markers_still_drops_what_customers_took() -> None:
+    """Under the pose filter with a miss rate, one miss only lowers a belief's probability; a
+    stored belief was kept so after a customer took it (17 of 36 noisy store revisits ended done
+    at once on a shelf that was not full). A visit starts every stored belief at a prior of 0.5
+    (customers take products): one miss where the view shows its place drops it, one sighting
+    confirms it, and what is hidden is kept."""
+    from syrepoe.services.reasoner.world_model import PoseFilter, use_pose_filter
+
+    use_pose_filter(PoseFilter(sight_noise=0.004, miss_rate=0.1, spurious_rate=0.01))
+    try:
+        test_taken_fronts_are_dropped_and_what_stood_behind_them_is_kept()
+    finally:
+        use_pose_filter(PoseFilter())

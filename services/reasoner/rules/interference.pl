@@ -36,7 +36,15 @@ begin_visit :-
     % no better than the margin (a seen pose then all but replaces it)
     margins(MX, MY), VX is MX**2, VY is MY**2,
     forall(( has_pose(O, _, _), retract(pose_var(O, VX0, VY0)) ),
-           ( VX1 is max(VX0, VX), VY1 is max(VY0, VY), assertz(pose_var(O, VX1, VY1)) )).
+           ( VX1 is max(VX0, VX), VY1 is max(VY0, VY), assertz(pose_var(O, VX1, VY1)) )),
+    % and the prior of its existence: customers take products, so a stored belief is no more
+    % likely there than not (one miss where the view shows its place then drops it, as rule 1
+    % says, also with a camera that misses markers; one sighting confirms it)
+    visit_prior(P0),
+    forall(( has_pose(O, _, _), existence(O, P) ),
+           ( P1 is min(P, P0), retractall(existence(O, _)), assertz(existence(O, P1)) )).
+
+visit_prior(0.5).
 
 reconciling :- remembered(_, _, _), !.
 

@@ -103,7 +103,8 @@ observe_filtered(Poses, T) :-
     pairs_keys(Matches, MatchedPoses),
     pose_filter(_, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
     forall(( member(I-[X, Y|Rest], Numbered), \+ memberchk(I, MatchedPoses) ),
-           ( noise(Rest, Sight, S), new_object(X, Y, sight, T, O), V is S**2, set_uncertainty(O, V, V, P0) )),
+           ( noise(Rest, Sight, S), within_walls(X, Y, XW, YW), new_object(XW, YW, sight, T, O), V is S**2,
+             set_uncertainty(O, V, V, P0) )),
     findall(O, has_detection(O, sight, T), Seen),
     doubt_unseen(Seen).
 
@@ -128,13 +129,29 @@ robust_update(O, X, Y, S) :-
         retractall(pose_var(O,_,_)), assertz(pose_var(O, VX2, VY2))
     ).
 
+%   The updated mean is kept where an object's centre can be (half an object from the side walls
+%   and the back; the front is open, a product may stand out of it): a marker at the back seen
+%   from ~1 m came out beyond the back wall by more than the margin, and the model kept an
+%   object where none can stand.
 kalman_update(O, X, Y, S) :-
     has_pose(O, XO, YO), pose_var(O, VX, VY), R is S**2,
     KX is VX/(VX + R), KY is VY/(VY + R),
-    X1 is XO + KX*(X - XO), Y1 is YO + KY*(Y - YO),
+    X0 is XO + KX*(X - XO), Y0 is YO + KY*(Y - YO),
     VX1 is (1 - KX)*VX, VY1 is (1 - KY)*VY,
+    within_walls(X0, Y0, X1, Y1),
     set_pose(O, X1, Y1),
     retractall(pose_var(O,_,_)), assertz(pose_var(O, VX1, VY1)).
+
+within_walls(X, Y, XW, YW) :-
+    shelf(SW, SD, _, _), object_dims(W, D),
+    XL is W/2, XH is SW - W/2, YL is -SD, YH is SD - D/2,
+    inside(X, XL, XH, XW), inside(Y, YL, YH, YW).
+
+inside(V, Lo, Hi, V1) :-       % a pose on the limit, to rounding, stays as it is
+    (   V < Lo - 1.0e-9 -> V1 = Lo
+    ;   V > Hi + 1.0e-9 -> V1 = Hi
+    ;   V1 = V
+    ).
 
 %   Bayes on the probability of existence: seen with probability PD = 1 - MissRate when it is
 %   there, a false marker with PF = SpuriousRate (at least 1%: a belief is never certain).
