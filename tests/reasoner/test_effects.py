@@ -147,7 +147,7 @@ def test_a_seen_pose_a_little_beyond_the_shelf_is_on_its_edge(real_shelf: ShelfS
     d = real_shelf.object_type.depth
     seen(m, 1.0, (x, real_shelf.depth + 0.002))
     (o,) = m.objects()
-    assert (o.x, o.y) == (x, pytest.approx(real_shelf.depth - d / 2))  # and the filter: against the back wall
+    assert o.x == x and o.y == pytest.approx(real_shelf.depth - d / 2)  # and the filter: against the back wall
     m.observe(Observation(2.0, ((x, real_shelf.depth - d / 2 + 0.02),)))
     (o,) = m.objects()
     assert o.y == pytest.approx(real_shelf.depth - d / 2)  # an update keeps it where a centre can be
