@@ -102,7 +102,8 @@ class ReasonerService:
         self.last_seen: Observation | None = None  # the observation applied since the last publish
         self.current: bytes | str = NO_SHELF if self.model is None else self.encoded()
         node.serve(keys.reasoner_state, lambda: self.current)
-        self.waiting: dict[int, Observation] = {}  # observations that came before their action's result
+        # observations that came before their action's result (None: one that was refused)
+        self.waiting: dict[int, Observation | None] = {}
         self.unpublished = False  # a result applied whose observation has not come (yet)
 
     def recover(self, journal: Journal) -> None:
@@ -189,14 +190,27 @@ class ReasonerService:
             if isinstance(self.current, bytes):
                 self.states.put(self.current)
             return
+        refused: ReasonerError | None = None
         try:
             if isinstance(message, ArmResult):
                 self.apply(model, message)
             else:
-                model.check_observation(message)  # now, not when its action's result has come
-                self.waiting[message.action_id if message.action_id is not None else self.applied] = message
+                after = message.action_id if message.action_id is not None else self.applied
+                try:
+                    model.check_observation(message)  # now, not when its action's result has come
+                    self.waiting[after] = message
+                except ReasonerError as e:
+                    # refused (say, a pose far off the shelf: a false marker), the model as it was; but
+                    # the image after that action has been dealt with: the planner must not wait out
+                    # its step for it (it did, 30 s), the next image tells again
+                    refused, self.waiting[after] = e, None
+                    self.errors += 1
             for aid in sorted(a for a in self.waiting if a <= self.applied):
-                self.observe(model, aid, self.waiting.pop(aid))
+                seen = self.waiting.pop(aid)
+                if seen is None:
+                    self.observed = max(self.observed, aid)
+                else:
+                    self.observe(model, aid, seen)
         except ReasonerError:
             # the event is wrong for this model (say, a pose off the shelf): the model is unchanged
             self.errors += 1
@@ -211,6 +225,8 @@ class ReasonerService:
             self.publish()
         if self.journal is not None and self.journal.due():
             self.journal.snapshot(model, self.applied, self.observed, model.last_t)
+        if refused is not None:
+            raise refused  # counted and logged as rejected, as any bad message
 
     def start(self, order: EpisodeReset, key: str) -> None:
         """A work order: the model the episode starts from (the stored one at a store visit)."""

@@ -78,3 +78,20 @@ def test_a_reset_empties_the_model_and_is_answered_when_done() -> None:
         refused = h.ask(h.keys.reset("reasoner"), Observation(0.0, ()))
     assert (state.applied_action, state.observed_after, state.state.objects) == (-1, -1, ())
     assert refused.err is not None and b"expected a EpisodeReset" in refused.err.payload.to_bytes()
+
+
+def test_a_refused_observation_still_answers_the_planner() -> None:
+    """A false marker pasted beside a real one came out far off the shelf: the reasoner refused the
+    image after action 5, published nothing, and the planner waited out its 30 s step. Now the
+    state after that action comes, the model as it was; the refusal is counted as before."""
+    with in_process("reasoner", run, ReasonerConfig(REAL)) as h:
+        states = h.collect(h.keys.reasoner_state, ReasonerState)
+        h.put(h.keys.result, ArmResult(0, "observe", 0, None))
+        _observe(h, 0, 1.0, (X0, D / 2))
+        before = _after(states, 0)
+        h.put(h.keys.result, ArmResult(1, "observe", 0, None))
+        _observe(h, 1, 2.0, (X0, D / 2), (X0 + 0.3, 5.0))  # the false one far off the shelf
+        after = _after(states, 1)
+        stats = h.stats(h.keys.observation, 2)
+    assert stats.rejected[h.keys.observation] == 1 and after.errors == 1
+    assert after.state.objects == before.state.objects
