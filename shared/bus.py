@@ -27,7 +27,7 @@ from syrepoe.shared.messages import EpisodeReset, ServiceStats
 from syrepoe.shared.options import add_key_names
 from syrepoe.shared.security import Credentials, identity, read_access, secure_client, secure_router
 from syrepoe.shared.stack import ACCESS, SERVICES, Access
-from syrepoe.shared.wire import decode, encode
+from syrepoe.shared.wire import M, decode, encode
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 log = logging.getLogger("syrepoe.bus")
@@ -175,12 +175,21 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
                                   f"(no answer after {waited:.2f} s: it is not up)"))
 
 
+def query_one(session: zenoh.Session, key: str, kind: type[M], timeout: float) -> M | None:
+    """The first answer to a query on ``key``, decoded as a ``kind`` (WireError if it is not one);
+    None if nothing but error replies came within ``timeout`` s."""
+    for reply in session.get(key, timeout=timeout):
+        if reply.ok is not None:
+            return decode(reply.ok.payload.to_bytes(), kind, key)
+    return None
+
+
 def query_stats(session: zenoh.Session, keys: Keys, service: str, timeout: float = 2.0) -> ServiceStats:
     """The counters of ``service``."""
-    for reply in session.get(keys.stats(service), timeout=timeout):
-        if reply.ok is not None:
-            return decode(reply.ok.payload.to_bytes(), ServiceStats, keys.stats(service))
-    raise TimeoutError(f"no stats from {service} within {timeout:g} s")
+    stats = query_one(session, keys.stats(service), ServiceStats, timeout)
+    if stats is None:
+        raise TimeoutError(f"no stats from {service} within {timeout:g} s")
+    return stats
 
 
 PARENT_ENV = "SYREPOE_PARENT_PID"  # set by the launcher: the process whose death stops this one

@@ -25,7 +25,7 @@ from syrepoe.services.planner.judge import check_model
 from syrepoe.services.planner.liveness import EpisodeFailed, Liveness
 from syrepoe.services.planner.orders import describe_order
 from syrepoe.services.planner.policy import Attempt, attempt_of, model_signature, next_command, probe_command
-from syrepoe.shared.bus import query_stats, wait_alive
+from syrepoe.shared.bus import query_one, query_stats, wait_alive
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import (
@@ -242,14 +242,11 @@ class Episode:
 
     def ask_state(self) -> ReasonerState | None:
         """The reasoner's state as its queryable answers now (None: no answer, or none yet)."""
-        session, keys = self.node.session, self.node.keys
         try:
-            for reply in session.get(keys.reasoner_state, timeout=STATE_POLL):
-                if reply.ok is not None:
-                    return decode(reply.ok.payload.to_bytes(), ReasonerState, keys.reasoner_state)
+            return query_one(self.node.session, self.node.keys.reasoner_state, ReasonerState, STATE_POLL)
         except WireError as e:
             log.error("the reasoner's state, asked for: %s", e)
-        return None
+            return None
 
     def finish(self) -> None:
         """The report's world model, results and ground truth; what the episode declared undeclared."""
@@ -462,12 +459,9 @@ def _settings(session: zenoh.Session, keys: Keys) -> dict[str, dict[str, object]
 
 
 def _ground_truth(session: zenoh.Session, keys: Keys) -> GroundTruth | None:
-    for reply in session.get(keys.ground_truth, timeout=2.0):
-        if reply.ok is not None:
-            try:
-                return decode(reply.ok.payload.to_bytes(), GroundTruth, keys.ground_truth)
-            except WireError:
-                return None
-    return None
+    try:
+        return query_one(session, keys.ground_truth, GroundTruth, 2.0)
+    except WireError:
+        return None
 
 

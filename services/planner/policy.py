@@ -78,9 +78,17 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
     d = shelf.object_type.depth
     if action == "place":
         return ArmCommand(action_id, "place", row=row, x=shelf.row_centre(row), y=d / 2)
+    return _push_front(state, shelf, action_id, row)
+
+
+def _push_front(state: WorldModelState, shelf: ShelfSpec, action_id: int, row: int) -> ArmCommand | None:
+    """A push of ``row``'s front object (the nearest the front of those in its lane) by one object
+    depth; None when the model has no object in that row."""
     in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
+    if not in_row:
+        return None
     front = min(in_row, key=lambda o: o.y)
-    return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=d)
+    return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=shelf.object_type.depth)
 
 
 def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, probed: set[Attempt]) -> ArmCommand | None:
@@ -96,13 +104,11 @@ def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, prob
     if ("observe", 0) not in probed:
         probed.add(("observe", 0))
         return ArmCommand(action_id, "observe")
-    d = shelf.object_type.depth
     for r in state.rows:
-        in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(r.index)) < shelf.row_pitch / 2]
-        if r.count < r.capacity and in_row and ("push", r.index) not in probed:
+        if r.count < r.capacity and ("push", r.index) not in probed and (
+                push := _push_front(state, shelf, action_id, r.index)) is not None:
             probed.add(("push", r.index))
-            front = min(in_row, key=lambda o: o.y)
-            return ArmCommand(action_id, "push", row=r.index, x=front.x, y=front.y, distance=d)
+            return push
     return None
 
 

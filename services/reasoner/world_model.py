@@ -166,10 +166,12 @@ class WorldModel:
         if self.last_t is not None and t < self.last_t:
             raise ReasonerError(f"{what}: t={t} is earlier than the previous event's t={self.last_t}")
 
-    def _check_pose(self, x: float, y: float, what: str) -> None:
-        s = self.shelf
-        if not (0.0 <= x <= s.width and 0.0 <= y <= s.depth):
-            raise ReasonerError(f"{what}: pose ({x}, {y}) is outside the shelf (0..{s.width} x 0..{s.depth} m)")
+    def _check_pose(self, x: float, y: float, what: str, slack: tuple[float, float] = (0.0, 0.0)) -> None:
+        s, (sx, sy) = self.shelf, slack
+        if not (-sx <= x <= s.width + sx and -sy <= y <= s.depth + sy):
+            beyond = f", or up to {sx:g} x {sy:g} m beyond its edges" if slack != (0.0, 0.0) else ""
+            raise ReasonerError(f"{what}: pose ({x}, {y}) is outside the shelf (0..{s.width} x 0..{s.depth} m"
+                                f"{beyond})")
 
     # --- updates ----------------------------------------------------------------------------
 
@@ -205,12 +207,11 @@ class WorldModel:
         if len(o.poses) > most:
             raise ReasonerError(f"observation: {len(o.poses)} poses, more than the {most} an observation of this "
                                 "shelf may hold (InputLimits.max_poses)")
-        s, ot = self.shelf, self.shelf.object_type
+        # a seen pose is a measurement: a marker at the back seen from ~1 m may come out a few
+        # millimetres beyond the shelf; up to half an object beyond an edge it is on that edge
+        ot = self.shelf.object_type
         for i, (x, y) in enumerate(o.poses):
-            # a seen pose is a measurement: a marker at the back seen from ~1 m may come out a few
-            # millimetres beyond the shelf; up to half an object beyond an edge it is on that edge
-            if not (-ot.width / 2 <= x <= s.width + ot.width / 2 and -ot.depth / 2 <= y <= s.depth + ot.depth / 2):
-                self._check_pose(x, y, f"observation pose {i}")
+            self._check_pose(x, y, f"observation pose {i}", (ot.width / 2, ot.depth / 2))
 
     def observe(self, o: Observation) -> None:
         """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""

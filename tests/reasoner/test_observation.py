@@ -41,11 +41,16 @@ def test_pose_beyond_margin_is_another_object(real_shelf: ShelfSpec) -> None:
 @pytest.mark.usefixtures("paper_rule")
 def test_margin_is_configurable(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf, pose_margin=1 / 3)  # the real-robot experiments used a third (thesis 4.4.3)
-    x, y = slot(real_shelf, 0, 0)
+    assert seen_20_mm_deeper_is_the_same_object(m, real_shelf)
+
+
+def seen_20_mm_deeper_is_the_same_object(m: WorldModel, shelf: ShelfSpec) -> bool:
+    """Whether a carton seen at its front slot, then 20 mm deeper, is one object of ``m``."""
+    x, y = slot(shelf, 0, 0)
     seen(m, 1.0, (x, y))
     first = m.objects()[0].id
     seen(m, 2.0, (x, y + 0.02))
-    assert [o.id for o in m.objects()] == [first]
+    return [o.id for o in m.objects()] == [first]
 
 
 @pytest.mark.usefixtures("paper_rule")

@@ -10,6 +10,7 @@ import pytest
 from syrepoe.services.reasoner.world_model import PoseFilter, WorldModel, use_pose_filter
 from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
 from tests.conftest import seen, slot
+from tests.reasoner.test_observation import seen_20_mm_deeper_is_the_same_object
 from tests.reasoner.test_observation import test_pose_beyond_margin_is_another_object as beyond_the_margin
 
 
@@ -40,12 +41,7 @@ def test_a_pose_beyond_the_margin_but_within_the_noise_is_the_same_object(real_s
                                                                          noisy_camera: PoseFilter) -> None:
     # 20 mm > the margin's 14 mm (the paper's rule makes it another object), but the camera's noise
     # at 1 m is 8 mm: the Mahalanobis distance is within the gate
-    m = WorldModel(real_shelf)
-    x, y = slot(real_shelf, 0, 0)
-    seen(m, 1.0, (x, y))
-    first = m.objects()[0].id
-    seen(m, 2.0, (x, y + 0.02))
-    assert [o.id for o in m.objects()] == [first]
+    assert seen_20_mm_deeper_is_the_same_object(WorldModel(real_shelf), real_shelf)
 
 
 @pytest.mark.usefixtures("paper_rule")

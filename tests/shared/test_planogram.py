@@ -48,11 +48,17 @@ def test_the_bundled_knowledge_base_conforms_to_the_shapes() -> None:
 
 
 def _edited(tmp_path: Path, line: int, column: str, value: str) -> Path:
-    rows = list(csv.reader(EXAMPLE.read_text().splitlines()))
-    rows[line - 1][rows[0].index(column)] = value
+    return _with_cells(tmp_path, EXAMPLE, (line, column, value))
+
+
+def _with_cells(tmp_path: Path, source: Path, *cells: tuple[int, str, str]) -> Path:
+    """``source`` with each (line, column, value) set, as ``tmp_path / source.name``."""
+    rows = list(csv.reader(source.read_text().splitlines()))
+    for line, column, value in cells:
+        rows[line - 1][rows[0].index(column)] = value
     out = io.StringIO()
     csv.writer(out, lineterminator="\n").writerows(rows)
-    path = tmp_path / "planogram.csv"
+    path = tmp_path / source.name
     path.write_text(out.getvalue())
     return path
 
@@ -82,12 +88,9 @@ def test_errors_name_the_line_and_column(tmp_path: Path, line: int, column: str,
 
 
 def test_a_gtin_with_another_depth_is_reported_under_product_depth(tmp_path: Path) -> None:
-    rows = list(csv.reader(EXAMPLE.read_text().splitlines()))
-    head, line13 = rows[0], rows[12]
-    for column, value in (("gtin", "4012345000016"), ("product_width", "0.07"), ("product_height", "0.14")):
-        line13[head.index(column)] = value  # the product of line 2 but 6 cm deep, not 7
-    path = tmp_path / "planogram.csv"
-    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    # line 13 the product of line 2 but 6 cm deep, not 7
+    path = _with_cells(tmp_path, EXAMPLE, (13, "gtin", "4012345000016"), (13, "product_width", "0.07"),
+                       (13, "product_height", "0.14"))
     with pytest.raises(PlanogramError, match=r"planogram\.csv:13, column product_depth: product 4012345000016 is "
                                              r"0\.07 m on line 2, 0\.06 m here"):
         read_planogram(path)
@@ -99,11 +102,8 @@ def test_a_row_exactly_one_product_wide_is_a_shelf(tmp_path: Path) -> None:
     (shelf,) = read_planogram(EDGES)[-1:]
     assert shelf.spec.name == "edge_one_wide" and (shelf.spec.rows, shelf.spec.row_capacity) == (1, 3)
     assert shelf.spec.row_centre(0) == pytest.approx(shelf.spec.width / 2)
-    rows = list(csv.reader(EDGES.read_text().splitlines()))
-    rows[-1][rows[0].index("width")] = "0.069"
-    path = tmp_path / "edges.csv"
-    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
-    with pytest.raises(PlanogramError, match=r"edges\.csv:9, column width: .*width 0\.069 is less than one "
+    path = _with_cells(tmp_path, EDGES, (9, "width", "0.069"))
+    with pytest.raises(PlanogramError, match=r"edge_shelves\.csv:9, column width: .*width 0\.069 is less than one "
                                              r"product's width 0\.07"):
         read_planogram(path)
 

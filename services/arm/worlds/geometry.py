@@ -198,7 +198,7 @@ class KinematicWorld:
                  and 0 < self.w - abs(ox2 - nx) <= SIDE_GIVE + EPS and (ox2 - ox) * dx > 0]
         if ahead:  # or against the neighbour it meets
             nx = min(ahead, key=lambda a: abs(a - ox)) - math.copysign(self.w, dx)
-        if not (lo - EPS <= nx <= hi + EPS) or self.intersects(nx, oy, exclude=i):
+        if not self._fits(nx, oy, i):
             return False
         self.objects[i] = (nx, oy)
         return True

@@ -37,33 +37,32 @@ push_effect(X, Y, Delta, Success, Travel, T) :-
 %   the chain from O to the back wall, in contact. So the lane holds N = round((SD - D/2 - Y)/D) + 1
 %   objects from O back, the k-th at SD - D/2 - (N - 1 - k) D. The known objects behind O (in
 %   order) take the nearest of those slots (and its pose, when theirs is off it by more than half
-%   the margin); each slot left is an inferred object at the row's centre. Where the gaps between poses that are each off by a few millimetres
-%   add up to no whole number of objects (Eq. (9)-(10) then infer nothing), the chain still does.
+%   the margin); each slot left is an inferred object at the row's centre. Where the gaps between
+%   poses that are each off by a few millimetres add up to no whole number of objects
+%   (Eq. (9)-(10) then infer nothing), the chain still does.
 %   Nothing is concluded when O, or a known object behind it, stands farther from the chain's
 %   slots than its pose can be off (something else is there), when the model holds more objects
 %   in the lane than the chain, or when an object of another lane is in the way (the
 %   observations decide).
 close_chain(O, T) :-
-    has_pose(O, X, Y), shelf(_, SD, _, _), object_dims(_, D),
-    N is max(1, round((SD - D/2 - Y) / D) + 1),
+    has_pose(O, X, Y), shelf(_, SD, _, _), object_dims(_, D), margins(_, MY),
+    Last is max(0, round((SD - D/2 - Y) / D)),   % the chain's last slot: N - 1
+    Y0 is SD - D/2 - Last*D,
     findall(YP-P, (behind_at(O, X, Y, P), has_pose(P, _, YP)), Ps0),
-    keysort(Ps0, Ps),
+    keysort(Ps0, Ps), pairs_values(Ps, Chain),
     length(Ps, M),
-    Back is SD - D/2, Y0 is Back - (N - 1)*D, margins(_, MY),
-    (   M =< N - 1, abs(Y0 - Y) =< 2*MY   % O is where a chain of N ends, within the margin twice
-    ->  take_slots(Ps, 0, Y0, D, Taken),
+    (   M =< Last, abs(Y0 - Y) =< 2*MY   % O is where a chain of N ends, within the margin twice
+    ->  take_slots(Ps, 0, Last, Y0, D, Taken),
         row_of_x(X, R), row_centre(R, XC),
-        findall(XC-YK, ( between(1, N, K1), K is K1 - 1, K >= 1, \+ memberchk(K-_, Taken),
-                         YK is Y0 + K*D ), Inferred),
-        pairs_values(Ps, Chain),
-        findall(XP-YK, ( member(K-P, Taken), has_pose(P, XP, _), YK is Y0 + K*D ), Moved),
+        findall(XC-YK, ( between(1, Last, K), \+ memberchk(K-_-_, Taken), YK is Y0 + K*D ), Inferred),
+        findall(XP-YK, ( member(_-P-YK, Taken), has_pose(P, XP, _) ), Moved),
         append([X-Y0|Moved], Inferred, Poses),
-        (   forall(member(K-P, Taken), ( YK is Y0 + K*D, within_its_error(P, YK, MY) )),
+        (   forall(member(_-P-YK, Taken), within_its_error(P, YK, MY)),
             forall(member(XN-YN, Poses), \+ clashes(XN, YN, [O|Chain]))
         ->  to_slot(O, Y0, MY),
-            forall(member(K-P, Taken), ( YK is Y0 + K*D, to_slot(P, YK, MY) )),
+            forall(member(_-P-YK, Taken), to_slot(P, YK, MY)),
             forall(member(XN-YN, Inferred), new_object(XN, YN, inference, T, _))
-        ;   true  % an object of another lane stands in the way: the observations decide
+        ;   true  % a known object too far from its slot, or another lane's in the way
         )
     ;   true
     ).
@@ -81,15 +80,14 @@ to_slot(P, Y, MY) :-
     has_pose(P, X, YP),
     ( abs(YP - Y) > MY/2 -> set_pose(P, X, Y) ; true ).
 
-%   K-P: the slot K each known object P behind takes, in order (the nearest one after the one
-%   before it, leaving room for the ones after it).
-take_slots(Ps, Prev, Y0, D, Taken) :- length(Ps, M), take_slots(Ps, Prev, M, Y0, D, Taken).
+%   K-P-YK: the slot K (at YK) each known object P behind takes, in order: the nearest one after
+%   the one before it, leaving room for the ones after it up to the last slot.
 take_slots([], _, _, _, _, []).
-take_slots([YP-P|Ps], Prev, M, Y0, D, [K-P|Ks]) :-
+take_slots([YP-P|Ps], Prev, Last, Y0, D, [K-P-YK|Ks]) :-
     length(Ps, Left),
-    shelf(_, SD, _, _), Last is round((SD - D/2 - Y0) / D),
     K is min(max(round((YP - Y0) / D), Prev + 1), Last - Left),
-    take_slots(Ps, K, M, Y0, D, Ks).
+    YK is Y0 + K*D,
+    take_slots(Ps, K, Last, Y0, D, Ks).
 
 %!  object_at(+X, +Y, -O)  the known object nearest to (X, Y), within the margin.
 object_at(X, Y, O) :-
