@@ -83,6 +83,7 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
     recovery: float | None = None
     problems: list[str] = []
     up_report: list[dict[str, object]] = []
+    up_restarts: list[dict[str, object]] = []  # up's lines {"restarted": process, "exit": code, ...}
     session = None
     try:
         # an observer beside the stack: a peer, so that the router's death does not blind it (a
@@ -110,9 +111,11 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
                 last = max(last, action_id)
             elif action_id >= last + 2:  # the action in flight at the kill may have ended anyway
                 recovery = t - killed_at
-        if up:  # up prints the planner's report as a line of its own: then stop it
+        if up:  # up prints the planner's report as a line of its own (and each restart): then stop it
             assert launcher.stdout is not None
             for line in launcher.stdout:
+                if line.startswith('{"restarted"'):
+                    up_restarts.append(json.loads(line))
                 if line.startswith('{"report"'):
                     up_report.append(json.loads(line)["report"])
                     break
@@ -130,6 +133,9 @@ def run_with_kill(process: str, seed: int, log_dir: Path, rows: int = 5, depth: 
         problems.append("the run did not end")
     reports = up_report if up else [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     report: dict[str, object] = reports[-1] if reports else {}
+    if up and report:  # the restarts as an episode's report lists them (those after the report too)
+        up_restarts += [json.loads(line) for line in out.splitlines() if line.startswith('{"restarted"')]
+        report = {**report, "restarts": [{"process": r["restarted"], "exit": r["exit"]} for r in up_restarts]}
     if not reports:
         problems.append(f"no report (exit {launcher.returncode}): {err.strip().splitlines()[-1:] or ''}")
     else:

@@ -87,6 +87,9 @@ async def _relay(listen: str, port: int, target: tuple[str, int], delay: float) 
             writer.close()
 
     async def on_client(reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        # said in its log (what the test checks: the robot's links go through the delay)
+        print(f"relaying {writer.get_extra_info('peername')} to {target}, each chunk held {delay * 1000:g} ms",
+              flush=True)
         up_reader, up_writer = await asyncio.open_connection(*target)
         await asyncio.gather(pipe(reader, up_writer), pipe(up_reader, writer), return_exceptions=True)
 
@@ -119,14 +122,14 @@ def run_condition(name: str, episodes: int, rows: int, depth: int, tls: Path, lo
                   delay: float | None) -> Condition:
     """One condition's episodes: the stack across the namespaces; the planner's reports summed up."""
     logs.mkdir(parents=True, exist_ok=True)
-    procs: list[subprocess.Popen[str]] = []
+    procs: dict[str, subprocess.Popen[str]] = {}  # by log name
 
     def spawn(ns: str, argv: list[str], log: str, capture: bool = False) -> subprocess.Popen[str]:
         out = (logs / log).open("w", encoding="utf-8")
         p = subprocess.Popen(["ip", "netns", "exec", ns, *argv], stdout=subprocess.PIPE if capture else out,
                              stderr=out, text=True, start_new_session=True,
                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        procs.append(p)
+        procs[log] = p
         return p
 
     robot_router = f"tls/{ROBOT_LINK[0]}:{RELAY_PORT if delay else PORT}"

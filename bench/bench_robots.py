@@ -35,7 +35,7 @@ def fleet(n: int, episodes: int, rows: int, depth: int, logs: Path, tls: Path,
     logs.mkdir(parents=True, exist_ok=True)
     router = f"tls/127.0.0.1:{free_port()}"
     robots = [f"robot{k}" for k in range(1, n + 1)]
-    procs: list[subprocess.Popen[str]] = []
+    procs: dict[str, subprocess.Popen[str]] = {}  # by log name
     reports: list[dict[str, object]] = []
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
@@ -43,7 +43,7 @@ def fleet(n: int, episodes: int, rows: int, depth: int, logs: Path, tls: Path,
         out = log.open("w", encoding="utf-8")
         p = subprocess.Popen([str(BIN / argv[0]), *argv[1:]], stdout=subprocess.PIPE if capture else out,
                              stderr=out, text=True, env=env, start_new_session=True)
-        procs.append(p)
+        procs[log.name] = p
         return p
 
     start = time.monotonic()

@@ -74,7 +74,9 @@ def search(task: Task, algorithm: str = "astar", heuristic: str = "lmcut",
 
 
 def _check(deadline: float | None, expanded: int) -> None:
-    if deadline is not None and expanded & 255 == 0 and time.monotonic() > deadline:
+    """SearchTimeout once ``deadline`` has passed: read at the first expansion and every 256th
+    after it (a deadline passed before the search began ends it at once)."""
+    if deadline is not None and expanded & 255 == 1 and time.monotonic() > deadline:
         raise SearchTimeout
 
 

@@ -140,9 +140,13 @@ if ! python3 -c 'import sys; sys.exit(sys.version_info >= (3, 13))'; then
     || apt_install python3-dev
 fi
 # openssl makes the certificates of a secure stack (syrepoe certs); nftables drops packets in
-# the lossy-network test (network namespaces: root only)
+# the lossy-network test and ip (iproute2) makes its network namespaces (root only; a Debian
+# minbase has neither)
 command -v openssl >/dev/null 2>&1 || apt_install openssl
-if [ "$(id -u)" -eq 0 ] && [ "$runtime" -eq 0 ]; then command -v nft >/dev/null 2>&1 || apt_install nftables; fi
+if [ "$(id -u)" -eq 0 ] && [ "$runtime" -eq 0 ]; then
+  command -v nft >/dev/null 2>&1 || apt_install nftables
+  command -v ip >/dev/null 2>&1 || apt_install iproute2
+fi
 venv="$repo/.venv"
 [ -x "$venv/bin/python" ] || { log "creating $venv"; python3 -m venv "$venv"; }
 extras="[dev]"; [ "$runtime" -eq 1 ] && extras=""

@@ -136,6 +136,8 @@ def wait_alive(session: zenoh.Session, keys: Keys, services: Iterable[str], time
                 break
         with lock:
             missing = sorted(s for k, s in wanted.items() if k not in seen)
+        if missing and give_up is not None and give_up.is_set():
+            raise TimeoutError(f"given up waiting for {', '.join(missing)} to be up (stopped)")
         if missing:
             raise TimeoutError(f"no liveliness token from {', '.join(missing)} within {timeout:g} s")
     finally:

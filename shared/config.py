@@ -75,6 +75,10 @@ class ReasonerSettings(Section, frozen=True):
     push_noise: Annotated[Annotated[float, Meta(ge=0.0, le=1.0)], Meta(
         description="how much less certain a pushed object's pose becomes: the standard deviation added, as a "
                     "share of the distance pushed")] = 0.1
+    place_noise: Annotated[Annotated[float, Meta(gt=0.0, le=100.0)], Meta(
+        description="how well the arm's own actions say where an object is: the standard deviation per axis, mm, "
+                    "of a placed object's pose and of a closed chain's objects about their slots (the arm's "
+                    "precision, far better than one sighting's)")] = 2.0
     existence_threshold: Annotated[Annotated[float, Meta(gt=0.0, lt=1.0)], Meta(
         description="a belief whose probability of existence falls below this goes (kalman filter)")] = 0.2
     snapshot_every: Annotated[Count, Meta(description="events between two snapshots of the journal (bounds a "
@@ -116,7 +120,7 @@ class ArmSettings(Section, frozen=True):
 
 
 class PlannerSettings(Section, frozen=True):
-    """The bounds of an episode."""
+    """The bounds of an episode, and when to look again before acting."""
 
     max_actions: Annotated[Count, Meta(description="an episode (a store visit) fails after this many "
                                                    "actions")] = 200
@@ -124,6 +128,10 @@ class PlannerSettings(Section, frozen=True):
                                                        "it")] = 30.0
     recovery_timeout: Annotated[Positive, Meta(description="s a required service may be away (restarting) "
                                                            "before the episode fails")] = 60.0
+    look_again: Annotated[Annotated[float, Meta(ge=0.0, le=1000.0)], Meta(
+        description="a fresh image first (up to twice) when a place or push is about to hide or move a row's "
+                    "front object whose pose is less certain than this: its standard deviation, mm (0: never; "
+                    "under reasoner.pose_filter kalman)")] = 4.0
 
 
 class StackConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

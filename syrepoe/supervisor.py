@@ -9,7 +9,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,18 +18,23 @@ from syrepoe.shared.stack import STACK
 BIN = Path(sys.executable).parent
 
 
-def stop_processes(procs: Iterable[subprocess.Popen[str]], grace: float = 10.0) -> None:
-    """Asks every process that still runs to stop (SIGTERM), then kills those that outlast ``grace``."""
-    procs = list(procs)
-    for p in procs:
+def stop_processes(procs: Mapping[str, subprocess.Popen[str]], grace: float = 10.0) -> list[str]:
+    """Asks every process that still runs to stop (SIGTERM), then kills those that outlast ``grace``
+    (and says so on stderr, by name: a process that ignores SIGTERM is a bug); the names killed."""
+    for p in procs.values():
         if p.poll() is None:
             p.terminate()
-    for p in procs:
+    killed = []
+    for name, p in procs.items():
         try:
             p.wait(timeout=grace)
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
+            killed.append(name)
+            print(f"syrepoe: warning: {name} (pid {p.pid}) did not stop within {grace:g} s of SIGTERM: killed",
+                  file=sys.stderr, flush=True)
+    return killed
 
 
 @dataclass(frozen=True)
@@ -132,7 +137,7 @@ class Supervisor:
         """Stops every process (no restart from now on)."""
         with self._lock:
             self.ended.set()
-        stop_processes(self.procs.values())
+        stop_processes(self.procs)
 
 
 def _spawn(argv: list[str], log_dir: Path, name: str, append: bool = False,

@@ -53,4 +53,4 @@ def router() -> Iterator[Stack]:
     try:
         yield stack
     finally:
-        stop_processes(stack.processes.values())
+        stop_processes(stack.processes)

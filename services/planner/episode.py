@@ -24,7 +24,14 @@ from syrepoe.services.planner.journal import Heard, PlannerJournal, Resume, Sent
 from syrepoe.services.planner.judge import check_model
 from syrepoe.services.planner.liveness import EpisodeFailed, Liveness
 from syrepoe.services.planner.orders import describe_order
-from syrepoe.services.planner.policy import Attempt, attempt_of, model_signature, next_command, probe_command
+from syrepoe.services.planner.policy import (
+    Attempt,
+    attempt_of,
+    look_first,
+    model_signature,
+    next_command,
+    probe_command,
+)
 from syrepoe.shared.bus import query_one, query_stats, wait_alive
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.keys import Keys
@@ -67,6 +74,9 @@ class PlannerConfig:
     # done short of the capacity is checked (policy.probe_command) under the reasoner's pose filter;
     # the paper's rule (reasoner.pose_filter = "last") stops there, as the paper does
     probe_short_done: bool = DEFAULTS.reasoner.pose_filter == "kalman"
+    # a fresh image before hiding or pushing a front object less certain than this (m; policy.look_first;
+    # 0 under the paper's rule, whose variances are the margin's, not measured)
+    look_again: float = DEFAULTS.planner.look_again / 1000.0 if DEFAULTS.reasoner.pose_filter == "kalman" else 0.0
 
 
 @dataclass
@@ -136,7 +146,7 @@ class Episode:
         session, keys, rec = self.node.session, self.node.keys, self.node.rec
         try:
             if alive_timeout is not None:
-                wait_alive(session, keys, REQUIRED, alive_timeout)
+                wait_alive(session, keys, REQUIRED, alive_timeout, give_up=self.node.stop)  # SIGTERM ends it
             self.drive()
         except (EpisodeFailed, TimeoutError) as e:
             self.report.error = str(e) + _where_it_stopped(session, keys)
@@ -172,6 +182,7 @@ class Episode:
         failed: dict[Attempt, tuple[object, ...]] = {}  # attempt -> the model it failed on
         observed_on: tuple[object, ...] | None = None  # the model a fresh image was asked for on
         probed: set[Attempt] = set()  # what was tried to check a "done" short of the capacity
+        looks: dict[str, int] = {}  # fresh images taken of an uncertain front object before acting on it
         previous = state.state
         while True:
             probe = None  # done, but short of the capacity: information to gather first
@@ -207,6 +218,10 @@ class Episode:
             if nxt.action == "observe":
                 observed_on = signature
                 log.info("every action left failed on this world model: a fresh image")
+            elif (look := look_first(state.state, shelf, nxt, looks, config.look_again)) is not None:
+                log.info("the front object of row %d is not yet known well enough to %s: a fresh image first",
+                         nxt.row, nxt.action)
+                nxt, observed_on = look, None  # not a fresh image after failures: no sign of being stuck
             previous = state.state
             self.cmd = nxt
             log.info("action %d: %s row %d", nxt.action_id, nxt.action, nxt.row)

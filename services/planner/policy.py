@@ -84,11 +84,16 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
 def _push_front(state: WorldModelState, shelf: ShelfSpec, action_id: int, row: int) -> ArmCommand | None:
     """A push of ``row``'s front object (the nearest the front of those in its lane) by one object
     depth; None when the model has no object in that row."""
-    in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
-    if not in_row:
+    front = _front_object(state, shelf, row)
+    if front is None:
         return None
-    front = min(in_row, key=lambda o: o.y)
     return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=shelf.object_type.depth)
+
+
+def _front_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> ObjectState | None:
+    """The object of ``row``'s lane nearest the front (the one the camera sees); None if none."""
+    in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
+    return min(in_row, key=lambda o: o.y) if in_row else None
 
 
 def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, probed: set[Attempt]) -> ArmCommand | None:
@@ -110,6 +115,27 @@ def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, prob
             probed.add(("push", r.index))
             return push
     return None
+
+
+LOOKS_PER_OBJECT = 2  # fresh images for one uncertain object at most: a camera's own bias does not average out
+
+
+def look_first(state: WorldModelState, shelf: ShelfSpec, cmd: ArmCommand, looks: dict[str, int],
+               sigma: float) -> ArmCommand | None:
+    """A fresh image (``observe``) before ``cmd`` when it is a place or a push of a row whose front
+    object is known to no better than ``sigma`` (m, the larger standard deviation of its pose):
+    the place hides it for good, the push is aimed at its centre (in PyBullet an aim 5 mm off
+    turns the box and the chain behind it drifts 5 mm per push, 6 mm off 11 mm). At most
+    ``LOOKS_PER_OBJECT`` per object (``looks``, updated here); None: go ahead with ``cmd``."""
+    if sigma <= 0 or cmd.action not in ("place", "push"):
+        return None
+    front = _front_object(state, shelf, cmd.row)
+    if front is None or front.sigma is None or max(front.sigma) <= sigma:
+        return None
+    if looks.get(front.id, 0) >= LOOKS_PER_OBJECT:
+        return None
+    looks[front.id] = looks.get(front.id, 0) + 1
+    return ArmCommand(cmd.action_id, "observe", row=cmd.row)
 
 
 def _attempt(step: str) -> Attempt:

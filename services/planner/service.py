@@ -52,7 +52,7 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
         if reset is not None and under_way is None:
             try:
                 if first:
-                    wait_alive(session, keys, REQUIRED, 30.0)
+                    wait_alive(session, keys, REQUIRED, 30.0, give_up=node.stop)  # SIGTERM ends the wait
                 give_work_order(node, reset, config.recovery_timeout)
             except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
                 failed = report_of(reset)
@@ -164,17 +164,22 @@ def work_orders(args: argparse.Namespace, shelf: ShelfSpec | None) -> tuple[Epis
     return tuple(EpisodeReset(i, args.seed + i, args.initial, shelf) for i in range(args.episodes)) if fresh else ()
 
 
+def planner_config(args: argparse.Namespace, shelf: ShelfSpec | None, settings: StackConfig) -> PlannerConfig:
+    """The planner's config from its options and the stack's settings; ValueError without a shelf
+    or work orders. What the pose filter decides: the check of a "done" short of the capacity and
+    the fresh images before acting on an uncertain front object, under kalman only (the paper's
+    rule keeps no measured variance)."""
+    resets = work_orders(args, shelf)
+    if shelf is None and not resets:
+        raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
+    p, kalman = settings.planner, settings.reasoner.pose_filter == "kalman"
+    return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
+                         settings.reasoner.pose_margin, kalman, p.look_again / 1000.0 if kalman else 0.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``syrepoe-planner``: runs the episodes and prints each report as JSON; exit 1 if one failed."""
-    def configure(args: argparse.Namespace, shelf: ShelfSpec | None, settings: StackConfig) -> PlannerConfig:
-        resets = work_orders(args, shelf)
-        if shelf is None and not resets:
-            raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
-        p = settings.planner
-        return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
-                             settings.reasoner.pose_margin, settings.reasoner.pose_filter == "kalman")
-
-    return serve("planner", parser(), argv, configure, run)
+    return serve("planner", parser(), argv, planner_config, run)
 
 
 if __name__ == "__main__":

@@ -72,12 +72,14 @@ class PoseFilter:
     """How seen poses update the beliefs (``rules/observation.pl``): ``mode`` kalman (a Gaussian per
     object) or last (the paper's rule); ``sight_noise``: a seen pose's standard deviation per axis
     at 1 m from the camera (m; an observation's ``distances`` scale it, 1 m without them);
-    ``push_noise``: the standard deviation a push adds, a share of its distance; ``threshold``: the
+    ``push_noise``: the standard deviation a push adds, a share of its distance; ``place_noise``:
+    a placed object's (and a closed chain's objects') standard deviation per axis (m); ``threshold``: the
     least probability of existence a belief keeps; ``miss_rate``, ``spurious_rate``: the detector's."""
 
     mode: Literal["kalman", "last"] = DEFAULTS.reasoner.pose_filter
     sight_noise: float = DEFAULTS.reasoner.sight_noise / 1000.0
     push_noise: float = DEFAULTS.reasoner.push_noise
+    place_noise: float = DEFAULTS.reasoner.place_noise / 1000.0
     threshold: float = DEFAULTS.reasoner.existence_threshold
     miss_rate: float = DEFAULTS.arm.miss_rate
     spurious_rate: float = DEFAULTS.arm.spurious_rate
@@ -88,7 +90,7 @@ class PoseFilter:
         model's (``[arm]``, 0 on a real robot) together."""
         r, a = settings.reasoner, settings.arm
         return cls(r.pose_filter, math.hypot(r.sight_noise, a.pose_noise) / 1000.0, r.push_noise,
-                   r.existence_threshold, a.miss_rate, a.spurious_rate)
+                   r.place_noise / 1000.0, r.existence_threshold, a.miss_rate, a.spurious_rate)
 
 
 DEFAULT_FILTER = PoseFilter()
@@ -141,8 +143,8 @@ class WorldModel:
                    W=shelf.width, D=shelf.depth, C=shelf.capacity, G=shelf.inter_row_distance,
                    Type=ot.name, OW=ot.width, OD=ot.depth, OH=ot.height, M=self.pose_margin)
         self.pose_filter = f = _filter
-        self._call("reasoner:set_pose_filter(F, S, P, T, M, X)", F=f.mode, S=f.sight_noise, P=f.push_noise,
-                   T=f.threshold, M=f.miss_rate, X=f.spurious_rate)
+        self._call("reasoner:set_pose_filter(F, S, P, L, T, M, X)", F=f.mode, S=f.sight_noise, P=f.push_noise,
+                   L=f.place_noise, T=f.threshold, M=f.miss_rate, X=f.spurious_rate)
 
     # --- Prolog calls -------------------------------------------------------------------
 

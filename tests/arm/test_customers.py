@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 
 import pytest
 
 from syrepoe.services.arm.worlds.customers import CustomerModel, visit_customers
 from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
 from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.planogram import read_planogram
 from syrepoe.shared.shelves import knowledge_base_shelf
 
 SIM = knowledge_base_shelf("simulated_shelf")
+PLANOGRAM = Path(__file__).parents[2] / "examples" / "store" / "planogram.csv"
+STORE = {s.spec.name: s.spec for s in read_planogram(PLANOGRAM)}
 FULL = from_spec(SIM, "xxxxx,xxxxx").objects
 
 
@@ -41,7 +45,7 @@ def test_customers_take_front_first_and_put_back_off_centre(seed: int) -> None:
             world.objects.append((a.x, a.y))
     assert world.objects == list(after)  # the actions are all that happened
     takes = sum(a.kind == "take" for a in actions)
-    assert 1 <= takes <= round(0.35 * SIM.capacity) or not start
+    assert 1 <= takes <= 3  # 35% of 10, rounded down
     ok = KinematicWorld(SIM)
     for x, y in after:  # no two objects intersect, every one on the shelf
         ok.add(x, y)
@@ -68,3 +72,18 @@ def test_an_empty_shelf_has_nothing_to_take() -> None:
 def test_a_bad_customer_model_says_which_value(bad: dict[str, float]) -> None:
     with pytest.raises(ValueError, match=next(iter(bad))):
         CustomerModel(**bad)
+
+
+@pytest.mark.parametrize("name", ["simulated_shelf", "cereal_oats", "drinks_juice", "real_shelf"])
+def test_customers_take_at_most_35_percent_of_the_capacity(name: str) -> None:
+    """docs/store.md: "at least one and at most 35% of the capacity per interval" (round() took 4
+    of 10 on simulated_shelf, 6 of 16 on cereal_oats, 17 of 48 on drinks_juice). A full shelf, so
+    that what they may take is there: over 300 seeds never more than 35% (rounded down; at least
+    one where 35% is less than one object), and the most is reached."""
+    shelf = STORE[name] if name in STORE else knowledge_base_shelf(name)
+    full = tuple((shelf.row_centre(r), (k + 0.5) * shelf.object_type.depth)
+                 for r in range(shelf.rows) for k in range(shelf.row_capacity))
+    most = max(1, int(0.35 * shelf.capacity))
+    taken = [sum(a.kind == "take" for a in visit_customers(shelf, full, random.Random(s), CustomerModel())[1])
+             for s in range(300)]
+    assert min(taken) >= 1 and max(taken) == most, (shelf.capacity, most, max(taken))

@@ -5,6 +5,7 @@ result instead of executing it again."""
 from __future__ import annotations
 
 import queue
+import time
 from pathlib import Path
 
 import pytest
@@ -142,11 +143,16 @@ def test_a_command_that_comes_while_the_arm_is_busy_has_no_decision_time(tmp_pat
     commands = (ArmCommand(0, "observe"), ArmCommand(1, "place", 1, X1, D / 2), ArmCommand(2, "place", 0, X0, D / 2))
     with in_process("arm", run, config) as h:
         results = h.collect(h.keys.result, ArmResult)
+        sent = time.monotonic()
         for cmd in commands:  # all at once: the later ones arrive while the arm works on the first
             h.put(h.keys.command, cmd)
         got = [results.get(timeout=60) for _ in commands]
+        received = time.monotonic()
     assert [r.action_id for r in got] == [0, 1, 2]
-    assert all(r.decision_ms is None or r.decision_ms >= 0 for r in got)
+    # the first command has no result before it; one that came while the arm was busy has no
+    # decision time either; one that came after a result lies inside the test's span
+    assert got[0].decision_ms is None
+    assert all(r.decision_ms is None or 0 <= r.decision_ms <= 1000.0 * (received - sent) for r in got[1:])
     with in_process("arm", run, config) as h:  # the journal reads back
         assert h.stats().rejected == {}
     _, executed = ArmJournal(tmp_path / "arm.journal").read() or (None, [])

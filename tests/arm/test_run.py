@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import queue
+import time
 
 import numpy as np
 import pytest
@@ -117,11 +118,13 @@ def test_a_push_stops_at_the_first_blocked_verdict(foreseeable: bool, monkeypatc
         results = h.collect(h.keys.result, ArmResult)
         frames = h.collect(h.keys.camera, CameraFrame)
         samples = _answer_as_haptics(h, block_at={1: 40})
+        sent_first = time.monotonic()
         h.put(h.keys.command, ArmCommand(1, "push", 0, REAL.row_centre(0), D / 2, D))
         blocked = results.get(timeout=20)
         pushed = _samples(samples)
         h.put(h.keys.command, ArmCommand(2, "push", 1, REAL.row_centre(1), D / 2, D / 2))
         free = results.get(timeout=20)
+        got_free = time.monotonic()
         frame = frames.get(timeout=5)
         reply = h.ask(h.keys.ground_truth)
     assert blocked.blocked and isinstance(blocked.result, PushResult) and not blocked.result.success
@@ -129,7 +132,10 @@ def test_a_push_stops_at_the_first_blocked_verdict(foreseeable: bool, monkeypatc
     assert [s.seq for s in pushed] == list(range(41)) and {s.action_id for s in pushed} == {1}
     step = 0.04 / 240.0
     assert math.isclose(blocked.result.travel or 0.0, 41 * step)
-    assert not free.blocked and free.decision_ms is not None and free.decision_ms >= 0
+    # the decision: from the arm's result of push 1 to push 2 reaching it, inside the span from the
+    # test's sending push 1 to its receiving push 2's result (one clock: CLOCK_MONOTONIC)
+    assert not free.blocked and free.decision_ms is not None
+    assert 0 < free.decision_ms <= 1000.0 * (got_free - sent_first)
     assert frame.action_id == 1 and len(frame.pixels) == frame.width * frame.height
     assert reply.ok is not None
     truth = decode(reply.ok.payload.to_bytes(), GroundTruth)

@@ -3,7 +3,16 @@ made again on the same world model; when nothing else is left, a fresh image."""
 
 from __future__ import annotations
 
-from syrepoe.services.planner.policy import attempt_of, model_signature, next_command, probe_command
+import msgspec
+
+from syrepoe.services.planner.policy import (
+    LOOKS_PER_OBJECT,
+    attempt_of,
+    look_first,
+    model_signature,
+    next_command,
+    probe_command,
+)
 from syrepoe.shared.messages import ObjectState, RowState, SidewaysPushSuggestion, WorldModelState
 from syrepoe.shared.shelves import knowledge_base_shelf
 
@@ -58,3 +67,30 @@ def test_done_short_of_the_capacity_is_checked_first_by_an_image_then_a_push_per
         steps.append((cmd.action, cmd.row))
     assert steps == [("observe", 0), ("push", 1)]
     assert probe_command(_state((3, 3)), REAL, 1, set()) is None
+
+
+def test_an_uncertain_front_object_is_looked_at_again_before_it_is_pushed_or_hidden() -> None:
+    """A push is aimed at the row's front object's centre and a place hides it for good: when that
+    object's pose is less certain than ``planner.look_again`` (here 4 mm), a fresh image first, at
+    most LOOKS_PER_OBJECT times per object; a well-known one, one without a sigma, or 0 (the paper's
+    rule: the planner service passes 0 under reasoner.pose_filter last): straight on."""
+    s = _state((1, 0))
+    front = s.objects[0]
+    vague = msgspec.structs.replace(s, objects=(msgspec.structs.replace(front, sigma=(0.006, 0.003)),))
+    sharp = msgspec.structs.replace(s, objects=(msgspec.structs.replace(front, sigma=(0.003, 0.003)),))
+    looks: dict[str, int] = {}
+    push = next_command(vague, REAL, 5)
+    assert push is not None and (push.action, push.row) == ("push", 0)
+    for _ in range(LOOKS_PER_OBJECT):
+        look = look_first(vague, REAL, push, looks, 0.004)
+        assert look is not None and (look.action, look.action_id) == ("observe", 5)
+    assert look_first(vague, REAL, push, looks, 0.004) is None  # the camera's bias does not average out
+    assert look_first(sharp, REAL, push, {}, 0.004) is None
+    assert look_first(s, REAL, push, {}, 0.004) is None  # a model that gives no uncertainty
+    assert look_first(vague, REAL, push, {}, 0.0) is None
+    # one object in the second slot, the front free: the place hides it
+    behind = msgspec.structs.replace(vague, objects=(msgspec.structs.replace(vague.objects[0], y=1.5 * D),),
+                                     rows=(RowState(0, X0, 1, 3, False, False), RowState(1, X1, 0, 3, False, False)))
+    place = next_command(behind, REAL, 6)
+    assert place is not None and (place.action, place.row) == ("place", 0)
+    assert look_first(behind, REAL, place, {}, 0.004) is not None

@@ -8,7 +8,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from syrepoe.planning.pddl import parse_domain, parse_problem
 from syrepoe.planning.solver import solve
 from syrepoe.services.planner.rows import DOMAIN_FILES, Row, optimal_cost, problem
 from syrepoe.shared.messages import RowState
@@ -72,8 +71,7 @@ def test_benchmark_sizes_are_solved_optimally(k: int, m: int) -> None:
 
 def test_blocked_rows_get_no_goal_and_empty_shelf_needs_every_place() -> None:
     done = [Row(1, True, True, 3), Row(3, False, False, 3)]
-    d = parse_domain(STRIPS)
-    assert parse_problem(problem(done), d).goal == (parse_problem(problem(done), d).goal[0],)
+    assert "(:goal (and (holds row1 c3)))" in problem(done)  # row 0 (front blocked) has none
     assert solve(STRIPS, problem(done)).plan == []
     empty = [Row(0, False, False, 3)] * 2
     assert solve(STRIPS, problem(empty)).cost == 10  # 2 x (place push place push place)

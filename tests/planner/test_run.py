@@ -12,7 +12,15 @@ import pytest
 import zenoh
 
 from syrepoe.services.planner.journal import PlannerJournal, Sent, Started
-from syrepoe.services.planner.service import PlannerConfig, give_work_order, next_command, run_episode
+from syrepoe.services.planner.service import (
+    PlannerConfig,
+    give_work_order,
+    next_command,
+    parser,
+    planner_config,
+    run_episode,
+)
+from syrepoe.shared.config import from_args
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import (
     ArmCommand,
@@ -233,3 +241,15 @@ def test_a_service_restarted_before_the_episode_watched_it_counts_as_back() -> N
     liveness.on_change("arm", False)
     liveness.on_change("arm", True)
     assert liveness.returned() == ["arm"] and liveness.returned() == []
+
+
+def test_the_pose_filter_decides_the_looks_again_and_the_check_of_done() -> None:
+    """``planner.look_again`` (mm) reaches the planner in metres under the kalman filter; under the
+    paper's rule (variances that are the margin's, not measured) no fresh images and no check."""
+    shelf = knowledge_base_shelf("real_shelf")
+    args = parser().parse_args(["--set", "planner.look_again=6"])
+    kalman = planner_config(args, shelf, from_args(args))
+    assert kalman.look_again == pytest.approx(0.006) and kalman.probe_short_done
+    args = parser().parse_args(["--set", "planner.look_again=6", "--set", "reasoner.pose_filter=last"])
+    last = planner_config(args, shelf, from_args(args))
+    assert (last.look_again, last.probe_short_done) == (0.0, False)

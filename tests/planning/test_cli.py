@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
+from syrepoe.cli import build_parser as cli_parser
 from syrepoe.planning import returncodes
 from syrepoe.services.planner.rows import DOMAIN_FILES, Row, problem
 from tests.planning.conftest import PDDL, check_plan
@@ -90,25 +91,21 @@ def _gripper_problem(n: int) -> str:
             + " ".join(f"(at b{i} roomb)" for i in range(n)) + ")))")
 
 
-def _timed(*args: str) -> tuple[subprocess.CompletedProcess[str], float]:
-    start = time.monotonic()
-    p = plan(*args)
-    return p, time.monotonic() - start
-
-
 def test_the_time_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -> None:
     # each would run for minutes (grounding 8 million actions; a blind breadth-first search of
     # gripper with 40 balls): the limit ends them within a second of it, with the phase's code
     (tmp_path / "cube.pddl").write_text(CUBE)
     (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
-    grounding, t1 = _timed(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--time-limit", "2")
+    # (how long they take is bench/'s business: test_the_timer_is_armed_with_the_limit_and_disarmed
+    # and the search tests check the mechanism)
+    grounding = plan(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--time-limit", "2")
     assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_TIME, grounding.stderr
-    assert "ran out in grounding the task" in grounding.stderr and t1 < 2 + 1 + 1  # + the interpreter's start
+    assert "ran out in grounding the task" in grounding.stderr
     (tmp_path / "gripper-40.pddl").write_text(_gripper_problem(40))
-    search, t2 = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
-                        "--no-decompose", "--time-limit", "2")
+    search = plan(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
+                  "--no-decompose", "--time-limit", "2")
     assert search.returncode == returncodes.SEARCH_OUT_OF_TIME, search.stderr
-    assert "ran out in the search" in search.stderr and t2 < 2 + 1 + 1
+    assert "ran out in the search" in search.stderr
 
 
 @pytest.mark.parametrize(("search", "heuristic"), [("gbfs", "hff"), ("astar", "lmcut"), ("lama", "hff")])
@@ -116,12 +113,31 @@ def test_the_time_limit_holds_inside_one_expansion(tmp_path: Path, search: str, 
     """The overshoot the competition benchmark found (57 s for --time-limit 10: the clock was read
     every 256 expansions, and one expansion evaluated h^FF on hundreds of successors): on gripper
     with 250 balls one eager expansion evaluates h^FF on 502 successors of a 2,004-action task, about
-    a second of work (256 of them: minutes). The limit ends it within a second all the same."""
+    a second of work (256 of them: minutes). The timer ends it inside the expansion all the same
+    (without it the run would go on for minutes and fail on the subprocess's 300 s timeout)."""
     (tmp_path / "gripper-250.pddl").write_text(_gripper_problem(250))
-    run, t = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-250.pddl"), "--search", search,
-                    "--heuristic", heuristic, "--no-decompose", "--time-limit", "2")
+    run = plan(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-250.pddl"), "--search", search,
+               "--heuristic", heuristic, "--no-decompose", "--time-limit", "2")
     assert run.returncode == returncodes.SEARCH_OUT_OF_TIME, run.stderr
-    assert t < 2 + 1 + 1  # + the interpreter's start
+
+
+def test_the_timer_is_armed_with_the_limit_and_disarmed(monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """What stops a run inside an expansion is the real-time timer: armed with the whole limit as
+    the run starts (not later, not longer) and disarmed before anything is reported."""
+    armed: list[tuple[int, float]] = []
+    real = signal.setitimer
+
+    def setitimer(which: int, seconds: float, interval: float = 0.0) -> tuple[float, float]:
+        armed.append((which, seconds))
+        return real(which, seconds, interval)
+
+    monkeypatch.setattr(signal, "setitimer", setitimer)
+    args = cli_parser().parse_args(["plan", str(PDDL / "gripper-domain.pddl"), str(PDDL / "gripper-4.pddl"),
+                                    "--time-limit", "7"])
+    assert args.func(args) == returncodes.SUCCESS
+    assert armed == [(signal.ITIMER_REAL, 7.0), (signal.ITIMER_REAL, 0)]
+    assert "; cost = 11" in capsys.readouterr().out
 
 
 def test_a_binary_file_and_a_missing_plan_folder_are_one_line_errors(tmp_path: Path) -> None:
@@ -149,13 +165,13 @@ def test_the_memory_limit_holds_in_grounding_and_in_the_search(tmp_path: Path) -
     # grows without end: each ends with its phase's code once it reaches the limit
     (tmp_path / "cube.pddl").write_text(CUBE)
     (tmp_path / "cube-200.pddl").write_text(_cube_problem(200))
-    grounding, t1 = _timed(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--memory-limit", "250",
-                           "--time-limit", "60")
+    grounding = plan(str(tmp_path / "cube.pddl"), str(tmp_path / "cube-200.pddl"), "--memory-limit", "250",
+                     "--time-limit", "60")
     assert grounding.returncode == returncodes.TRANSLATE_OUT_OF_MEMORY, grounding.stderr
-    assert "the memory limit of 250 MiB ran out in grounding the task" in grounding.stderr and t1 < 30
+    assert "the memory limit of 250 MiB ran out in grounding the task" in grounding.stderr
     (tmp_path / "gripper-40.pddl").write_text(_gripper_problem(40))
-    search, _ = _timed(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
-                       "--no-decompose", "--memory-limit", "300", "--time-limit", "120")
+    search = plan(str(PDDL / "gripper-domain.pddl"), str(tmp_path / "gripper-40.pddl"), "--search", "bfs",
+                  "--no-decompose", "--memory-limit", "300", "--time-limit", "120")
     assert search.returncode == returncodes.SEARCH_OUT_OF_MEMORY, search.stderr
     assert "ran out in the search" in search.stderr
 

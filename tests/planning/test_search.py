@@ -3,9 +3,13 @@ validator; optimality is checked where the search claims it."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
-from syrepoe.planning.search import ALGORITHMS
+from syrepoe.planning.grounding import ground
+from syrepoe.planning.pddl import parse_domain, parse_problem
+from syrepoe.planning.search import ALGORITHMS, SearchTimeout, search
 from syrepoe.planning.solver import solve
 from tests.planning.conftest import check_plan, load
 
@@ -124,3 +128,16 @@ def test_lmcut_lies_between_hmax_and_the_true_cost(domain: str, problem: str, op
         tighter += h_lm > h_max
         state = rng.choice(gen.successors(state))[1]
     assert tighter > 0  # it is worth its cost: closer to the truth than h^max somewhere
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_a_deadline_already_passed_stops_the_search_at_its_first_expansion(algorithm: str) -> None:
+    """The search reads the clock at its first expansion and every 256th after it (the timer of
+    ``syrepoe plan --time-limit`` covers what lies between): gripper-4 is solved in fewer than 256
+    expansions by every search, so a deadline passed before it starts must end it at the first."""
+    d, p = load("gripper", "gripper-4.pddl")
+    domain = parse_domain(d)
+    task = ground(domain, parse_problem(p, domain))
+    assert search(task, algorithm, "hff" if algorithm == "lama" else "blind").expanded < 256
+    with pytest.raises(SearchTimeout):
+        search(task, algorithm, "hff" if algorithm == "lama" else "blind", deadline=time.monotonic() - 1.0)

@@ -7,7 +7,6 @@ import io
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -37,15 +36,21 @@ def test_an_event_that_fails_inside_the_rules_changes_nothing(real_shelf: ShelfS
     assert m.stored_objects() == before
 
 
-def test_an_observation_with_too_many_poses_is_refused_at_once(real_shelf: ShelfSpec) -> None:
+def test_an_observation_with_too_many_poses_is_refused_at_once(real_shelf: ShelfSpec,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     m = WorldModel(real_shelf)
     seen(m, 1.0, slot(real_shelf, 0, 0))
     before = m.stored_objects()
     many = tuple((0.01 + 0.28 * i / 10_000, 0.1) for i in range(10_000))
-    start = time.monotonic()
-    with pytest.raises(ReasonerError, match="10000 poses, more than the 64"):
-        m.observe(Observation(2.0, many))
-    assert time.monotonic() - start < 5 and m.stored_objects() == before
+
+    def rules(goal: str, **_: object) -> dict[str, object]:
+        raise AssertionError(f"the rules were called ({goal}): the size is checked before them")
+
+    with monkeypatch.context() as patch:  # "at once": refused before any Prolog call
+        patch.setattr(m, "_call", rules)
+        with pytest.raises(ReasonerError, match="10000 poses, more than the 64"):
+            m.observe(Observation(2.0, many))
+    assert m.stored_objects() == before
     wide = WorldModel(real_shelf, limits=InputLimits(max_poses=2))  # configurable
     with pytest.raises(ReasonerError, match="more than the 2"):
         wide.observe(Observation(1.0, (slot(real_shelf, 0, 0),) * 3))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from syrepoe.services.reasoner.world_model import WorldModel
-from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec
+from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
 from tests.conftest import seen, slot
 
 
@@ -115,6 +115,40 @@ def test_a_blocked_push_closes_the_chain_to_the_back(sim_shelf: ShelfSpec) -> No
     assert m.rows()[0].count == 5
 
 
+def test_a_closed_chain_keeps_its_slots_against_a_far_sighting(sim_shelf: ShelfSpec) -> None:
+    """A chain closed by a blocked push is known in depth as well as the arm's own actions tell
+    (``place_noise``, 2 mm), whatever its objects were known to before: the slot-1 object, seen
+    once from 1.5 m (6 mm), seen 15 mm too deep afterwards (the back of a PyBullet row from 0.6 m)
+    is an outlier beyond the gate and moves a few millimetres (with its sighting's variance it was
+    within the gate and moved 13 mm)."""
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(0)
+    m.observe(Observation(t=1.0, poses=((x, 0.03), (x, 0.09)), distances=(0.5, 1.5)))
+    slot1 = next(o for o in m.objects() if round(o.y, 3) == 0.09)
+    assert slot1.sigma is not None and slot1.sigma[1] == pytest.approx(0.006)
+    m.apply_action(PushResult(t=2.0, x=x, y=0.03, distance=0.06, success=False))
+    assert sum(o.detection == "inference" for o in m.objects()) == 3  # the chain to the back
+    closed = next(o for o in m.objects() if o.id == slot1.id)
+    assert closed.sigma is not None and closed.sigma[1] == pytest.approx(0.002)
+    m.observe(Observation(t=3.0, poses=((x, 0.03), (x, 0.105)), distances=(0.5, 0.6)))
+    moved = next(o for o in m.objects() if o.id == slot1.id)
+    assert 0.09 < moved.y < 0.095, moved
+
+
 def test_the_paper_rule_infers_only_whole_gaps(sim_shelf: ShelfSpec, paper_rule: None) -> None:
     m = _blocked_with_two_known_objects_13_mm_off(sim_shelf)
     assert sorted(round(o.y, 3) for o in m.objects()) == [0.03, 0.103, 0.257]
+
+
+def test_a_gap_off_a_whole_number_by_more_than_the_margin_but_within_twice_still_infers(
+        sim_shelf: ShelfSpec, paper_rule: None) -> None:
+    """docs/reasoner.md: the gap lies between two poses, each known within the margin, so it fits N
+    objects within *twice* the margin (on the 5 x 10 shelf a far object seen 12 mm off had left
+    four cartons uninferred). A blocked object seen 18 mm (1.5 margins) short of a whole number of
+    depths from the back: the three behind it are inferred."""
+    m = WorldModel(sim_shelf)
+    x = sim_shelf.row_centre(0)
+    seen(m, 1.0, (x, 0.072))  # to the back: 0.198 m = 3 depths + 18 mm
+    m.apply_action(PushResult(t=2.0, x=x, y=0.072, distance=0.06, success=False))
+    assert sum(o.detection == "inference" for o in m.objects()) == 3
+    assert m.rows()[0].count == 4

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from syrepoe.services.reasoner.world_model import WorldModel
-from syrepoe.shared.messages import Observation, PushResult, Reconciled
+from syrepoe.shared.messages import Observation, PushResult
 from syrepoe.shared.shelves import knowledge_base_shelf
 
 REAL = knowledge_base_shelf("real_shelf")  # 2 rows x 3
@@ -19,6 +19,12 @@ def _stored() -> WorldModel:
     m.apply_action(PushResult(2.0, X0, D / 2, D, False, travel=0.0005))
     assert [r.count for r in m.rows()] == [3, 1]
     return m
+
+
+def _dropped_are_gone(m: WorldModel) -> None:
+    """A "dropped" verdict takes the belief out of the model (not only says so)."""
+    dropped = {r.object_id for r in m.reconciliation() if r.verdict == "dropped"}
+    assert dropped and dropped.isdisjoint(o.id for o in m.objects())
 
 
 def _verdicts_by_pose(m: WorldModel, before: dict[str, tuple[float, float]]
@@ -41,6 +47,7 @@ def test_taken_fronts_are_dropped_and_what_stood_behind_them_is_kept() -> None:
     behind = got[(round(X0, 3), round(2.5 * D, 3))]
     assert behind.verdict == "kept" and "out of a customer's reach" in behind.reason
     assert [r.count for r in m.rows()] == [2, 0]  # memory: row 0's back object is still known
+    _dropped_are_gone(m)
 
 
 def test_what_is_hidden_behind_a_product_put_back_is_dropped() -> None:
@@ -54,6 +61,8 @@ def test_what_is_hidden_behind_a_product_put_back_is_dropped() -> None:
     assert len(dropped) == 3  # the taken front (seen no more where it was) and both objects behind it
     assert sum("reached into the lane" in r.reason for r in dropped) == 2
     assert [r.verdict for r in verdicts if r.verdict != "dropped"] == ["confirmed"]  # row 1's front
+    _dropped_are_gone(m)
+    assert [r.count for r in m.rows()] == [1, 1]  # the put-back alone in row 0
     # Eq. 3.2 for the put-back, aimed short of the centre by its pose's standard deviation along x
     sigma = next(o.sigma for o in m.objects() if o.x == askew)
     assert sigma is not None
@@ -80,6 +89,7 @@ def test_a_belief_contradicted_by_a_newer_sighting_is_dropped_as_a_conflict() ->
     # and the one behind it stood behind the new one, which a customer put there
     assert got[(round(X0, 3), round(2.5 * D, 3))][1].endswith("a customer reached into the lane")
     assert got[(round(X0, 3), round(D / 2, 3))][0] == "confirmed"
+    _dropped_are_gone(m)
 
 
 def test_only_the_visits_first_observation_reconciles_and_a_snapshot_keeps_the_beliefs() -> None:
@@ -101,7 +111,6 @@ def test_without_a_visit_there_is_nothing_to_reconcile() -> None:
     m = _stored()
     m.observe(Observation(5.0, ((X0, 1.5 * D),)))
     assert m.reconciliation() == []
-    assert isinstance(Reconciled("o", "kept", "hidden"), Reconciled)
 
 
 def test_a_camera_that_misses_markers_still_drops_what_customers_took() -> None:

@@ -101,10 +101,11 @@ def test_hidden_objects_are_kept_when_not_seen(real_shelf: ShelfSpec) -> None:
 
 
 def test_half_hidden_object_is_not_rejected(sim_shelf: ShelfSpec) -> None:
-    # An object behind and half to the side of another shows less than
-    # 0.5 + margin of its face: it may be missed without being rejected.
+    # An object behind and to the side of another that shows 60% of its face: more than half, less
+    # than half plus the margin (0.7), so that a pose error does not reject an object in fact half
+    # hidden: it may be missed without being rejected.
     m = WorldModel(sim_shelf)
-    m.apply_action(PlaceResult(t=1.0, x=0.10, y=0.15))
+    m.apply_action(PlaceResult(t=1.0, x=0.111, y=0.15))
     m.apply_action(PlaceResult(t=1.5, x=0.075, y=0.03))
     seen(m, 2.0, (0.075, 0.03))
     assert len(m.objects()) == 2

@@ -83,6 +83,20 @@ def test_a_push_widens_the_pose_in_proportion_to_its_distance(real_shelf: ShelfS
     assert pushed.sigma[1] ** 2 == pytest.approx(placed.sigma[1] ** 2 + (0.1 * d) ** 2)
 
 
+def test_a_placed_object_is_as_certain_as_the_arm(real_shelf: ShelfSpec) -> None:
+    """A place puts the object where the hand let go (``reasoner.place_noise``, 2 mm), far better
+    than one sighting (4 mm at 1 m): a noisy sighting moves it a little, not half way (the push
+    that followed, aimed at a pose 5 mm off, turned the chain behind it askew in PyBullet)."""
+    m = WorldModel(real_shelf)
+    x, y = slot(real_shelf, 0, 0)
+    m.apply_action(PlaceResult(1.0, x, y))
+    (placed,) = m.objects()
+    assert placed.sigma == pytest.approx((0.002, 0.002))
+    m.observe(Observation(2.0, ((x + 0.008, y),), distances=(1.0,)))
+    (o,) = m.objects()
+    assert o.x - x == pytest.approx(0.008 * 0.002**2 / (0.002**2 + 0.004**2))  # the Kalman gain: a fifth
+
+
 def test_a_missed_marker_lowers_the_belief_and_repeated_misses_remove_it(real_shelf: ShelfSpec,
                                                                          noisy_camera: PoseFilter) -> None:
     m = WorldModel(real_shelf)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from syrepoe.services.reasoner.world_model import WorldModel
-from syrepoe.shared.messages import PlaceResult, PushResult, ShelfSpec
+from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
 from tests.conftest import at, seen, slot
 
 
@@ -86,6 +86,20 @@ def test_sideways_suggestion_for_an_object_off_its_row(real_shelf: ShelfSpec) ->
     sigma_x = sigma[0]
     assert 0 < sigma_x <= 0.1 * real_shelf.object_type.width
     assert s.x == 0.10 and s.dx == pytest.approx(0.075 - 0.10 + sigma_x)
+
+
+def test_no_sideways_push_for_an_object_off_by_less_than_its_uncertainty(real_shelf: ShelfSpec) -> None:
+    """Under the pose filter an object is pushed sideways only when it is off its row by more than
+    the margin plus its standard deviation along x: one sighting from 1.5 m (6 mm) of an object
+    3 mm beyond the margin is not enough; the sightings after it are."""
+    m = WorldModel(real_shelf)
+    x = real_shelf.row_centre(0) + 0.2 * real_shelf.object_type.width + 0.003
+    m.observe(Observation(1.0, ((x, 0.035),), distances=(1.5,)))
+    assert m.suggestions() == []
+    for t in (2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0):
+        m.observe(Observation(t, ((x, 0.035),), distances=(0.5,)))
+    (s,) = m.suggestions()
+    assert s.x == pytest.approx(x)
 
 
 def test_the_paper_rule_aims_a_sideways_push_at_the_centre(real_shelf: ShelfSpec, paper_rule: None) -> None:

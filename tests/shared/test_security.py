@@ -56,7 +56,7 @@ def secure(tls: Path, tmp_path: Path) -> Iterator[Stack]:
     try:
         yield stack
     finally:
-        stop_processes(stack.processes.values())
+        stop_processes(stack.processes)
 
 
 def _as(stack: Stack, tls: Path, robot: str, role: str) -> zenoh.Session:
@@ -67,9 +67,12 @@ def test_keys_are_private_and_the_ca_signs_every_identity(tls: Path) -> None:
     assert stat.S_IMODE(tls.stat().st_mode) == 0o700
     for key in tls.glob("*.key"):
         assert stat.S_IMODE(key.stat().st_mode) == 0o600, key
-    crt = subprocess.run(["openssl", "x509", "-in", str(tls / "robot1.arm.crt"), "-noout", "-subject"],
-                         capture_output=True, text=True, check=True).stdout
-    assert "CN = robot1.arm" in crt
+    # the subject's names parsed from RFC 2253's form (OpenSSL 3.0 and 3.5 print the default form
+    # differently: "CN = robot1.arm" and "CN=robot1.arm")
+    out = subprocess.run(["openssl", "x509", "-in", str(tls / "robot1.arm.crt"), "-noout", "-subject", "-nameopt",
+                          "RFC2253"], capture_output=True, text=True, check=True).stdout
+    names = dict(part.split("=", 1) for part in out.strip().removeprefix("subject=").split(","))
+    assert names["CN"] == "robot1.arm"
     subprocess.run(["openssl", "verify", "-CAfile", str(tls / "ca.crt"), str(tls / "robot1.planner.crt")],
                    check=True, capture_output=True)
 
@@ -141,6 +144,9 @@ def test_the_access_control_is_made_from_the_access_table() -> None:
     observer = [r for r in rules.values() if r["id"].startswith("robot1.observer/")]
     assert not any(r["flows"] == ["ingress"] and ("put" in r["messages"] or "declare_queryable" in r["messages"])
                    for r in observer)
+    # the README: the observer sees everything and commands nothing; a work order is a query on
+    # <service>/reset, so it may not query one
+    assert observer and not any("reset" in k for r in observer for k in r["key_exprs"])
 
 
 def test_a_secure_episode_stocks_the_shelf(tmp_path: Path, tls: Path) -> None:
@@ -175,7 +181,7 @@ def test_user_and_password_instead_of_tls(tmp_path: Path) -> None:
         with pytest.raises(ConnectionError):
             open_client(stack.endpoint, timeout=3, credentials=Credentials("robot1.planner", password="wrong"))
     finally:
-        stop_processes(stack.processes.values())
+        stop_processes(stack.processes)
 
 
 def test_no_message_crosses_robots(secure: Stack, tls: Path) -> None:

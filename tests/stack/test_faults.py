@@ -40,7 +40,7 @@ def stack() -> Iterator[Stack]:
         _start(s, ("router",), ".xx,x..")
         yield s
     finally:
-        stop_processes(s.processes.values())
+        stop_processes(s.processes)
 
 
 def _bad_messages() -> list[bytes]:

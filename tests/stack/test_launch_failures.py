@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from syrepoe.supervisor import stop_processes
+
 ROOT = Path(__file__).resolve().parents[2]
 SYREPOE = [sys.executable, "-m", "syrepoe.cli"]
 
@@ -66,8 +68,27 @@ def test_up_with_a_bad_spec_fails_at_once_with_the_arms_reason(tmp_path: Path) -
         s.bind(("127.0.0.1", 0))
         free = s.getsockname()[1]
     p = run("up", "--initial", "abc", "--port", str(free), "--log-dir", str(tmp_path / "logs"), timeout=30)
+    # every other process stopped on the launcher's SIGTERM (the planner sat out its 10 s grace in
+    # its wait for the arm's token and was killed: 10.8 s for "fails at once")
+    assert "did not stop within" not in p.stderr, p.stderr
     line = one_error_line(p)
     assert p.returncode == 2 and line.startswith("error: arm exited with 2: SPEC 'abc'"), line
+
+
+def test_a_process_that_outlasts_its_grace_is_killed_and_named(capfd: pytest.CaptureFixture[str]) -> None:
+    """stop_processes: SIGTERM to each, then SIGKILL to those that outlast the grace, by name on
+    stderr (that warning is what the launcher tests look for)."""
+    deaf = subprocess.Popen([sys.executable, "-c", "import signal, sys, time\n"
+                             "signal.signal(signal.SIGTERM, signal.SIG_IGN)\nprint('ready', flush=True)\n"
+                             "time.sleep(60)"], stdout=subprocess.PIPE, text=True)
+    polite = subprocess.Popen([sys.executable, "-c", "import time; print('ready', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    for p in (deaf, polite):  # its handler is in place once it has said so
+        assert p.stdout is not None and p.stdout.readline() == "ready\n"
+    assert stop_processes({"deaf": deaf, "polite": polite}, grace=1.0) == ["deaf"]
+    assert (deaf.returncode, polite.returncode) == (-signal.SIGKILL, -signal.SIGTERM)
+    warning = f"syrepoe: warning: deaf (pid {deaf.pid}) did not stop within 1 s of SIGTERM: killed"
+    assert warning in capfd.readouterr().err
 
 
 def _wait_gone(pids: list[int], timeout: float) -> list[int]:

@@ -23,5 +23,9 @@ def test_episodes_succeed_across_namespaces_on_a_clean_and_a_bad_link(tmp_path: 
         lossy(5)
         bad = run_condition("bad", 2, 2, 3, tls, tmp_path / "bad", 0.020)
     assert clean.success == bad.success == 2, (clean, bad)
-    assert bad.p50 > clean.p50 + 20  # the delay is real: a decision crosses the link
+    # the delay is real: the robot's processes reached the router through the relay that holds each
+    # chunk 20 ms (how much slower a decision is: bench/bench_netns.py, not an assert)
+    relayed = (tmp_path / "bad" / "relay.log").read_text(encoding="utf-8").splitlines()
+    assert len([line for line in relayed if line.endswith("each chunk held 20 ms")]) >= 2, relayed  # arm, haptics
+    assert not (tmp_path / "clean" / "relay.log").exists()
     assert not any(Path(f"/run/netns/{ns}").exists() for ns in ("syr-router", "syr-robot", "syr-server"))

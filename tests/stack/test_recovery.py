@@ -14,20 +14,28 @@ from pathlib import Path
 
 import pytest
 
-from bench.bench_faults import run_with_kill
+from bench.bench_faults import FaultRun, run_with_kill
 from syrepoe.shared.stack import SERVICES as ORDER
 from tests.processes import ROOT, free_port
 
 
-@pytest.mark.parametrize("process", ORDER)
-def test_an_episode_survives_any_one_process_killed(process: str, tmp_path: Path) -> None:
-    run = run_with_kill(process, seed=7, log_dir=tmp_path, rows=5, depth=10, timeout=60)
+def _recovered(run: FaultRun, process: str, restarted_after: bool = False) -> None:
+    """The run's checks passed, actions were decided and carried out after the kill, and the
+    launcher restarted the killed process, and only it (before the report; the services talk peer
+    to peer, so an episode may end without the router: ``restarted_after`` lets a restart that
+    comes after it count, as up's go on)."""
     assert run.problems == [], run.problems
     assert run.recovery_s is not None  # killed mid-episode: actions were decided and carried out after it
     restarts = run.report["restarts"]
     assert isinstance(restarts, list) and all(r["exit"] == -signal.SIGKILL for r in restarts)
-    # restarted before the report (the services talk peer to peer: the episode may end without the router)
     assert [r["process"] for r in restarts] == [process] or (process == "router" and restarts == [])
+    if restarted_after:
+        assert [r["process"] for r in restarts] == [process]
+
+
+@pytest.mark.parametrize("process", ORDER)
+def test_an_episode_survives_any_one_process_killed(process: str, tmp_path: Path) -> None:
+    _recovered(run_with_kill(process, seed=7, log_dir=tmp_path, rows=5, depth=10, timeout=60), process)
 
 
 def test_clients_reconnect_when_the_router_is_restarted(tmp_path: Path) -> None:
@@ -41,8 +49,9 @@ def test_clients_reconnect_when_the_router_is_restarted(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("process", ORDER)
 def test_work_under_up_survives_a_process_killed(process: str, tmp_path: Path) -> None:
-    run = run_with_kill(process, seed=3, log_dir=tmp_path, rows=4, depth=6, timeout=60, up=True)
-    assert run.problems == [], run.problems
+    # the same checks as an episode's (a kill that changed nothing would pass the run's own)
+    _recovered(run_with_kill(process, seed=3, log_dir=tmp_path, rows=4, depth=6, timeout=60, up=True), process,
+               restarted_after=True)
 
 
 def test_a_pybullet_episode_survives_the_arm_killed(tmp_path: Path) -> None:

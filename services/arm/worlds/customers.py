@@ -14,6 +14,7 @@ side wall, or a neighbour): the push that brings it back starts there.
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
 
@@ -58,7 +59,8 @@ def visit_customers(shelf: ShelfSpec, objects: tuple[XY, ...], rng: random.Rando
     world = KinematicWorld(shelf)
     world.objects = list(objects)
     actions: list[CustomerAction] = []
-    most = max(1, round(model.takes * shelf.capacity))
+    # at most that share of the capacity, rounded down (round() took 4 of 10 for 35%); at least one
+    most = max(1, math.floor(model.takes * shelf.capacity + 1e-9))
     for _ in range(rng.randint(1, most)):
         reachable = [r for r in range(shelf.rows) if world.front_object(r) is not None]
         if not reachable:

@@ -75,10 +75,16 @@ within_its_error(P, Y, MY) :-
     abs(YP - Y) =< max(2*MY, 3*sqrt(VY)).
 
 %   a known object off its slot by more than half the margin is moved to it; nearer, its pose
-%   stays (products are not all exactly one depth deep: a pose seen well says more)
+%   stays (products are not all exactly one depth deep: a pose seen well says more). Either way
+%   its depth is now known as well as the arm's own actions tell (a chain in contact): a later
+%   sighting 15 mm too deep (the back of a row, seen from 0.6 m) pulled a slot-1 object out of
+%   its slot and left it there once hidden.
 to_slot(P, Y, MY) :-
     has_pose(P, X, YP),
-    ( abs(YP - Y) > MY/2 -> set_pose(P, X, Y) ; true ).
+    ( abs(YP - Y) > MY/2 -> set_pose(P, X, Y) ; true ),
+    ( retract(pose_var(P, VX, VY)) -> true ; VX is (MY/2)**2, VY = VX ),
+    place_noise(S), VY1 is min(VY, S**2),
+    assertz(pose_var(P, VX, VY1)).
 
 %   K-P-YK: the slot K (at YK) each known object P behind takes, in order: the nearest one after
 %   the one before it, leaving room for the ones after it up to the last slot.

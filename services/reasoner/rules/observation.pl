@@ -80,7 +80,7 @@ xy([X, Y|_], [X, Y]).
        at once, as the paper's rule).
 */
 observe_filtered(Poses, T) :-
-    pose_filter(_, Sight, _, _, _, _),
+    pose_filter(_, Sight, _, _, _, _, _),
     object_dims(W, D), HW is W/2, HD is D/2, margins(MX, MY),
     ( remembered(_, _, _) -> Reconciling = true ; Reconciling = false ),
     numbered(Poses, 0, Numbered),
@@ -101,7 +101,7 @@ observe_filtered(Poses, T) :-
            ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, S), robust_update(O, X, Y, S),
              seen_again(O), add_detection(O, sight, T) )),
     pairs_keys(Matches, MatchedPoses),
-    pose_filter(_, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
+    pose_filter(_, _, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
     forall(( member(I-[X, Y|Rest], Numbered), \+ memberchk(I, MatchedPoses) ),
            ( noise(Rest, Sight, S), within_walls(X, Y, XW, YW), new_object(XW, YW, sight, T, O), V is S**2,
              set_uncertainty(O, V, V, P0) )),
@@ -160,7 +160,7 @@ seen_again(O) :-
     P1 is min(0.999, PD*P / (PD*P + PF*(1 - P))),
     retractall(existence(O,_)), assertz(existence(O, P1)).
 
-detector(PD, PF) :- pose_filter(_, _, _, _, Miss, Spurious), PD is 1 - Miss, PF is max(0.01, Spurious).
+detector(PD, PF) :- pose_filter(_, _, _, _, _, Miss, Spurious), PD is 1 - Miss, PF is max(0.01, Spurious).
 
 %   As reject_unseen/1, but an object that should have been seen loses probability (once per
 %   observation) instead of going at once: it goes when it falls below the threshold.
@@ -178,7 +178,7 @@ doubt_unseen(Seen, Doubted) :-
     ).
 
 lower_existence(O) :-
-    pose_filter(_, _, _, Threshold, Miss, _), detector(PD, PF),
+    pose_filter(_, _, _, _, Threshold, Miss, _), detector(PD, PF),
     ( existence(O, P) -> true ; P = 1.0 ),
     (   Miss =:= 0
     ->  remove_object(O)               % a camera that misses nothing: it is not there

@@ -4,7 +4,7 @@
     occluded objects, repeated until nothing more is inferred.
 */
 :- module(reasoner,
-          [ configure_shelf/7, set_pose_filter/6, apply_push/6, apply_place/4, apply_sideways_push/5,
+          [ configure_shelf/7, set_pose_filter/7, apply_push/6, apply_place/4, apply_sideways_push/5,
             apply_observation/2, analyse/1, world_state/1, state/4, rows/1, done/1,
             suggestions/1, relation/3, load_object/8, finish_load/0, model_facts/1,
             restore_facts/1

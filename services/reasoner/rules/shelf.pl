@@ -58,10 +58,15 @@ sideways_suggestions(S) :-
     margins(MX, _),
     findall(push_sideways(O, X, Y, DX),
             ( has_pose(O, X, Y), row_of_x(X, R), row_centre(R, XE),
-              DX0 is XE - X, abs(DX0) > MX,
+              DX0 is XE - X, sd_x(O, SX), abs(DX0) > MX + SX,
               \+ sideways_refused(O),
               aimed_short(O, DX0, MX, DX) ),
             S).
+
+%   under the pose filter, off by more than the margin by its standard deviation along x: one
+%   sighting 13 mm off (of an object 3 mm off, seen from 0.7 m) sent the hand into a product
+%   that stood where it should, and pushed it askew
+sd_x(O, S) :- ( kalman, pose_var(O, VX, _) -> S is sqrt(VX) ; S = 0.0 ).
 
 aimed_short(O, DX0, MX, DX) :-
     (   kalman, pose_var(O, VX, _)

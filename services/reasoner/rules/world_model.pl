@@ -16,7 +16,7 @@
           [ shelf/4, object_type/4, pose_margin/1,
             has_pose/3, has_detection/3, asserted_manipulability/2,
             has_manipulability/2, failed_place/2, failed_sideways/2, remembered/3, visit_verdict/3,
-            pose_var/3, existence/2, pose_filter/6, set_pose_filter/6, kalman/0, widen/3, set_uncertainty/4,
+            pose_var/3, existence/2, pose_filter/7, set_pose_filter/7, kalman/0, place_noise/1, widen/3, set_uncertainty/4,
             configure/7, clear_objects/0,
             object_dims/2, margins/2, shelf_rows/1, row_capacity/1, row_pitch/1,
             new_object/5, remove_object/1, set_pose/3, add_detection/3,
@@ -38,20 +38,24 @@
 :- dynamic visit_verdict/3.             % visit_verdict(Object, Verdict, Reason): what the reconciliation decided
 :- dynamic pose_var/3.                  % pose_var(Object, VarX, VarY): the pose's variance per axis, m^2 (thesis Sec. 5.2)
 :- dynamic existence/2.                 % existence(Object, P): the probability that the object is there
-:- dynamic pose_filter/6.               % pose_filter(Mode, SightNoise, PushNoise, Threshold, MissRate, SpuriousRate)
+:- dynamic pose_filter/7.               % pose_filter(Mode, SightNoise, PushNoise, PlaceNoise, Threshold, MissRate, SpuriousRate)
 
-%   The pose filter (set_pose_filter/6 from the reasoner's settings): Mode kalman or last (the
+%   The pose filter (set_pose_filter/7 from the reasoner's settings): Mode kalman or last (the
 %   paper's rule); SightNoise: a seen pose's standard deviation per axis at 1 m from the camera
-%   (m); PushNoise: the standard deviation a push adds, a share of its distance; a belief whose
+%   (m); PushNoise: the standard deviation a push adds, a share of its distance; PlaceNoise: a
+%   placed object's standard deviation per axis (m: the arm's precision); a belief whose
 %   existence falls below Threshold goes; MissRate and SpuriousRate: the sensing model's.
-pose_filter(last, 0.004, 0.1, 0.2, 0.0, 0.0).
+pose_filter(last, 0.004, 0.1, 0.002, 0.2, 0.0, 0.0).
 
-set_pose_filter(Mode, Sight, Push, Threshold, Miss, Spurious) :-
+set_pose_filter(Mode, Sight, Push, Place, Threshold, Miss, Spurious) :-
     must_be(oneof([kalman, last]), Mode),
-    retractall(pose_filter(_, _, _, _, _, _)),
-    assertz(pose_filter(Mode, Sight, Push, Threshold, Miss, Spurious)).
+    retractall(pose_filter(_, _, _, _, _, _, _)),
+    assertz(pose_filter(Mode, Sight, Push, Place, Threshold, Miss, Spurious)).
 
-kalman :- pose_filter(kalman, _, _, _, _, _).
+kalman :- pose_filter(kalman, _, _, _, _, _, _).
+
+%!  place_noise(-S)  the standard deviation per axis of a pose the arm's own action gives (m).
+place_noise(S) :- pose_filter(_, _, _, S, _, _, _).
 
 %!  configure(+W, +D, +Capacity, +Gap, +TypeName, +ObjW-ObjD-ObjH, +Margin)
 %   Starts a new world model for a shelf: the thesis keeps no memory of
@@ -89,8 +93,10 @@ new_object(X, Y, Method, T, O) :-
     assertz(has_pose(O, X, Y)),
     assertz(has_detection(O, Method, T)),
     assertz(has_manipulability(O, unknown)),
-    % an action or an inference puts an object within half the margin; a sighting sets its own
-    margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2,
+    % a place puts an object where the arm let go of it (PlaceNoise); an inference within half
+    % the margin; a sighting sets its own
+    margins(MX, MY),
+    ( Method == action -> place_noise(S), VX is S**2, VY = VX ; VX is (MX/2)**2, VY is (MY/2)**2 ),
     ( Method == inference -> P = 0.9 ; P = 1.0 ),
     set_uncertainty(O, VX, VY, P).
 
@@ -106,7 +112,7 @@ set_uncertainty(O, VX, VY, P) :-
 
 %!  widen(+O, +DX, +DY)  a push of O by (DX, DY): its pose is less certain by PushNoise of the distance.
 widen(O, DX, DY) :-
-    pose_filter(_, _, K, _, _, _),
+    pose_filter(_, _, K, _, _, _, _),
     (   retract(pose_var(O, VX, VY))
     ->  true
     ;   margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2
