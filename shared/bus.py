@@ -43,7 +43,16 @@ def _base_config(mode: str) -> zenoh.Config:
     # a link whose other end does not answer the handshake (a stranger on the port) fails after
     # 3 s, not Zenoh's 10: the service's stop and the launcher's error wait for it
     c.insert_json5("transport/unicast/open_timeout", "3000")
+    no_shared_memory(c)
     return c
+
+
+def no_shared_memory(c: zenoh.Config) -> None:
+    """No shared-memory transport: the stack puts its payloads as bytes (nothing of it would go
+    through shared memory), and with it on Zenoh leaves each session's segment in /dev/shm after
+    the process exits (18 MB after one test run; a container's 64 MB /dev/shm then ran out, and
+    the router and services failed to start)."""
+    c.insert_json5("transport/shared_memory/enabled", "false")
 
 
 def router_config(listen: str, robots: Iterable[str] = (), tls_dir: Path | None = None,

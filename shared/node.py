@@ -32,7 +32,7 @@ import zenoh
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
 
-from syrepoe.shared.bus import answer, publisher
+from syrepoe.shared.bus import answer, no_shared_memory, publisher
 from syrepoe.shared.config import StackConfig, flat
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import Message, ServiceConfig, ServiceStats
@@ -387,4 +387,5 @@ def local_session() -> zenoh.Session:
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("listen/endpoints", "[]")
     c.insert_json5("connect/endpoints", "[]")
+    no_shared_memory(c)
     return zenoh.open(c)

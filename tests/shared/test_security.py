@@ -19,7 +19,7 @@ import pytest
 import zenoh
 
 from syrepoe.processes import Wiring, commands
-from syrepoe.shared.bus import open_client, query_stats, wait_alive
+from syrepoe.shared.bus import no_shared_memory, open_client, query_stats, wait_alive
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import ArmCommand, ArmResult
 from syrepoe.shared.security import Credentials, access_control, create_certificates, identity
@@ -90,6 +90,7 @@ def test_a_session_without_credentials_cannot_connect(secure: Stack, tls: Path) 
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("connect/endpoints", f'["{secure.endpoint}"]')
     c.insert_json5("transport/link/tls/root_ca_certificate", f'"{tls / "ca.crt"}"')
+    no_shared_memory(c)  # as every session of the stack (nothing left in /dev/shm)
     with pytest.raises(zenoh.ZError):
         zenoh.open(c)
     other = secure.endpoint.replace("tls/", "tcp/")

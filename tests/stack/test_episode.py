@@ -104,3 +104,14 @@ def test_a_bad_spec_is_refused_before_starting_anything(tmp_path: Path) -> None:
                         str(tmp_path / "logs")], cwd=ROOT, capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 2 and p.stderr.startswith("error: ") and "SPEC" in p.stderr, p.stderr
     assert not (tmp_path / "logs").exists()  # no service was started
+
+
+def test_a_run_leaves_nothing_in_shared_memory(tmp_path: Path) -> None:
+    """Every session of the stack runs without Zenoh's shared-memory transport (bus.no_shared_memory):
+    with it each process left a segment in /dev/shm (18 MB after a test run), and a container's
+    64 MB /dev/shm ran out. A whole episode (the router, five services) adds none."""
+    shm = Path("/dev/shm")
+    before = {p.name for p in shm.glob("*.zenoh")}
+    r = episode(tmp_path, "--initial", "x..,...", "--seed", "1")
+    assert r["success"], r["error"]
+    assert {p.name for p in shm.glob("*.zenoh")} - before == set()
