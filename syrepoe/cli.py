@@ -171,7 +171,11 @@ def main(argv: list[str] | None = None) -> int:
     _own_errors(parser)
     args = _parse(parser, sys.argv[1:] if argv is None else argv)
     try:
-        return int(args.func(args))
+        status = int(args.func(args))
+        # the last output written here, not at the interpreter's exit: a reader that is gone shows
+        # as the BrokenPipeError below (Python 3.13 reported it at exit, "Exception ignored", 120)
+        sys.stdout.flush()
+        return status
     except PrologUnavailable as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
