@@ -11,6 +11,7 @@ configuration file (``--config``, :mod:`syrepoe.shared.config`).
 from __future__ import annotations
 
 import os
+import random
 import socket
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -106,10 +107,31 @@ def check_port_free(number: int) -> None:
 
 
 def free_port() -> int:
-    """A TCP port on 127.0.0.1 that is free now."""
-    with socket.socket() as s:
+    """A TCP port on 127.0.0.1 that is free now, drawn at random below the kernel's ephemeral range
+    (net.ipv4.ip_local_port_range): a port is checked, then handed to a process that binds it
+    later, and one from that range (what binding port 0 gives) the kernel may hand out in between
+    to any outgoing connection; below it only another explicit bind can take it."""
+    low = _ephemeral_low()
+    rng = random.SystemRandom()
+    for _ in range(64):
+        port = rng.randrange(20000, low) if low > 20000 else 0
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue  # in use: another draw
+            return int(s.getsockname()[1])
+    with socket.socket() as s:  # 64 draws all in use: the kernel's choice
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def _ephemeral_low() -> int:
+    """The first port of the kernel's ephemeral range (32768 where it cannot be read)."""
+    try:
+        return int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
 
 
 MIN_FREE_MB = 20  # a run writes logs, journals and a recording: less free space than this is refused

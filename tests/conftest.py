@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
@@ -9,6 +10,19 @@ import pytest
 from syrepoe.services.reasoner.world_model import WorldModel
 from syrepoe.shared.messages import ObjectState, Observation, ShelfSpec
 from syrepoe.shared.shelves import knowledge_base_shelf
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _own_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """The run's caches in a folder of its own (the knowledge base's parse, shared/shelves.py), not
+    the user's ~/.cache/syrepoe: every process the tests start inherits it."""
+    before = os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if before is None:
+        del os.environ["XDG_CACHE_HOME"]
+    else:
+        os.environ["XDG_CACHE_HOME"] = before
 
 
 @pytest.fixture

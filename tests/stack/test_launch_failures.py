@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from syrepoe.processes import free_port
 from syrepoe.supervisor import stop_processes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,10 +65,9 @@ def test_a_router_that_cannot_listen_says_why(busy_port: int) -> None:
 
 
 def test_up_with_a_bad_spec_fails_at_once_with_the_arms_reason(tmp_path: Path) -> None:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        free = s.getsockname()[1]
-    p = run("up", "--initial", "abc", "--port", str(free), "--log-dir", str(tmp_path / "logs"), timeout=30)
+    free = free_port()
+    p = run("up", "--initial", "abc", "--port", str(free), "--log-dir", str(tmp_path / "logs"), "--tls-dir",
+            str(tmp_path / "tls"), timeout=30)
     # every other process stopped on the launcher's SIGTERM (the planner sat out its 10 s grace in
     # its wait for the arm's token and was killed: 10.8 s for "fails at once")
     assert "did not stop within" not in p.stderr, p.stderr
@@ -113,10 +113,9 @@ def _wait_gone(pids: list[int], timeout: float) -> list[int]:
 
 
 def test_no_process_outlives_up_killed_with_sigkill(tmp_path: Path) -> None:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        free = s.getsockname()[1]
-    up = subprocess.Popen([*SYREPOE, "up", "--port", str(free), "--log-dir", str(tmp_path / "logs")], cwd=ROOT,
+    free = free_port()
+    up = subprocess.Popen([*SYREPOE, "up", "--port", str(free), "--log-dir", str(tmp_path / "logs"), "--tls-dir",
+                           str(tmp_path / "tls")], cwd=ROOT,
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert up.stdout is not None
@@ -175,9 +174,7 @@ def test_a_stopped_run_says_so_and_keeps_its_recording(sig: int, name: str, stat
     from syrepoe.shared.bus import open_client
     from syrepoe.shared.keys import Keys
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        free = s.getsockname()[1]
+    free = free_port()
     record = tmp_path / "run.rrd"
     run_ = subprocess.Popen([*SYREPOE, "episode", "--random", "--episodes", "1000", "--record", str(record),
                              "--port", str(free), "--log-dir", str(tmp_path / "logs")], cwd=ROOT,

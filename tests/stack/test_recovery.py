@@ -62,7 +62,8 @@ def test_a_pybullet_episode_survives_the_arm_killed(tmp_path: Path) -> None:
 
 def test_up_gives_up_on_a_process_that_keeps_crashing(tmp_path: Path) -> None:
     p = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "up", "--port", str(free_port()),
-                          "--log-dir", str(tmp_path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          "--log-dir", str(tmp_path), "--tls-dir", str(tmp_path / "tls")], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     assert p.stdout is not None
     try:

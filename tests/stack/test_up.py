@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _up(tmp_path: Path) -> tuple[subprocess.Popen[str], dict[str, object]]:
     p = subprocess.Popen([sys.executable, "-m", "syrepoe.cli", "up", "--port", str(free_port()),
-                          "--log-dir", str(tmp_path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          "--log-dir", str(tmp_path), "--tls-dir", str(tmp_path / "tls")], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     assert p.stdout is not None
     line = p.stdout.readline()  # the launcher says so once every service is alive
