@@ -403,14 +403,16 @@ class BlockedEvent(Typed, frozen=True, tag="blocked"):
 
 
 class ServiceStats(Typed, frozen=True, tag="service_stats"):
-    """What a service has handled: messages accepted and rejected, per key, and those dropped
-    unread because its inbox was full."""
+    """What a service has handled: messages accepted and rejected, per key, those dropped
+    unread because its inbox was full, and what it published, per key (a message it put before
+    it counted the one it was handling: a reader can tell "none was sent" from "none came yet")."""
 
     service: Name
     accepted: dict[str, Count]
     rejected: dict[str, Count]
     last_error: str = ""
     dropped: dict[str, Count] = {}
+    published: dict[str, Count] = {}
 
 
 class ServiceConfig(Typed, frozen=True, tag="service_config"):

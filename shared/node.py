@@ -52,7 +52,12 @@ class Stats:
     rejected: dict[str, int] = field(default_factory=dict)
     last_error: str = ""
     dropped: dict[str, int] = field(default_factory=dict)  # unread: the inbox was full
+    published: dict[str, int] = field(default_factory=dict)  # put by the service's publishers
     _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def publish(self, key: str) -> None:
+        with self._lock:
+            self.published[key] = self.published.get(key, 0) + 1
 
     def accept(self, key: str) -> None:
         with self._lock:
@@ -76,7 +81,7 @@ class Stats:
     def snapshot(self) -> ServiceStats:
         with self._lock:
             return ServiceStats(self.service, dict(self.accepted), dict(self.rejected), self.last_error,
-                                dict(self.dropped))
+                                dict(self.dropped), dict(self.published))
 
 
 @dataclass(frozen=True)
@@ -280,7 +285,7 @@ class Node:
     def publisher(self, key: str) -> Publisher:
         """A publisher on ``key`` that blocks rather than drops."""
         self._allowed("publishes", key)
-        pub = Publisher(publisher(self.session, key))
+        pub = Publisher(publisher(self.session, key), lambda: self.stats.publish(key))
         self._declared.append(pub.zenoh)
         return pub
 
@@ -361,14 +366,18 @@ class Node:
 
 
 class Publisher:
-    """A typed publisher: ``put`` encodes the message."""
+    """A typed publisher: ``put`` encodes the message (and ``counted()`` after it, if given: the
+    node's ``published`` counter)."""
 
-    def __init__(self, pub: zenoh.Publisher) -> None:
+    def __init__(self, pub: zenoh.Publisher, counted: Callable[[], None] | None = None) -> None:
         self.zenoh = pub
+        self.counted = counted
 
     def put(self, message: Message | bytes) -> None:
         """Publishes ``message`` (bytes: already encoded)."""
         self.zenoh.put(message if isinstance(message, bytes) else encode(message))
+        if self.counted is not None:
+            self.counted()
 
 
 def _payload(payload: zenoh.ZBytes, limit: int, key: str) -> bytes | str:  # in Zenoh's thread: no copy if too big

@@ -52,6 +52,7 @@ class Harness:
         ``counted`` messages on it are counted (a service counts a message after handling it,
         so its output can come first): asked again until then, for ``timeout`` s at most."""
         deadline = time.monotonic() + timeout
+        pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
         while True:
             reply = self.ask(self.keys.stats(self.node.service))
             assert reply.ok is not None
@@ -59,6 +60,8 @@ class Harness:
             if key is None or s.accepted.get(key, 0) + s.rejected.get(key, 0) >= counted:
                 return s
             assert time.monotonic() < deadline, f"{counted} messages on {key} not counted within {timeout:g} s: {s}"
+            time.sleep(pause)
+            pause = min(0.05, 2 * pause)
 
 
 @contextmanager

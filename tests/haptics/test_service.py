@@ -45,10 +45,13 @@ def _stream(session: zenoh.Session, action_id: int, samples: list[list[float]]) 
 def _processed(session: zenoh.Session, n: int, timeout: float = 60.0) -> None:
     """Waits (on the service's own counters) until it has taken n samples."""
     deadline = time.monotonic() + timeout
+    pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
     while time.monotonic() < deadline:
         s = query_stats(session, KEYS, "haptics")
         if s.accepted.get(KEYS.efforts, 0) + s.rejected.get(KEYS.efforts, 0) >= n:
             return
+        time.sleep(pause)
+        pause = min(0.05, 2 * pause)
     raise AssertionError(f"haptics did not process {n} messages within {timeout:g} s: {s}")
 
 
@@ -62,7 +65,9 @@ def test_blocked_push_gives_one_event_and_a_free_push_none(
     e = events.get(timeout=10)
     assert e.action_id == 2 and 0.8 * 240 < e.seq <= (0.8 + 0.08) * 240
     _processed(session, len(free) + len(blocked))
-    assert events.empty()  # one event for action 2, none for the free push 1
+    # one event for action 2, none for the free push 1: by haptics' own count of what it published
+    # (a queue found empty could be one whose event is still on its way)
+    assert query_stats(session, KEYS, "haptics").published.get(KEYS.blocked, 0) == 1
 
 
 def test_a_push_that_reuses_an_action_id_starts_afresh(
@@ -75,7 +80,7 @@ def test_a_push_that_reuses_an_action_id_starts_afresh(
     _stream(session, 2, light)
     _stream(session, 2, heavy)
     _processed(session, len(light) + len(heavy))
-    assert events.empty()
+    assert query_stats(session, KEYS, "haptics").published.get(KEYS.blocked, 0) == 0 and events.empty()
 
 
 def test_malformed_messages_are_counted_and_the_service_goes_on(

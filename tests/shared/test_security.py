@@ -118,9 +118,10 @@ def test_only_the_planner_may_command_the_arm(secure: Stack, tls: Path, tmp_path
         while (denied := _denied(tmp_path / "router.log", intruders)) != intruders and time.monotonic() < deadline:
             time.sleep(0.05)  # the router writes its log as it goes: read it again
         assert denied == intruders
-        # and the observer reads: the arm accepted one command, the planner's
+        # and the observer reads: the arm accepted one command, the planner's (its own count: a
+        # result that has not arrived yet proves nothing, a queue found empty neither)
         stats = query_stats(watcher, KEYS, "arm", timeout=10)
-        assert stats.accepted.get(KEYS.command, 0) == 1 and results.empty()
+        assert stats.accepted.get(KEYS.command, 0) == 1
 
 
 def _denied(log: Path, who: set[str]) -> set[str]:

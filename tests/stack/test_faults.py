@@ -77,10 +77,13 @@ def test_malformed_messages_on_every_key(stack: Stack) -> None:
         # wait on the services' own counters until every message is accounted for
         deadline = time.monotonic() + 60
         for key, payloads in per_key.items():
+            pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
             while time.monotonic() < deadline:
                 s = query_stats(session, KEYS, listener[key])
                 if s.rejected.get(key, 0) >= len(payloads):
                     break
+                time.sleep(pause)
+                pause = min(0.05, 2 * pause)
             assert s.rejected.get(key, 0) == len(payloads), (key, s)
             assert s.accepted.get(key, 0) == 0, (key, s)
         # resets (queries): a malformed one is refused with the reason, as is a world the arm cannot build
