@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from collections.abc import Iterator
 
 import pytest
@@ -11,18 +13,15 @@ from syrepoe.services.reasoner.world_model import WorldModel
 from syrepoe.shared.messages import ObjectState, Observation, ShelfSpec
 from syrepoe.shared.shelves import knowledge_base_shelf
 
+# The run's caches in a folder of its own (the knowledge base's parse, shared/shelves.py), not the
+# user's ~/.cache/syrepoe: set when this file is imported, before the test modules (some read a
+# shelf when imported), so that every process the tests start inherits it; removed at the end.
+_CACHE = tempfile.mkdtemp(prefix="syrepoe-test-cache-")
+os.environ["XDG_CACHE_HOME"] = _CACHE
 
-@pytest.fixture(scope="session", autouse=True)
-def _own_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    """The run's caches in a folder of its own (the knowledge base's parse, shared/shelves.py), not
-    the user's ~/.cache/syrepoe: every process the tests start inherits it."""
-    before = os.environ.get("XDG_CACHE_HOME")
-    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("cache"))
-    yield
-    if before is None:
-        del os.environ["XDG_CACHE_HOME"]
-    else:
-        os.environ["XDG_CACHE_HOME"] = before
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    shutil.rmtree(_CACHE, ignore_errors=True)
 
 
 @pytest.fixture

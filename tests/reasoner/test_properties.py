@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
@@ -71,6 +71,10 @@ def _events(model: WorldModel, steps: list[tuple[object, ...]]) -> list[dict[str
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(step, max_size=25))
+# found by this test (2026-12-17): two lanes of one row, each with a block, inferred in one pass;
+# the second lane's object, its row's centre taken, went to its own x onto the first's
+@example([("observe", [(0.0, 0.15625), (0.0, 0.03125)]), ("push", 0, False),
+          ("observe", [(0.0, 0.25), (0.09375, 0.140625)])])
 def test_no_two_objects_ever_intersect(steps: list[tuple[object, ...]]) -> None:
     model = WorldModel(SHELF)
     for s in steps:

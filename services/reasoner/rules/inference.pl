@@ -40,15 +40,27 @@ block_behind(Map, O, N, Span) :-
 
 %   The inferred objects stand in O's lane at O's x (the paper's rule); under the pose filter at
 %   the row's centre, where objects are put (O's x, itself seen with an error, says nothing of
-%   how each hidden object stands askew in the lane), unless an object of the model is there.
+%   how each hidden object stands askew in the lane), unless an object of the model is there;
+%   then at O's x, unless one is there too (two lanes of one row, each with its block, inferred
+%   in one pass: the second lane's object went to its own x, onto the first lane's at the centre).
 fill_block(T, O-N-Span, A0, A) :-
     has_pose(O, X0, Y),
     Step is Span / (N + 1),
-    forall(between(1, N, K),
-           ( YK is Y + K*Step,
-             (   kalman, row_of_x(X0, R), row_centre(R, XC), \+ clashes(XC, YK, [O])
-             ->  X = XC
-             ;   X = X0
-             ),
-             new_object(X, YK, inference, T, _) )),
-    A is A0 + N.
+    findall(K, between(1, N, K), Ks),
+    foldl(fill_slot(T, O, X0, Y, Step), Ks, A0, A).
+
+fill_slot(T, O, X0, Y, Step, K, A0, A) :-
+    YK is Y + K*Step,
+    (   \+ kalman
+    ->  X = X0
+    ;   row_of_x(X0, R), row_centre(R, XC), \+ clashes(XC, YK, [O])
+    ->  X = XC
+    ;   \+ clashes(X0, YK, [O])
+    ->  X = X0
+    ;   X = none   % both places taken
+    ),
+    (   X == none
+    ->  A = A0
+    ;   new_object(X, YK, inference, T, _),
+        A is A0 + 1
+    ).
