@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from syrepoe.processes import Wiring, commands, free_port, prepare_tls
-from syrepoe.shared.bus import open_client
+from syrepoe.shared.bus import open_client, wait_alive
 from syrepoe.shared.keys import Keys
-from syrepoe.shared.messages import ServiceStats
+from syrepoe.shared.messages import ServiceConfig, ServiceStats
 from syrepoe.shared.security import Credentials, identity, write_access
 from syrepoe.shared.wire import decode
 from syrepoe.supervisor import Supervisor
@@ -48,7 +48,12 @@ def test_a_service_added_by_one_entry_is_started_wired_and_allowed(tmp_path: Pat
         report = json.loads(planner.stdout.readline())
         assert planner.wait(timeout=60) == 0, report
         assert report["success"] and report["actions"], report
-        assert set(report["settings"]) == {"haptics", "perception", "reasoner", "arm", "echo", "planner"}
+        # the settings of every service up when the episode ended (on a loaded machine the echo
+        # service, which the planner does not wait for, may come up after a 3-action episode)
+        assert set(report["settings"]) - {"echo"} == {"haptics", "perception", "reasoner", "arm", "planner"}
+        wait_alive(session, Keys(), ["echo"], timeout=30)
+        (reply,) = list(session.get(Keys().config("echo"), timeout=10))  # the observer may ask its config
+        assert reply.ok is not None and decode(reply.ok.payload.to_bytes(), ServiceConfig).service == "echo"
         counts = [heard.get(timeout=10)]
         while not heard.empty() or counts[-1] < len(report["actions"]) + 1:  # every result, observe's too
             counts.append(heard.get(timeout=10))
