@@ -111,17 +111,15 @@ def free_port() -> int:
     (net.ipv4.ip_local_port_range): a port is checked, then handed to a process that binds it
     later, and one from that range (what binding port 0 gives) the kernel may hand out in between
     to any outgoing connection; below it only another explicit bind can take it."""
-    low = _ephemeral_low()
-    rng = random.SystemRandom()
-    for _ in range(64):
-        port = rng.randrange(20000, low) if low > 20000 else 0
+    low, rng = _ephemeral_low(), random.SystemRandom()
+    for port in [rng.randrange(20000, low) for _ in range(64)] if low > 20000 else []:
         with socket.socket() as s:
             try:
                 s.bind(("127.0.0.1", port))
             except OSError:
-                continue  # in use: another draw
-            return int(s.getsockname()[1])
-    with socket.socket() as s:  # 64 draws all in use: the kernel's choice
+                continue  # in use: the next draw
+            return port
+    with socket.socket() as s:  # every draw in use (or no room below the range): the kernel's choice
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
 

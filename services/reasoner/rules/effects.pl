@@ -82,7 +82,7 @@ within_its_error(P, Y, MY) :-
 to_slot(P, Y, MY) :-
     has_pose(P, X, YP),
     ( abs(YP - Y) > MY/2 -> set_pose(P, X, Y) ; true ),
-    ( retract(pose_var(P, VX, VY)) -> true ; VX is (MY/2)**2, VY = VX ),
+    take_pose_var(P, VX, VY),
     place_noise(S), VY1 is min(VY, S**2),
     assertz(pose_var(P, VX, VY1)).
 

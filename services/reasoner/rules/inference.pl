@@ -51,16 +51,12 @@ fill_block(T, O-N-Span, A0, A) :-
 
 fill_slot(T, O, X0, Y, Step, K, A0, A) :-
     YK is Y + K*Step,
-    (   \+ kalman
-    ->  X = X0
-    ;   row_of_x(X0, R), row_centre(R, XC), \+ clashes(XC, YK, [O])
-    ->  X = XC
-    ;   \+ clashes(X0, YK, [O])
-    ->  X = X0
-    ;   X = none   % both places taken
-    ),
-    (   X == none
-    ->  A = A0
-    ;   new_object(X, YK, inference, T, _),
+    (   inferred_x(O, X0, YK, X)
+    ->  new_object(X, YK, inference, T, _),
         A is A0 + 1
+    ;   A = A0   % both places taken
     ).
+
+inferred_x(_, X0, _, X0) :- \+ kalman, !.
+inferred_x(O, X0, YK, XC) :- row_of_x(X0, R), row_centre(R, XC), \+ clashes(XC, YK, [O]), !.
+inferred_x(O, X0, YK, X0) :- \+ clashes(X0, YK, [O]).

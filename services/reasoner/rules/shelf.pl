@@ -60,19 +60,14 @@ sideways_suggestions(S) :-
             ( has_pose(O, X, Y), row_of_x(X, R), row_centre(R, XE),
               DX0 is XE - X, sd_x(O, SX), abs(DX0) > MX + SX,
               \+ sideways_refused(O),
-              aimed_short(O, DX0, MX, DX) ),
+              DX is DX0 - sign(DX0)*min(SX, MX/2) ),   % aimed short (SX 0: at the centre)
             S).
 
-%   under the pose filter, off by more than the margin by its standard deviation along x: one
-%   sighting 13 mm off (of an object 3 mm off, seen from 0.7 m) sent the hand into a product
-%   that stood where it should, and pushed it askew
+%   the pose's standard deviation along x under the pose filter (0 under the paper's rule): the
+%   object must be off by more than the margin by it (one sighting 13 mm off, of an object 3 mm
+%   off seen from 0.7 m, sent the hand into a product that stood where it should, and pushed it
+%   askew), and the push is aimed short by it
 sd_x(O, S) :- ( kalman, pose_var(O, VX, _) -> S is sqrt(VX) ; S = 0.0 ).
-
-aimed_short(O, DX0, MX, DX) :-
-    (   kalman, pose_var(O, VX, _)
-    ->  Short is min(sqrt(VX), MX/2), DX is DX0 - sign(DX0)*Short
-    ;   DX = DX0
-    ).
 
 sideways_refused(O) :-
     failed_sideways(O, TF),

@@ -16,7 +16,7 @@
           [ shelf/4, object_type/4, pose_margin/1,
             has_pose/3, has_detection/3, asserted_manipulability/2,
             has_manipulability/2, failed_place/2, failed_sideways/2, remembered/3, visit_verdict/3,
-            pose_var/3, existence/2, pose_filter/7, set_pose_filter/7, kalman/0, place_noise/1, widen/3, set_uncertainty/4,
+            pose_var/3, existence/2, pose_filter/7, set_pose_filter/7, kalman/0, place_noise/1, widen/3, take_pose_var/3, set_uncertainty/4,
             configure/7, clear_objects/0,
             object_dims/2, margins/2, shelf_rows/1, row_capacity/1, row_pitch/1,
             new_object/5, remove_object/1, set_pose/3, add_detection/3,
@@ -113,12 +113,17 @@ set_uncertainty(O, VX, VY, P) :-
 %!  widen(+O, +DX, +DY)  a push of O by (DX, DY): its pose is less certain by PushNoise of the distance.
 widen(O, DX, DY) :-
     pose_filter(_, _, K, _, _, _, _),
+    take_pose_var(O, VX, VY),
+    VX1 is VX + (K*DX)**2, VY1 is VY + (K*DY)**2,
+    assertz(pose_var(O, VX1, VY1)).
+
+%!  take_pose_var(+O, -VX, -VY)  O's variance, retracted (to be asserted anew); half the margin
+%   squared where it has none.
+take_pose_var(O, VX, VY) :-
     (   retract(pose_var(O, VX, VY))
     ->  true
     ;   margins(MX, MY), VX is (MX/2)**2, VY is (MY/2)**2
-    ),
-    VX1 is VX + (K*DX)**2, VY1 is VY + (K*DY)**2,
-    assertz(pose_var(O, VX1, VY1)).
+    ).
 
 set_pose(O, X, Y) :- retract(has_pose(O,_,_)), !, assertz(has_pose(O, X, Y)).
 
