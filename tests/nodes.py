@@ -51,17 +51,29 @@ class Harness:
         """The counters, as the service serves them on ``<service>/stats``; with ``key``, once
         ``counted`` messages on it are counted (a service counts a message after handling it,
         so its output can come first): asked again until then, for ``timeout`` s at most."""
-        deadline = time.monotonic() + timeout
-        pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
-        while True:
+        def ask() -> ServiceStats:
             reply = self.ask(self.keys.stats(self.node.service))
             assert reply.ok is not None
-            s = decode(reply.ok.payload.to_bytes(), ServiceStats)
-            if key is None or s.accepted.get(key, 0) + s.rejected.get(key, 0) >= counted:
-                return s
-            assert time.monotonic() < deadline, f"{counted} messages on {key} not counted within {timeout:g} s: {s}"
-            time.sleep(pause)
-            pause = min(0.05, 2 * pause)
+            return decode(reply.ok.payload.to_bytes(), ServiceStats)
+
+        def done(s: ServiceStats) -> bool:
+            return key is None or s.accepted.get(key, 0) + s.rejected.get(key, 0) >= counted
+
+        s = stats_until(ask, done, timeout)
+        assert done(s), f"{counted} messages on {key} not counted within {timeout:g} s: {s}"
+        return s
+
+
+def stats_until(ask: Callable[[], ServiceStats], done: Callable[[ServiceStats], bool],
+                timeout: float) -> ServiceStats:
+    """``ask()`` again until ``done`` says yes of its answer or ``timeout`` s have passed; the last
+    answer. The counters are served, not published (nothing to wait on): asked again, backing off
+    from 1 to 50 ms."""
+    deadline, pause = time.monotonic() + timeout, 0.001
+    while not done(s := ask()) and time.monotonic() < deadline:
+        time.sleep(pause)
+        pause = min(0.05, 2 * pause)
+    return s
 
 
 @contextmanager

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import queue
-import time
 from collections.abc import Iterator
 
 import msgpack
@@ -13,9 +12,10 @@ import zenoh
 
 from syrepoe.shared.bus import open_client, query_stats, wait_alive
 from syrepoe.shared.keys import Keys
-from syrepoe.shared.messages import BlockedEvent, JointEfforts
+from syrepoe.shared.messages import BlockedEvent, JointEfforts, ServiceStats
 from syrepoe.shared.wire import decode, encode
 from tests.haptics.test_detector import _push
+from tests.nodes import stats_until
 from tests.processes import Stack, router
 
 KEYS = Keys("robot1", "shelf1")
@@ -44,15 +44,11 @@ def _stream(session: zenoh.Session, action_id: int, samples: list[list[float]]) 
 
 def _processed(session: zenoh.Session, n: int, timeout: float = 60.0) -> None:
     """Waits (on the service's own counters) until it has taken n samples."""
-    deadline = time.monotonic() + timeout
-    pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
-    while time.monotonic() < deadline:
-        s = query_stats(session, KEYS, "haptics")
-        if s.accepted.get(KEYS.efforts, 0) + s.rejected.get(KEYS.efforts, 0) >= n:
-            return
-        time.sleep(pause)
-        pause = min(0.05, 2 * pause)
-    raise AssertionError(f"haptics did not process {n} messages within {timeout:g} s: {s}")
+    def taken(s: ServiceStats) -> int:
+        return s.accepted.get(KEYS.efforts, 0) + s.rejected.get(KEYS.efforts, 0)
+
+    s = stats_until(lambda: query_stats(session, KEYS, "haptics"), lambda s: taken(s) >= n, timeout)
+    assert taken(s) >= n, f"haptics did not process {n} messages within {timeout:g} s: {s}"
 
 
 def test_blocked_push_gives_one_event_and_a_free_push_none(

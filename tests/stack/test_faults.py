@@ -17,9 +17,18 @@ import zenoh
 from syrepoe.processes import Wiring, commands
 from syrepoe.shared.bus import open_client, query_stats, wait_alive
 from syrepoe.shared.keys import Keys
-from syrepoe.shared.messages import ArmCommand, ArmResult, EpisodeReset, Observation, PushResult, ReasonerState
+from syrepoe.shared.messages import (
+    ArmCommand,
+    ArmResult,
+    EpisodeReset,
+    Observation,
+    PushResult,
+    ReasonerState,
+    ServiceStats,
+)
 from syrepoe.shared.wire import decode, encode
 from syrepoe.supervisor import stop_processes
+from tests.nodes import stats_until
 from tests.processes import Stack, free_port
 
 KEYS = Keys()
@@ -77,13 +86,7 @@ def test_malformed_messages_on_every_key(stack: Stack) -> None:
         # wait on the services' own counters until every message is accounted for
         deadline = time.monotonic() + 60
         for key, payloads in per_key.items():
-            pause = 0.001  # the counters are served, not published: asked again, backing off to 50 ms
-            while time.monotonic() < deadline:
-                s = query_stats(session, KEYS, listener[key])
-                if s.rejected.get(key, 0) >= len(payloads):
-                    break
-                time.sleep(pause)
-                pause = min(0.05, 2 * pause)
+            s = _rejected(session, listener[key], key, len(payloads), max(0.0, deadline - time.monotonic()))
             assert s.rejected.get(key, 0) == len(payloads), (key, s)
             assert s.accepted.get(key, 0) == 0, (key, s)
         # resets (queries): a malformed one is refused with the reason, as is a world the arm cannot build
@@ -141,3 +144,6 @@ def test_a_service_killed_for_good_fails_the_episode_clearly(stack: Stack) -> No
         session.close()
 
 
+def _rejected(session: zenoh.Session, service: str, key: str, n: int, timeout: float) -> ServiceStats:
+    """``service``'s counters once it has rejected ``n`` messages on ``key`` (or ``timeout`` s on)."""
+    return stats_until(lambda: query_stats(session, KEYS, service), lambda s: s.rejected.get(key, 0) >= n, timeout)
