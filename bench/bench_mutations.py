@@ -7,7 +7,8 @@ figure per package (killed / mutants).
 
 The mutations are made in place, one at a time, and undone after each (also on Ctrl-C); the
 script refuses to start when a file it mutates has uncommitted changes. Run it alone (the
-stack's processes load the rules from this tree).
+stack's processes load the rules from this tree). What the shared-memory mutant's processes
+leave in /dev/shm is removed after it.
 
     .venv/bin/python -m bench.bench_mutations [--only SUBSTRING]
 """
@@ -19,6 +20,7 @@ import subprocess
 import sys
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 from bench.stats import ROOT, run_main
 
@@ -93,12 +95,16 @@ def killed(m: Mutant) -> tuple[bool, str]:
     source = path.read_text(encoding="utf-8")
     if m.old not in source:
         raise SystemExit(f"error: {m.path}: the line to mutate is not there any more ({m.old[:60]!r}): update MUTANTS")
+    shm = Path("/dev/shm")
+    before = set(shm.glob("*.zenoh"))
     try:
         path.write_text(source.replace(m.old, m.new), encoding="utf-8")
         p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *m.tests],
                            cwd=ROOT, capture_output=True, text=True, check=False)
     finally:
         path.write_text(source, encoding="utf-8")
+        for left in set(shm.glob("*.zenoh")) - before:  # the shared-memory mutant's processes leave these
+            left.unlink(missing_ok=True)
     last = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
     return p.returncode != 0, last
 
