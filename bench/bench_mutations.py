@@ -1,26 +1,41 @@
-"""Benchmark: hand mutations of what the documentation claims, each against the tests that name it.
+"""Benchmark: a mutation run over shared/, planning/ and services/: do the tests catch a change?
 
-Each mutant changes one line (a Prolog rule or a Python bound) so that a claim of the README or
-docs/ no longer holds; the tests that should catch it are run, and the mutant is *killed* when
-one of them fails. A survivor is a claim no test holds. Printed: a row per mutant, then the
-figure per package (killed / mutants).
+Two kinds of mutant, one at a time, each against tests, *killed* when one of them fails (or
+hangs past the time limit, or the mutant no longer imports):
 
-The mutations are made in place, one at a time, and undone after each (also on Ctrl-C); the
-script refuses to start when a file it mutates has uncommitted changes. Run it alone (the
-stack's processes load the rules from this tree). What the shared-memory mutant's processes
-leave in /dev/shm is removed after it.
+1. **Hand mutants** (``MUTANTS``): one line of a Prolog rule or a Python bound changed so that a
+   claim of the README or docs/ no longer holds, run against the tests that name the claim. The
+   Prolog rules have no mutation tool; these are their mutants.
+2. **Tool mutants**: cosmic-ray's operators (the ``bench`` extra: ``bash scripts/setup.sh
+   --bench``) over every Python module of the three packages, a seeded sample of ``--sample``
+   per package (the full set, ~22,500, would take days), each run against the package's own
+   tests (``tests/<package>/``, the tests that mirror it), and, when they pass, mypy as CI runs
+   it. A survivor is either a gap in the tests or one no test should catch (equivalent to the
+   original, or only a recording's looks): those are listed in ``EXPLAINED`` with why, and
+   printed as explained.
 
-    .venv/bin/python -m bench.bench_mutations [--only SUBSTRING]
+Printed: a row per mutant, then the figure per package. The mutations are made in place and
+undone after each (the file's bytes and time stamp; also on Ctrl-C), with no bytecode written
+while a mutant is in place; the script refuses to start when a file it mutates has uncommitted
+changes. Run it alone (the stack's processes load the code from this tree).
+
+    .venv/bin/python -m bench.bench_mutations [--sample 15] [--seed 1] [--hand-only] [--only SUBSTRING]
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
+import os
+import random
+import signal
 import subprocess
 import sys
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from bench.stats import ROOT, run_main
 
@@ -82,6 +97,37 @@ MUTANTS = (
 )
 
 
+# The packages of the tool run, each with the tests that mirror it.
+PACKAGES = {"shared": "tests/shared", "planning": "tests/planning", "services/arm": "tests/arm",
+            "services/haptics": "tests/haptics", "services/perception": "tests/perception",
+            "services/planner": "tests/planner", "services/reasoner": "tests/reasoner"}
+
+# Tool mutants that survive the tests and mypy, keyed by (file, operator, the original line
+# stripped), with why no test should catch them: equivalent to the original, or a change of
+# nothing but how a recording looks. A survivor not here is a gap in the tests.
+EXPLAINED: dict[tuple[str, str, str], str] = {}
+
+
+@dataclass(frozen=True)
+class ToolMutant:
+    """cosmic-ray's ``operator`` at its ``occurrence`` in ``path`` (line ``line``: ``before`` -> ``after``)."""
+
+    path: str
+    operator: str
+    occurrence: int
+    line: int
+    before: str
+    after: str
+
+    @property
+    def package(self) -> str:
+        return next(p for p in PACKAGES if self.path.startswith(p + "/"))
+
+    @property
+    def explanation(self) -> str | None:
+        return EXPLAINED.get((self.path, self.operator.split("/")[-1], self.before.strip()))
+
+
 def dirty(paths: set[str]) -> list[str]:
     """Those of ``paths`` with uncommitted changes."""
     out = subprocess.run(["git", "status", "--porcelain", "--", *sorted(paths)], cwd=ROOT, capture_output=True,
@@ -89,46 +135,196 @@ def dirty(paths: set[str]) -> list[str]:
     return [line[3:] for line in out.splitlines()]
 
 
-def killed(m: Mutant) -> tuple[bool, str]:
-    """Applies ``m``, runs its tests, undoes it; whether a test failed, and pytest's last line."""
+@dataclass(frozen=True)
+class Outcome:
+    """How one mutant's tests ended: ``killed``, and pytest's last line (or the time limit's word)."""
+
+    killed: bool
+    last: str
+
+
+def run_tests(tests: tuple[str, ...], timeout: float) -> Outcome:
+    """The tests with ``-x`` (a kill needs one failure), no bytecode written (a mutant's .pyc could
+    outlive it: the restored file has its size and time stamp), in a session of their own so that
+    a hang's stack processes go with it."""
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    with subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests], cwd=ROOT,
+                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          start_new_session=True) as p:
+        try:
+            out, _ = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+            return Outcome(True, f"timed out after {timeout:.0f} s")
+        finally:
+            try:  # what a test left of its own session (a stack's processes)
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    last = (out.strip().splitlines() or ["(no output)"])[-1]
+    return Outcome(p.returncode != 0, last)
+
+
+class Mutated:
+    """``path`` holds ``text`` inside the block; after it, its bytes and time stamps as before
+    (what the shared-memory mutant's processes leave in /dev/shm is removed too)."""
+
+    def __init__(self, path: Path, text: str) -> None:
+        self.path, self.text = path, text
+
+    def __enter__(self) -> None:
+        self.source = self.path.read_bytes()
+        self.stat = self.path.stat()
+        self.shm = set(Path("/dev/shm").glob("*.zenoh"))
+        self.path.write_text(self.text, encoding="utf-8")
+
+    def __exit__(self, *exc: object) -> None:
+        self.path.write_bytes(self.source)
+        os.utime(self.path, ns=(self.stat.st_atime_ns, self.stat.st_mtime_ns))
+        for left in set(Path("/dev/shm").glob("*.zenoh")) - self.shm:
+            left.unlink(missing_ok=True)
+
+
+def type_check() -> Outcome:
+    """mypy as CI runs it (strict, on its cache): a mutant the tests pass can still be one CI refuses
+    (an annotation's ``|`` made ``%``: with postponed annotations, no test runs it)."""
+    p = subprocess.run([str(ROOT / ".venv/bin/mypy")], cwd=ROOT, capture_output=True, text=True, check=False)
+    if p.returncode == 0:
+        return Outcome(False, "mypy passed too")
+    return Outcome(True, "mypy: " + (p.stdout.strip().splitlines() or ["(no output)"])[0].split(": error: ")[-1])
+
+
+def killed(m: Mutant) -> Outcome:
+    """Applies the hand mutant ``m``, runs its tests, undoes it."""
     path = ROOT / m.path
     source = path.read_text(encoding="utf-8")
     if m.old not in source:
         raise SystemExit(f"error: {m.path}: the line to mutate is not there any more ({m.old[:60]!r}): update MUTANTS")
-    shm = Path("/dev/shm")
-    before = set(shm.glob("*.zenoh"))
+    with Mutated(path, source.replace(m.old, m.new)):
+        return run_tests(m.tests, timeout=900)
+
+
+def cosmic_ray_operators() -> list[tuple[str, Any]]:
+    """cosmic-ray's operators that take no arguments, by name (all of its Python operators)."""
     try:
-        path.write_text(source.replace(m.old, m.new), encoding="utf-8")
-        p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *m.tests],
-                           cwd=ROOT, capture_output=True, text=True, check=False)
-    finally:
-        path.write_text(source, encoding="utf-8")
-        for left in set(shm.glob("*.zenoh")) - before:  # the shared-memory mutant's processes leave these
-            left.unlink(missing_ok=True)
-    last = (p.stdout.strip().splitlines() or ["(no output)"])[-1]
-    return p.returncode != 0, last
+        import cosmic_ray.plugins as plugins
+    except ImportError:
+        raise SystemExit("error: cosmic-ray is not installed: run `bash scripts/setup.sh --bench` "
+                         "(or --hand-only for the hand mutants)") from None
+    ops = []
+    for name in plugins.operator_names():
+        cls = plugins.get_operator(name)
+        if not cls.arguments():
+            ops.append((name, cls()))
+    return ops
+
+
+def tool_mutants(path: str, operators: list[tuple[str, Any]]) -> Iterator[tuple[str, int, int]]:
+    """Every cosmic-ray mutant of ``path``: (operator, occurrence, line), in the order its init numbers them."""
+    from cosmic_ray.ast import ast_nodes, get_ast
+
+    tree = get_ast((ROOT / path).read_text(encoding="utf-8"))
+    nodes = list(ast_nodes(tree))
+    for name, op in operators:
+        occurrence = 0
+        for node in nodes:
+            for start, _end in op.mutation_positions(node):
+                yield name, occurrence, start[0]
+                occurrence += 1
+
+
+def mutate(path: str, operators: dict[str, Any], name: str, occurrence: int) -> tuple[str, ToolMutant] | None:
+    """The mutated source and what changed, or None when the mutant leaves the text as it was."""
+    from cosmic_ray.mutating import mutate_code
+
+    source = (ROOT / path).read_text(encoding="utf-8")
+    text = mutate_code(source, operators[name], occurrence)
+    if text is None or text == source:
+        return None
+    old, new = source.splitlines(), text.splitlines()
+    for tag, i1, _i2, j1, _j2 in difflib.SequenceMatcher(a=old, b=new, autojunk=False).get_opcodes():
+        if tag != "equal":
+            return text, ToolMutant(path, name, occurrence, i1 + 1, old[i1] if i1 < len(old) else "",
+                                    new[j1] if j1 < len(new) else "")
+    return None
+
+
+def sample(per_package: int, seed: int, only: str) -> list[tuple[str, str, int]]:
+    """A seeded sample of ``per_package`` tool mutants (path, operator, occurrence) from each package."""
+    operators = cosmic_ray_operators()
+    rng = random.Random(seed)
+    chosen: list[tuple[str, str, int]] = []
+    for package in PACKAGES:
+        files = sorted(str(f.relative_to(ROOT)) for f in (ROOT / package).rglob("*.py")
+                       if "__pycache__" not in f.parts and only in str(f.relative_to(ROOT)))
+        everything = [(f, name, occurrence) for f in files for name, occurrence, _ in tool_mutants(f, operators)]
+        chosen += rng.sample(everything, min(per_package, len(everything)))
+    return chosen
+
+
+def baseline(package: str) -> float:
+    """The package's tests without a mutant: they must pass, and their time sets the limit."""
+    import time
+
+    t0 = time.monotonic()
+    outcome = run_tests((PACKAGES[package],), timeout=900)
+    if outcome.killed:
+        raise SystemExit(f"error: {PACKAGES[package]} fails without a mutant ({outcome.last}): fix it first")
+    return time.monotonic() - t0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", default="", help="only the mutants whose file or claim contains this")
+    ap.add_argument("--only", default="", help="only the mutants whose file (or hand mutant's claim) contains this")
+    ap.add_argument("--sample", type=int, default=15, metavar="N", help="tool mutants per package (default 15)")
+    ap.add_argument("--seed", type=int, default=1, help="the sample's seed (default 1)")
+    ap.add_argument("--hand-only", action="store_true", help="the hand mutants only (no cosmic-ray needed)")
     args = ap.parse_args()
-    chosen = [m for m in MUTANTS if args.only in m.path or args.only in m.claim]
-    if changed := dirty({m.path for m in chosen}):
+    if args.sample < 0:
+        ap.error(f"--sample must be >= 0, got {args.sample}")
+    hand = [m for m in MUTANTS if args.only in m.path or args.only in m.claim]
+    tool = [] if args.hand_only else sample(args.sample, args.seed, args.only)
+    if changed := dirty({m.path for m in hand} | {p for p, _, _ in tool}):
         raise SystemExit(f"error: uncommitted changes in {', '.join(changed)}: commit or stash them first "
                          "(the mutants are made in place)")
-    print("| file | claim | mutant | tests |")
+    tally: Counter[tuple[str, str, str]] = Counter()  # (kind, package, verdict)
+    print("| file | claim | hand mutant | tests |")
     print("|---|---|---|---|")
-    tally: Counter[tuple[str, bool]] = Counter()
-    for m in chosen:
-        dead, last = killed(m)
-        tally[(m.package, dead)] += 1
-        print(f"| `{m.path}` | {m.claim} | {'killed' if dead else '**survived**'} | {last} |", flush=True)
+    for m in hand:
+        outcome = killed(m)
+        tally[("hand", m.package, "killed" if outcome.killed else "survived")] += 1
+        print(f"| `{m.path}` | {m.claim} | {'killed' if outcome.killed else '**survived**'} | {outcome.last} |",
+              flush=True)
+    if tool:
+        operators = dict(cosmic_ray_operators())
+        limits = {p: max(60.0, 3 * baseline(p)) for p in sorted({p for p in PACKAGES
+                                                                   if any(f.startswith(p + "/") for f, _, _ in tool)})}
+        print()
+        print(f"cosmic-ray's operators, {args.sample} per package (seed {args.seed}), each against the package's tests")
+        print()
+        print("| file:line | operator | original -> mutant | outcome | tests |")
+        print("|---|---|---|---|---|")
+        for path, name, occurrence in tool:
+            made = mutate(path, operators, name, occurrence)
+            if made is None:
+                continue
+            text, tm = made
+            with Mutated(ROOT / path, text):
+                outcome = run_tests((PACKAGES[tm.package],), timeout=limits[tm.package])
+                if not outcome.killed:
+                    outcome = type_check()
+            verdict = ("killed" if outcome.killed else f"explained: {tm.explanation}" if tm.explanation
+                       else "**survived**")
+            tally[("cosmic-ray", tm.package, verdict.split(":")[0].strip("*"))] += 1
+            print(f"| `{path}:{tm.line}` | {name.split('/')[-1]} | `{tm.before.strip()}` -> `{tm.after.strip()}` "
+                  f"| {verdict} | {outcome.last} |", flush=True)
     print()
-    print("| package | killed / mutants |")
-    print("|---|---|")
-    for package in sorted({p for p, _ in tally}):
-        print(f"| {package} | {tally[(package, True)]} / {tally[(package, True)] + tally[(package, False)]} |")
+    print("| mutants | package | mutants | killed | explained | survived |")
+    print("|---|---|---|---|---|---|")
+    for kind, package in sorted({(k, p) for k, p, _ in tally}, key=lambda kp: (kp[0] != "hand", kp[1])):
+        n = {v: tally[(kind, package, v)] for v in ("killed", "explained", "survived")}
+        print(f"| {kind} | {package} | {sum(n.values())} | {n['killed']} | {n['explained']} | {n['survived']} |")
 
 
 if __name__ == "__main__":
