@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import hashlib
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -105,7 +105,73 @@ PACKAGES = {"shared": "tests/shared", "planning": "tests/planning", "services/ar
 # Tool mutants that survive the tests and mypy, keyed by (file, operator, the original line
 # stripped), with why no test should catch them: equivalent to the original, or a change of
 # nothing but how a recording looks. A survivor not here is a gap in the tests.
-EXPLAINED: dict[tuple[str, str, str], str] = {}
+EXPLAINED: dict[tuple[str, str, str], str] = {
+    ("planning/search.py", "ReplaceUnaryOperator_Delete_USub",
+     "heapq.heappush(queues[0], (0.0, 0, -1, -1))  # (parent's value, tie, parent, action): the initial state"):
+        "equivalent: the initial state's entry has no parent, and _visit reads no action without one",
+    ("planning/cli.py", "ReplaceBinaryOperator_Add_Mul",
+     "deadline = None if args.time_limit is None else time.monotonic() + args.time_limit + 1.0"):
+        "a duration (the 1 s the parent grants a child past its own limit): only a clock shows it, and "
+        "the tests hold no timed asserts; the child's limit is tested (a deadline already passed)",
+    ("planning/heuristics.py", "ReplaceComparisonOperator_Gt_IsNot", "if c > value[f]:"):
+        "equivalent: every heap entry is pushed with the very float it set (values only fall), so an entry "
+        "is current exactly when it is that object",
+    ("planning/cli.py", "ReplaceBinaryOperator_Sub_Mod", "time.perf_counter() - start)"):
+        "equivalent: perf_counter() % start is the time spent while that is less than start (the clock's "
+        "origin is the machine's boot: hours before)",
+    ("services/haptics/service.py", "NumberReplacer",
+     '("threshold", f"threshold: window mean + {self.config.threshold:g} Nm (Nm)", (220, 30, 30))):'):
+        "a recording's looks: the threshold line's colour",
+    ("services/haptics/service.py", "AddNot",
+     "if seq == 0 and self.samples:  # a gap before a new push: no line joins two pushes"):
+        "a recording's looks, read back by tests/stack/test_recording.py (a gap before every push but the "
+        "first), which is not among the package's tests",
+    ("services/perception/service.py", "NumberReplacer",
+     "blank = encode(CameraFrame(0, 0.0, 64, 48, 50.0, 50.0, 31.5, 23.5, bytes(64 * 48)))"):
+        "equivalent: the warm-up's blank frame is decoded and dropped; its intrinsics are never used",
+    ("services/perception/service.py", "NumberReplacer",
+     "colors=[(0, 200, 255) if i == SHELF_MARKER_ID else (255, 230, 0) for i in detection.marker_ids],"):
+        "a recording's looks: the markers' outline colours (Rerun clamps -1 to 0)",
+    ("services/perception/service.py", "NumberReplacer",
+     "[c.reshape(4, 2).mean(axis=0) for c in detection.corners], radii=rr.Radius.ui_points(3.0),"):
+        "a recording's looks: the size of a marker id's dot",
+    ("services/perception/service.py", "ReplaceComparisonOperator_Eq_GtE",
+     "colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],"):
+        "a recording's looks: the marker ids' colours",
+    ("services/reasoner/view.py", "ReplaceBinaryOperator_Sub_Div",
+     "centers=centres, half_sizes=[[w / 2 - GAP - r, d / 2 - GAP - r]] * len(centres), radii=r,"):
+        "a recording's looks: the inset of an object's box in the top-down view",
+    ("services/reasoner/view.py", "ReplaceBinaryOperator_Div_Mod",
+     "half_sizes=[[w / 2 - GAP, d / 2 - GAP, h / 2 - GAP]] * len(state.objects),"):
+        "a recording's looks: the size of an object's box in the 3D view",
+    ("services/arm/worlds/pybullet/push.py", "NumberReplacer",
+     "self.panda.hold(self.panda.ik((x, self.start[1], self.start[2]), 50))  # as precise as the approach"):
+        "a solver's iteration count: 51 iterations of IK land the hand where 50 do, to well under the push "
+        "tests' tolerances",
+    ("services/arm/worlds/pybullet/panda.py", "NumberReplacer", "for k in range(1, 41):"):
+        "equivalent in its result: the IK walk along the line ends with a solve at the goal itself, from "
+        "wherever the 40 (or 41, one past the end) steps left the joints",
+    ("services/arm/worlds/pybullet/panda.py", "ReplaceBinaryOperator_Add_FloorDiv", "for k in range(1, n + 1):"):
+        "the same end a step later: the loop after the line holds the goal itself until the hand is within "
+        "the tolerance, and one step is 0.6 mm (move_speed x time_step)",
+    ("services/arm/worlds/pybullet/arm.py", "ReplaceComparisonOperator_Lt_LtE",
+     "return abs(ox - x) < 0.01 and abs(oy - t.depth / 2) < 0.01 and abs(oz - t.height / 2) < 0.01"):
+        "equivalent but at exactly 1 cm, where a pose from physics never lands",
+    ("services/arm/worlds/pybullet/scene.py", "ReplaceComparisonOperator_LtE_IsNot",
+     "if -0.01 <= x <= sh.width + 0.01 and -0.01 <= y <= sh.depth + 0.01 and abs(z - sh.object_type.height"):
+        "equivalent in the world: right of the shelf's right side (inside it, or past it where nothing holds "
+        "an object up) no object stands at the floor's height, which the same test asks",
+    ("services/arm/worlds/kinematic.py", "ReplaceUnaryOperator_USub_Not",
+     "BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm"):
+        "a constant load under the pushes' signal: the detector's threshold rides on the window's mean, so "
+        "0 Nm for -12 Nm on one joint changes no detection (the tests of every block and no false trigger)",
+    ("services/planner/episode.py", "NumberReplacer",
+     "def run(self, alive_timeout: float | None = 30.0) -> EpisodeReport:"):
+        "a duration (how long an episode waits for its services): only a clock shows it",
+    ("services/planner/episode.py", "NumberReplacer",
+     'elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on \\'):
+        "equivalent: action 0 is the episode's first image, asked before any model (observed_on is None)",
+}
 
 
 @dataclass(frozen=True)
@@ -251,15 +317,25 @@ def mutate(path: str, operators: dict[str, Any], name: str, occurrence: int) -> 
 
 
 def sample(per_package: int, seed: int, only: str) -> list[tuple[str, str, int]]:
-    """A seeded sample of ``per_package`` tool mutants (path, operator, occurrence) from each package."""
+    """A seeded sample of ``per_package`` tool mutants (path, operator, occurrence) from each
+    package: those whose hash of (seed, file, operator, the line's text, the how-manyth on that
+    line) is smallest. An edit elsewhere leaves the rest of the sample as it was, so that a run
+    after a fix runs the same mutants again (a plain random sample of the list would shift)."""
     operators = cosmic_ray_operators()
-    rng = random.Random(seed)
     chosen: list[tuple[str, str, int]] = []
     for package in PACKAGES:
         files = sorted(str(f.relative_to(ROOT)) for f in (ROOT / package).rglob("*.py")
                        if "__pycache__" not in f.parts and only in str(f.relative_to(ROOT)))
-        everything = [(f, name, occurrence) for f in files for name, occurrence, _ in tool_mutants(f, operators)]
-        chosen += rng.sample(everything, min(per_package, len(everything)))
+        keyed = []
+        for f in files:
+            lines = (ROOT / f).read_text(encoding="utf-8").splitlines()
+            on_line: Counter[tuple[str, str]] = Counter()
+            for name, occurrence, line in tool_mutants(f, operators):
+                text = lines[line - 1].strip() if line <= len(lines) else ""
+                on_line[(name, text)] += 1
+                key = hashlib.sha256(f"{seed}|{f}|{name}|{text}|{on_line[(name, text)]}".encode()).hexdigest()
+                keyed.append((key, (f, name, occurrence)))
+        chosen += [m for _, m in sorted(keyed)[:per_package]]
     return chosen
 
 

@@ -175,15 +175,23 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
     asked = [(service, session.get(keys.reset(service), payload=payload, timeout=timeout)) for service in services]
     for service, replies in asked:
         for reply in replies:
-            if reply.ok is None:
+            if reply.ok is None and not timed_out(reply):
                 why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
                 raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")
-            break
+            if reply.ok is not None:
+                break
         else:  # no answer at once: nobody serves the key (the service is not up); later: it went silent
             waited = time.monotonic() - asked_at
             raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} "
                                + (f"within {timeout:g} s" if waited >= timeout * 0.9 else
                                   f"(no answer after {waited:.2f} s: it is not up)"))
+
+
+def timed_out(reply: zenoh.Reply) -> bool:
+    """Whether ``reply`` is Zenoh's own end of a query nobody answered in time (an error reply
+    from no replier saying "Timeout"), not a service's refusal."""
+    return (reply.err is not None and reply.replier_id is None
+            and reply.err.payload.to_bytes() == b"Timeout")
 
 
 def query_one(session: zenoh.Session, key: str, kind: type[M], timeout: float) -> M | None:

@@ -134,11 +134,18 @@ def create_certificates(folder: Path, robots: Iterable[str], hosts: Iterable[str
             csr, ext = Path(tmp) / "req.csr", Path(tmp) / "ext.cnf"
             ext.write_text(f"subjectAltName={sans}\nbasicConstraints=CA:FALSE\n"
                            "keyUsage=digitalSignature,keyEncipherment\nextendedKeyUsage=serverAuth,clientAuth\n")
-            _openssl("req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes", "-keyout",
-                     str(key), "-out", str(csr), "-subj", f"/CN={who}")
-            os.chmod(key, 0o600)
-            _openssl("x509", "-req", "-in", str(csr), "-CA", str(ca_crt), "-CAkey", str(ca_key), "-CAcreateserial",
-                     "-out", str(crt), "-days", str(days), "-extfile", str(ext))
+            try:
+                _openssl("req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes", "-keyout",
+                         str(key), "-out", str(csr), "-subj", f"/CN={who}")
+                os.chmod(key, 0o600)
+                _openssl("x509", "-req", "-in", str(csr), "-CA", str(ca_crt), "-CAkey", str(ca_key),
+                         "-CAcreateserial", "-out", str(crt), "-days", str(days), "-extfile", str(ext))
+            except RuntimeError:
+                # openssl leaves an empty certificate when signing fails: kept, it would pass for one
+                # ("existing certificates are kept") at every later run
+                key.unlink(missing_ok=True)
+                crt.unlink(missing_ok=True)
+                raise
         made += [key, crt]
     return made
 

@@ -32,7 +32,7 @@ from syrepoe.services.planner.policy import (
     next_command,
     probe_command,
 )
-from syrepoe.shared.bus import query_one, query_stats, wait_alive
+from syrepoe.shared.bus import query_one, query_stats, timed_out, wait_alive
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import (
@@ -449,7 +449,7 @@ def _take_results(results: Inbox[ArmResult], report: EpisodeReport, heard: set[i
 def _no_shelf(session: zenoh.Session, keys: Keys) -> str | None:
     """Why the reasoner cannot take part in an episode without a work order (it has no shelf), or None."""
     for reply in session.get(keys.reasoner_state, timeout=2.0):
-        if reply.err is not None:
+        if reply.err is not None and not timed_out(reply):  # silent: the episode's first wait says so
             return reply.err.payload.to_bytes().decode("utf-8", "replace")
         return None
     return None

@@ -124,6 +124,9 @@ def test_a_sideways_push_that_would_overshoot_by_a_millimetre_stops_against_the_
     w = KinematicWorld(shelf, [(0.145, 0.03)])
     assert w.push_sideways(0.145, 0.03, 0.0055)  # 0.5 mm into the wall: it stops against it
     assert w.objects[0][0] == pytest.approx(0.15)
+    w = KinematicWorld(shelf, [(0.105, 0.09)])
+    assert not w.push_sideways(0.105, 0.03, -0.005)  # nothing where the hand is: the one behind stays
+    assert w.objects == [(0.105, 0.09)]
 
 
 def test_line_of_sight_needs_half_the_front_face() -> None:
@@ -132,6 +135,8 @@ def test_line_of_sight_needs_half_the_front_face() -> None:
     assert w.visible() == [0, 2, 3]
     assert w.visible_fraction(1) == 0.0
     assert w.visible_fraction(2) == pytest.approx(4 / 6)
+    w.objects.append((0.225 - 0.04, 0.27))  # 4 cm to the other side, behind row 1's
+    assert w.visible_fraction(4) == pytest.approx(4 / 6)
 
 
 def test_bad_worlds_are_refused() -> None:

@@ -48,6 +48,22 @@ def detect(arm: PyBulletArm) -> tuple[tuple[float, float], ...]:
     return MarkerPerception(SHELF.object_type).detect(image, k).poses
 
 
+@pytest.mark.parametrize("world", [("...,...", 1)], indirect=True)
+def test_the_shelf_is_open_at_the_front_and_closed_around_its_floor(world: PyBulletArm) -> None:
+    # nothing of the shelf stands in front of its floor (y < 0), where the hand comes in; the sides
+    # and the back close it, one panel thick
+    scene, panel = world.scene, world.scene.settings.panel
+    boxes = []
+    for body in scene.shelf_bodies:
+        lo, hi = (scene.to_shelf(c) for c in world.scene.p.getAABB(body))
+        boxes.append([(min(a, b), max(a, b)) for a, b in zip(lo, hi, strict=True)])
+    x0, x1 = min(b[0][0] for b in boxes), max(b[0][1] for b in boxes)
+    y0, y1 = min(b[1][0] for b in boxes), max(b[1][1] for b in boxes)
+    margin = 0.002  # PyBullet pads an AABB by its collision margin
+    assert abs(y0) < margin and abs(y1 - (SHELF.depth + panel)) < margin
+    assert abs(x0 + panel) < margin and abs(x1 - (SHELF.width + panel)) < margin
+
+
 @pytest.mark.parametrize("world", [("x..,...", 1)], indirect=True)
 def test_free_push_moves_the_carton_and_does_not_trigger(world: PyBulletArm) -> None:
     r = push(world, 0, SHELF.row_centre(0), D / 2)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import syrepoe.services.arm.service as arm_service
-from syrepoe.services.arm.service import run
+from syrepoe.services.arm.service import check_command, run
 from syrepoe.services.arm.worlds import ArmConfig, PushMotion
 from syrepoe.services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm, KinematicPush
 from syrepoe.shared.messages import (
@@ -204,6 +204,14 @@ def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
     assert r.action_id == 2 and results.empty()
     assert s.rejected[h.keys.command] == 2 and s.accepted[h.keys.command] == 1
     assert refused.err is not None and s.last_error.startswith(h.keys.command)
+
+
+def test_a_push_anywhere_in_its_row_s_lane_is_one_the_arm_does() -> None:
+    half = REAL.row_pitch / 2  # a sideways-off object is pushed where it stands, up to the lane's edge
+    for dx in (-0.99 * half, 0.0, 0.99 * half):
+        check_command(ArmCommand(1, "push", 0, REAL.row_centre(0) + dx, D / 2, D), REAL, "test")
+    with pytest.raises(ValueError, match="outside the row's lane"):
+        check_command(ArmCommand(1, "push", 0, REAL.row_centre(0) + 1.01 * half, D / 2, D), REAL, "test")
 
 
 @pytest.mark.parametrize(("command", "says"), [

@@ -78,8 +78,8 @@ def test_window_fills_before_any_verdict_and_reset_forgets() -> None:
 
 
 def test_bad_config_and_input() -> None:
-    with pytest.raises(ValueError, match="cutoff_hz must be in"):
-        DetectorConfig(cutoff_hz=200.0)
+    with pytest.raises(ValueError, match=r"cutoff_hz must be in \(0, sample_rate_hz / 2 = 120.0\), got 200.0"):
+        DetectorConfig(sample_rate_hz=240.0, cutoff_hz=200.0)  # says the bound it broke
     with pytest.raises(ValueError, match="window must be >= 1"):
         DetectorConfig(window=0)
     with pytest.raises(ValueError, match="joint effort 2 is not a finite number"):

@@ -32,3 +32,13 @@ def test_one_belief_cannot_stand_for_two_objects() -> None:
     close = [(X0, D / 2), (X0 + 0.01, D / 2)]  # two objects within one margin (not on a real shelf)
     c = check_model(REAL, close[:1], [1, 0], close, [1, 0], 0.2)
     assert not c.exact and c.missing == 1
+
+
+def test_of_two_beliefs_of_one_object_the_nearer_is_its_match() -> None:
+    # a duplicate belief 10 mm in front of the object, the right one 2 mm behind it: the report's
+    # error is the nearer's, the other one is spurious
+    model = [(X0, D / 2 - 0.010), (X0, D / 2 + 0.002)]
+    c = check_model(REAL, model, [1, 0], TRUTH[:1], [1, 0], 0.2)
+    assert not c.exact and (c.missing, c.spurious) == (0, 1) and c.max_pose_error_mm == 2.0
+    c = check_model(REAL, [(X0 - 0.010, D / 2), (X0 + 0.002, D / 2)], [1, 0], TRUTH[:1], [1, 0], 0.2)
+    assert c.max_pose_error_mm == 2.0  # the same across the row

@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,7 @@ from syrepoe.shared.messages import (
     PlaceResult,
     ReasonerState,
     RowState,
+    ServiceStats,
     SidewaysPushSuggestion,
     WorldModelState,
 )
@@ -70,8 +72,8 @@ class StandIns:
     answers each command with its result (in a thread of its own: no Zenoh calls in a callback),
     and a reasoner whose model is done after ``full_after`` places."""
 
-    def __init__(self, session: zenoh.Session, keys: Keys, full_after: int) -> None:
-        self.session, self.keys, self.full_after = session, keys, full_after
+    def __init__(self, session: zenoh.Session, keys: Keys, full_after: int, places_fail: bool = False) -> None:
+        self.session, self.keys, self.full_after, self.places_fail = session, keys, full_after, places_fail
         self.commands: list[ArmCommand] = []
         self.drop_first: list[ArmCommand] | None = None  # set: the first command is lost and the arm restarts
         self.truth = GroundTruth(((X0, D / 2),), (1, 0), False)
@@ -82,6 +84,10 @@ class StandIns:
         self._worker.start()
         session.declare_subscriber(keys.command, lambda s: self._inbox.put(decode(s.payload.to_bytes(), ArmCommand)))
         session.declare_queryable(keys.ground_truth, lambda q: q.reply(keys.ground_truth, encode(self.truth)))
+        # the reasoner's counters, as a failure's report quotes them
+        reasoner_stats = ServiceStats("reasoner", {keys.result: 2}, {keys.observation: 1}, "observation: bad pose")
+        session.declare_queryable(keys.stats("reasoner"),
+                                  lambda q: q.reply(keys.stats("reasoner"), encode(reasoner_stats)))
 
     def _serve(self) -> None:
         while (cmd := self._inbox.get()) is not None:
@@ -91,9 +97,10 @@ class StandIns:
                 self._kept[0] = self.session.liveliness().declare_token(self.keys.alive("arm"))  # ... and is back
                 continue
             self.commands.append(cmd)
-            result = PlaceResult(float(cmd.action_id), cmd.x, cmd.y) if cmd.action == "place" else None
+            result = PlaceResult(float(cmd.action_id), cmd.x, cmd.y, success=not self.places_fail) \
+                if cmd.action == "place" else None
             self.session.put(self.keys.result, encode(ArmResult(cmd.action_id, cmd.action, cmd.row, result, 1.5)))
-            done = sum(c.action == "place" for c in self.commands) >= self.full_after
+            done = sum(c.action == "place" and not self.places_fail for c in self.commands) >= self.full_after
             rows = [(3, True, False), (3 if done else 0, done, False)]
             # the world as the model has it (the honest report compares them)
             objects = [(REAL.row_centre(r), (k + 0.5) * D) for r, (c, _, _) in enumerate(rows) for k in range(c)]
@@ -113,7 +120,9 @@ def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened()
     try:
         services = StandIns(session, keys, full_after=1)
         node = Node("planner", session, keys, threading.Event())
+        t0 = time.monotonic()
         report = run_episode(node, PlannerConfig(REAL), alive_timeout=10)
+        wall = time.monotonic() - t0
         services.close()
         stats = node.stats.snapshot()
     finally:
@@ -125,6 +134,28 @@ def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened()
     assert report.full and report.model_exact and report.max_pose_error_mm == 0.0
     assert len(report.ground_truth["objects"]) == len(report.world_model["objects"]) == 6  # type: ignore[arg-type]
     assert stats.rejected == {keys.reasoner_state: 1} and "no schema_version" in stats.last_error
+    assert 0 < report.episode_seconds <= wall + 0.001  # the episode's own time, not a clock reading
+
+
+def test_an_action_that_keeps_failing_with_nothing_learned_ends_the_episode_at_once() -> None:
+    # before: 197 identical failed "place row 1" until the 200-action bound (a livelock); now the
+    # failed place is not tried again on the same model, a fresh image is, and when that changes
+    # nothing the episode says it is stuck
+    session, keys = local_session(), Keys()
+    try:
+        services = StandIns(session, keys, full_after=1, places_fail=True)
+        node = Node("planner", session, keys, threading.Event())
+        report = run_episode(node, PlannerConfig(REAL), alive_timeout=10)
+        services.close()
+    finally:
+        session.close()
+    assert [c.action for c in services.commands] == ["observe", "place", "observe"]
+    assert not report.success and report.actions == [{"action": "place", "row": 1, "result": "failed"}]
+    assert report.error.startswith("stuck: place")
+    assert "a fresh image changed nothing in the world model" in report.error
+    # where the chain of messages stopped, from each service's counters
+    assert "arm: no answer" in report.error
+    assert "reasoner: accepted arm/result 2; rejected 1 (the last: observation: bad pose)" in report.error
 
 
 def test_an_episode_fails_with_the_name_of_a_service_that_went_away_for_good() -> None:

@@ -30,6 +30,7 @@ def test_reads_the_bundled_domains() -> None:
     (GOOD.replace(":precondition (p)", ":precondition (p ?x)"), "3:44", "(p ?x) has 1 arguments"),
     ("", "1:1", "empty file"),
     ("define", "1:1", "expected '('"),
+    (GOOD.replace(":parameters ()", ":parameters (?x -)"), "3:30", "'-' must be followed by a type"),
 ])
 def test_syntax_errors_have_line_and_column(text: str, where: str, message: str) -> None:
     with pytest.raises(PddlError) as e:

@@ -141,3 +141,23 @@ def test_a_deadline_already_passed_stops_the_search_at_its_first_expansion(algor
     assert search(task, algorithm, "hff" if algorithm == "lama" else "blind").expanded < 256
     with pytest.raises(SearchTimeout):
         search(task, algorithm, "hff" if algorithm == "lama" else "blind", deadline=time.monotonic() - 1.0)
+
+
+LINE = """(define (domain line) (:requirements :strips)
+  (:predicates (at ?p) (next ?p ?q))
+  (:action move :parameters (?p ?q) :precondition (and (at ?p) (next ?p ?q)) :effect (and (at ?q) (not (at ?p)))))"""
+LINE_3 = """(define (problem three) (:domain line) (:objects p0 p1 p2)
+  (:init (at p0) (next p0 p1) (next p1 p0) (next p1 p2)) (:goal (at p2)))"""
+
+
+@pytest.mark.parametrize(("algorithm", "evaluated"), [
+    ("astar", 3), ("gbfs", 3),  # eager: p0, then p1 when generated, p2 when generated (p0 again: seen)
+    ("lazy-gbfs", 2), ("lama", 2),  # lazy: p0 and p1 when taken; p2 is the goal when taken, not evaluated
+    ("bfs", 0),  # blind: no heuristic
+])
+def test_the_counts_are_those_of_a_search_by_hand(algorithm: str, evaluated: int) -> None:
+    # p0 <-> p1 -> p2: expand p0 (generates p1), expand p1 (generates p0 and p2), take p2
+    d = parse_domain(LINE)
+    r = search(ground(d, parse_problem(LINE_3, d)), algorithm, "blind" if algorithm == "bfs" else "hff")
+    assert r.plan is not None and len(r.plan) == 2
+    assert (r.expanded, r.generated, r.evaluated) == (2, 3, evaluated)

@@ -15,6 +15,14 @@ def test_unseen_poses_become_sight_objects(real_shelf: ShelfSpec) -> None:
     assert [(o.detection, o.t, o.manipulable) for o in m.objects()] == [("sight", 1.0, None)] * 2
 
 
+def test_the_objects_come_row_by_row_and_front_to_back(real_shelf: ShelfSpec) -> None:
+    # as the state message and the recording list them: row 1's front object after row 0's back one
+    m = WorldModel(real_shelf)
+    seen(m, 1.0, slot(real_shelf, 1, 0), slot(real_shelf, 0, 2), slot(real_shelf, 0, 0))
+    assert [(o.x, o.y) for o in m.objects()] == [slot(real_shelf, 0, 0), slot(real_shelf, 0, 2),
+                                                 slot(real_shelf, 1, 0)]
+
+
 @pytest.mark.usefixtures("paper_rule")
 def test_pose_within_margin_is_the_same_object(real_shelf: ShelfSpec) -> None:
     m = WorldModel(real_shelf)

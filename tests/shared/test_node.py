@@ -45,6 +45,18 @@ def test_an_oversize_message_is_refused_unread_and_the_reasoner_goes_on() -> Non
     assert len(state.state.objects) == 1  # the model is the valid observation's
 
 
+def test_the_stats_count_every_message_per_key() -> None:
+    # what `syrepoe status` and the tests' waits read: a count, not a flag
+    stats = Stats("test")
+    for _ in range(3):
+        stats.accept("a")
+        stats.publish("p")
+    stats.reject("a", "bad")
+    stats.reject("a", "worse")
+    snap = stats.snapshot()
+    assert (snap.accepted, snap.published, snap.rejected, snap.last_error) == ({"a": 3}, {"p": 3}, {"a": 2}, "worse")
+
+
 def test_a_full_inbox_drops_and_counts_what_comes() -> None:
     stats = Stats("test")
     box: Inbox[EpisodeReset] = Inbox(stats, max_bytes=1000, max_messages=3)

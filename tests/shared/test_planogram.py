@@ -78,6 +78,7 @@ def _with_cells(tmp_path: Path, source: Path, *cells: tuple[int, str, str]) -> P
     (13, "gtin", "4012345000016", "product 4012345000016 is 0.07 m on line 2, 0.08 m here"),
     (3, "width", "1e308", "holds inf rows"),  # before: an OverflowError traceback
     (4, "x", "1e308", "expected metres within +-1e+06 of the store's origin"),  # before: accepted
+    (5, "inter_row_distance", "-0.001", "expected a finite number >= 0, got -0.001"),  # rows overlapping by 1 mm
 ])
 def test_errors_name_the_line_and_column(tmp_path: Path, line: int, column: str, value: str, message: str) -> None:
     with pytest.raises(PlanogramError) as e:

@@ -77,6 +77,14 @@ def test_keys_are_private_and_the_ca_signs_every_identity(tls: Path) -> None:
                    check=True, capture_output=True)
 
 
+def test_a_ca_that_cannot_sign_is_an_error_not_a_missing_certificate(tmp_path: Path) -> None:
+    create_certificates(tmp_path, robots=(), roles=())  # the CA and the router's
+    (tmp_path / "ca.key").write_text("not a key\n")  # damaged (or another CA's crt beside it)
+    with pytest.raises(RuntimeError, match="openssl x509 failed"):
+        create_certificates(tmp_path, robots=("robot9",), roles=("arm",))
+    assert not (tmp_path / "robot9.arm.crt").exists()
+
+
 def test_a_session_without_credentials_cannot_connect(secure: Stack, tls: Path) -> None:
     with _as(secure, tls, "robot1", "observer") as s:  # the router is up and lets its own in
         wait_alive(s, KEYS, ["arm"], timeout=30)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,11 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     # effort samples at their own times: a push's samples are spread over its duration
     times = [t for b in batches["/haptics/filtered"] if CLOCK in b.schema.names for t in _clock(b)]
     assert len(set(times)) > 100
+    # a gap (NaN) where each push after the first begins: no line joins two pushes, none cuts one
+    values = [v for b in batches["/haptics/filtered"] if "Scalars:scalars" in b.schema.names
+              for row in b.column("Scalars:scalars").to_pylist() for v in row]
+    pushes = sum(a["action"] in ("push", "push_sideways") for a in r["actions"])
+    assert 1 <= sum(math.isnan(v) for v in values) < pushes, (sum(math.isnan(v) for v in values), pushes)
     # the blocked push is a warning in the log, logged when it happened (not with the others at the end)
     log = [(lvl[0], text[0], t) for b in batches["/log"] for lvl, text, t in zip(
         b.column("TextLog:level").to_pylist(), b.column("TextLog:text").to_pylist(), _clock(b),

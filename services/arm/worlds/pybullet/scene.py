@@ -145,8 +145,7 @@ class Scene:
         ]
         self.floor = self._box(*self.panels[0], light)
         self.back = self._box(*self.panels[1], wood)
-        for half, centre in self.panels[2:]:
-            self._box(half, centre, wood)
+        self.shelf_bodies = [self.floor, self.back, *(self._box(half, mid, wood) for half, mid in self.panels[2:])]
         self.p.changeDynamics(self.floor, -1, lateralFriction=s.friction)
         mx, my, mz = self.layout.shelf_marker_centre
         self._quad(self.layout.shelf_marker_size, c(mx, my - 0.0005, mz), SHELF_MARKER_ID)
@@ -234,9 +233,11 @@ class Scene:
         the reasoner shows its model (``scene/shelf_frame``: x right, y into the shelf, z up)."""
         import rerun as rr
 
-        s, sh = self.settings, self.shelf
-        rec.log("scene/shelf_frame", rr.Transform3D(translation=(s.shelf_front, sh.width / 2, s.shelf_floor),
-                                                    mat3x3=[[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+        origin = self.to_world(0.0, 0.0, 0.0)
+        axes = [[a - o for a, o in zip(self.to_world(*unit), origin, strict=True)]  # world of each shelf axis
+                for unit in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
+        rec.log("scene/shelf_frame", rr.Transform3D(translation=origin,  # the same frame as to_world's
+                                                    mat3x3=[list(row) for row in zip(*axes, strict=True)]),
                 static=True)
         t = self.shelf.object_type
         rec.log("scene/shelf", rr.Boxes3D(centers=[c for _, c in self.panels], half_sizes=[h for h, _ in self.panels],
