@@ -19,7 +19,7 @@ undone after each (the file's bytes and time stamp; also on Ctrl-C), with no byt
 while a mutant is in place; the script refuses to start when a file it mutates has uncommitted
 changes. Run it alone (the stack's processes load the code from this tree).
 
-    .venv/bin/python -m bench.bench_mutations [--sample 15] [--seed 1] [--hand-only] [--only SUBSTRING]
+    .venv/bin/python -m bench.bench_mutations [--sample 15] [--seed 1] [--hand-only | --tool-only] [--only TEXT]
 """
 
 from __future__ import annotations
@@ -171,6 +171,10 @@ EXPLAINED: dict[tuple[str, str, str], str] = {
     ("services/planner/episode.py", "NumberReplacer",
      'elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on \\'):
         "equivalent: action 0 is the episode's first image, asked before any model (observed_on is None)",
+    ("services/reasoner/world_model.py", "ReplaceBinaryOperator_Sub_FloorDiv",
+     "return sorted(objs, key=lambda o: (min(self.shelf.rows - 1, max(0, math.floor(o.x / pitch))), o.y, o.id))"):
+        "equivalent: only an x at or past the shelf's right edge has a row index of rows, and no belief's "
+        "centre is there (the poses are checked; an object's centre is half a width inside the wall)",
 }
 
 
@@ -305,7 +309,12 @@ def mutate(path: str, operators: dict[str, Any], name: str, occurrence: int) -> 
     from cosmic_ray.mutating import mutate_code
 
     source = (ROOT / path).read_text(encoding="utf-8")
-    text = mutate_code(source, operators[name], occurrence)
+    try:
+        text = mutate_code(source, operators[name], occurrence)
+    except Exception as e:  # cosmic-ray's own bugs (ExceptionReplacer on `except (a.B, C)`): no mutant
+        print(f"warning: cosmic-ray could not make {name} #{occurrence} in {path}: {type(e).__name__}: {e}",
+              file=sys.stderr)
+        return None
     if text is None or text == source:
         return None
     old, new = source.splitlines(), text.splitlines()
@@ -356,17 +365,21 @@ def main() -> None:
     ap.add_argument("--sample", type=int, default=15, metavar="N", help="tool mutants per package (default 15)")
     ap.add_argument("--seed", type=int, default=1, help="the sample's seed (default 1)")
     ap.add_argument("--hand-only", action="store_true", help="the hand mutants only (no cosmic-ray needed)")
+    ap.add_argument("--tool-only", action="store_true", help="cosmic-ray's mutants only")
     args = ap.parse_args()
     if args.sample < 0:
         ap.error(f"--sample must be >= 0, got {args.sample}")
-    hand = [m for m in MUTANTS if args.only in m.path or args.only in m.claim]
+    if args.hand_only and args.tool_only:
+        ap.error("--hand-only and --tool-only exclude each other")
+    hand = [] if args.tool_only else [m for m in MUTANTS if args.only in m.path or args.only in m.claim]
     tool = [] if args.hand_only else sample(args.sample, args.seed, args.only)
     if changed := dirty({m.path for m in hand} | {p for p, _, _ in tool}):
         raise SystemExit(f"error: uncommitted changes in {', '.join(changed)}: commit or stash them first "
                          "(the mutants are made in place)")
     tally: Counter[tuple[str, str, str]] = Counter()  # (kind, package, verdict)
-    print("| file | claim | hand mutant | tests |")
-    print("|---|---|---|---|")
+    if hand:
+        print("| file | claim | hand mutant | tests |")
+        print("|---|---|---|---|")
     for m in hand:
         outcome = killed(m)
         tally[("hand", m.package, "killed" if outcome.killed else "survived")] += 1

@@ -15,7 +15,17 @@ from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import ArmCommand, ArmResult, CameraFrame
 from syrepoe.shared.node import Node, local_session
 from syrepoe.shared.security import access_control
-from syrepoe.shared.stack import ACCESS, REQUIRED, SERVICES, STACK, WORK_ORDER_TAKERS, Service, Stack, Topic
+from syrepoe.shared.stack import (
+    ACCESS,
+    REQUIRED,
+    SERVICES,
+    STACK,
+    WORK_ORDER_TAKERS,
+    Service,
+    Stack,
+    Topic,
+    matches,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -79,6 +89,23 @@ def test_a_node_uses_only_what_its_row_and_the_table_allow() -> None:
         node.close()
     finally:
         session.close()
+
+
+@pytest.mark.parametrize(("pattern", "topic", "expected"), [
+    ("arm/result", "arm/result", True), ("*/stats", "reasoner/stats", True), ("*/stats", "reasoner/state", False),
+    ("arm/**", "arm", True), ("arm/**", "arm/result", True), ("arm/**", "arm/a/b/c", True),  # ** : any number
+    ("arm/**", "planner/result", False), ("*/**", "x/y/z", True), ("arm/*", "arm/a/b", False),
+])
+def test_an_access_pattern_matches_as_zenoh_s_wildcards_do(pattern: str, topic: str, expected: bool) -> None:
+    assert matches(pattern, topic) is expected
+
+
+def test_a_topic_key_is_service_slash_topic_under_the_prefix() -> None:
+    keys = Keys()
+    assert keys.topic("arm/result") == keys.result  # the built-in stack's property and the table's path agree
+    for bad in ("arm", "arm/result/x", "Arm/result", "arm/re sult", "arm/"):
+        with pytest.raises(ValueError, match="must be <service>/<topic>"):
+            keys.topic(bad)
 
 
 def test_the_table_refuses_what_it_cannot_be() -> None:
