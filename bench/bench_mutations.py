@@ -103,9 +103,10 @@ PACKAGES = {"shared": "tests/shared", "planning": "tests/planning", "services/ar
             "services/planner": "tests/planner", "services/reasoner": "tests/reasoner"}
 
 # Tool mutants that survive the tests and mypy, keyed by (file, operator, the original line
-# stripped), with why no test should catch them: equivalent to the original, or a change of
-# nothing but how a recording looks. A survivor not here is a gap in the tests.
-EXPLAINED: dict[tuple[str, str, str], str] = {
+# stripped[, the mutated line stripped, where the line's other mutants are not alike]), with why
+# no test should catch them: equivalent to the original, or a change of nothing but how a
+# recording looks. A survivor not here is a gap in the tests.
+EXPLAINED: dict[tuple[str, str, str] | tuple[str, str, str, str], str] = {
     ("planning/search.py", "ReplaceUnaryOperator_Delete_USub",
      "heapq.heappush(queues[0], (0.0, 0, -1, -1))  # (parent's value, tie, parent, action): the initial state"):
         "equivalent: the initial state's entry has no parent, and _visit reads no action without one",
@@ -113,6 +114,12 @@ EXPLAINED: dict[tuple[str, str, str], str] = {
      "deadline = None if args.time_limit is None else time.monotonic() + args.time_limit + 1.0"):
         "a duration (the 1 s the parent grants a child past its own limit): only a clock shows it, and "
         "the tests hold no timed asserts; the child's limit is tested (a deadline already passed)",
+    ("planning/search.py", "NumberReplacer",
+     "heapq.heappush(queues[0], (0.0, 0, -1, -1))  # (parent's value, tie, parent, action): the initial state"):
+        "equivalent: the initial state's entry is the only one, taken from whichever queue holds it",
+    ("planning/cli.py", "ReplaceComparisonOperator_Eq_LtE",
+     "os._exit(returncodes.TRANSLATE_OUT_OF_MEMORY if phase == \"translate\" else returncodes.SEARCH_OUT_OF_MEMORY)"):
+        "equivalent: the parent maps either out-of-memory code to the phase it was told of (_out_of_memory)",
     ("planning/heuristics.py", "ReplaceComparisonOperator_Gt_IsNot", "if c > value[f]:"):
         "equivalent: every heap entry is pushed with the very float it set (values only fall), so an entry "
         "is current exactly when it is that object",
@@ -138,9 +145,67 @@ EXPLAINED: dict[tuple[str, str, str], str] = {
     ("services/perception/service.py", "ReplaceComparisonOperator_Eq_GtE",
      "colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],"):
         "a recording's looks: the marker ids' colours",
+    ("services/perception/service.py", "NumberReplacer",
+     "colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],"):
+        "a recording's looks: the marker ids' colours",
+    ("services/perception/service.py", "ReplaceComparisonOperator_Eq_NotEq",
+     "colors=[(0, 200, 255) if i == SHELF_MARKER_ID else (255, 230, 0) for i in detection.marker_ids],"):
+        "a recording's looks: which outline gets the shelf marker's colour",
+    ("services/perception/service.py", "ReplaceFalseWithTrue",
+     "radii=rr.Radius.ui_points(2.5), labels=labels, show_labels=False))"):
+        "a recording's looks: the outlines' labels shown (the ids are shown beside them already)",
+    ("services/perception/service.py", "NumberReplacer",
+     "[np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]]) for c in detection.corners],"):
+        "a recording's looks: a marker's outline closed or left open on its last side",
+    ("services/perception/service.py", "NumberReplacer",
+     "k = np.array([[frame.fx, 0.0, frame.cx], [0.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])",
+     "k = np.array([[frame.fx, 0.0, frame.cx], [ -1.0, frame.fy, frame.cy], [0.0, 0.0, 1.0]])"):
+        "equivalent: OpenCV's pose estimation reads fx, fy, cx, cy and the skew [0][1] of a camera "
+        "matrix; [1][0], below the diagonal, is never read",
+    ("services/perception/aruco.py", "NumberReplacer",
+     "k = np.array([[620.0, 0.0, 319.5], [0.0, 620.0, 239.5], [0.0, 0.0, 1.0]])"):
+        "equivalent: the warm-up's made-up camera; what it detects is dropped",
+    ("services/perception/aruco.py", "NumberReplacer",
+     "img[150:230, 300:380] = cv2.aruco.generateImageMarker(dictionary, 1, 80)"):
+        "equivalent: the warm-up's made-up image; what it detects is dropped",
+    ("services/perception/aruco.py", "ReplaceComparisonOperator_Eq_Is", "if marker_id == SHELF_MARKER_ID:"):
+        "equivalent in CPython: the ids are Python ints below 256, which are one object each",
+    ("services/arm/worlds/pybullet/scene.py", "NumberReplacer",
+     "wood, light = (0.55, 0.45, 0.35, 1.0), (0.92, 0.92, 0.92, 1.0)"):
+        "the shelf's colours (1.45 is clamped to 1): the camera reads the markers, black on white",
+    ("services/arm/worlds/pybullet/arm.py", "ReplaceBinaryOperator_Div_Mul",
+     "self.target = self.scene.to_world(x, t.depth / 2, t.height / 2)"):
+        "a recording's looks: the height of the 3D view's target dot",
+    ("services/arm/service.py", "ReplaceComparisonOperator_LtE_Lt",
+     'if cmd.action != "place" and not (0.0 <= cmd.x <= shelf.width and 0.0 <= cmd.y <= shelf.depth):'):
+        "equivalent but at exactly the shelf's right edge, where no command's x is (a row's centre is half "
+        "a pitch inside)",
+    ("services/arm/worlds/customers.py", "NumberReplacer",
+     "fits = w / 2 <= x <= shelf.width - w / 2 and not world.intersects(x, d / 2)"):
+        "narrower, not wrong: customers put back nothing within a width of the right wall; every put-back "
+        "still fits (the test checks each)",
+    ("services/arm/worlds/camera.py", "ReplaceBinaryOperator_Sub_Mul",
+     "x0, y0 = (max(0, int(np.floor(v)) - 1) for v in corners_px.min(axis=0))"):
+        "an edge pixel of a rendered marker in 4 of 3,000 random quads (the box paste itself differs from "
+        "a whole-image warp in 55 of them, at the edges): below what detection or the sensing tests notice",
     ("services/reasoner/view.py", "ReplaceBinaryOperator_Sub_Div",
      "centers=centres, half_sizes=[[w / 2 - GAP - r, d / 2 - GAP - r]] * len(centres), radii=r,"):
         "a recording's looks: the inset of an object's box in the top-down view",
+    ("services/reasoner/view.py", "ReplaceBinaryOperator_Sub_Mul",
+     "centers=centres, half_sizes=[[w / 2 - GAP, d / 2 - GAP]] * len(centres), radii=0.0015,"):
+        "a recording's looks: the inset of an object's border in the top-down view",
+    ("services/reasoner/view.py", "ReplaceTrueWithFalse",
+     '+ (f" m{markers[o.id]}" if o.id in markers else "") for o in state.objects], show_labels=True))'):
+        "a recording's looks: the objects' labels shown at once or on hover (tests/stack/test_recording.py "
+        "reads the labels back)",
+    ("services/reasoner/view.py", "ReplaceUnaryOperator_USub_Not",
+     'rec.log("world_model/rows", rr.Points2D([[r.x, -0.03] for r in state.rows], radii=0.0,'):
+        "a recording's looks: where the rows' labels sit in front of the shelf",
+    ("services/reasoner/view.py", "NumberReplacer", "colors=[(20, 150, 40) if state.done else (90, 90, 90)],"):
+        "a recording's looks: the rows' label colour",
+    ("services/planner/policy.py", "ReplaceBinaryOperator_Add_RShift",
+     "next_command(decode(state, ReasonerState).state, shelf, i + 1)"):
+        "equivalent: the warm-up's action ids; its commands are dropped",
     ("services/reasoner/view.py", "ReplaceBinaryOperator_Div_Mod",
      "half_sizes=[[w / 2 - GAP, d / 2 - GAP, h / 2 - GAP]] * len(state.objects),"):
         "a recording's looks: the size of an object's box in the 3D view",
@@ -195,7 +260,8 @@ class ToolMutant:
 
     @property
     def explanation(self) -> str | None:
-        return EXPLAINED.get((self.path, self.operator.split("/")[-1], self.before.strip()))
+        key = (self.path, self.operator.split("/")[-1], self.before.strip())
+        return EXPLAINED.get((*key, self.after.strip())) or EXPLAINED.get(key)
 
 
 def dirty(paths: set[str]) -> list[str]:

@@ -42,6 +42,10 @@ def test_customers_take_front_first_and_put_back_off_centre(seed: int) -> None:
             side = 1.0 if a.x > SIM.row_centre(a.row) else -1.0  # the hand's room, away from the centre
             edge = a.x + side * (SIM.object_type.width / 2 + CustomerModel.hand_room)
             assert 0.0 <= edge <= SIM.width
+            # and free: no front object where the sideways push's hand goes in
+            w, d, room = SIM.object_type.width, SIM.object_type.depth, CustomerModel.hand_room
+            hand = a.x + side * (w / 2 + room / 2)
+            assert not any(abs(ox - hand) < w / 2 + room / 2 and abs(oy - d / 2) < d for ox, oy in world.objects)
             world.objects.append((a.x, a.y))
     assert world.objects == list(after)  # the actions are all that happened
     takes = sum(a.kind == "take" for a in actions)

@@ -106,6 +106,8 @@ def test_place_fills_a_free_front_and_fails_on_a_taken_one(world: PyBulletArm) -
     assert world.place(1)
     assert world.ground_truth().row_counts == (1, 3)
     assert world.ground_truth().full is False
+    # upright and facing the camera, as the hand held it: its marker is seen where it stands
+    assert any(abs(x - SHELF.row_centre(1)) < 0.01 and abs(y - D / 2) < 0.015 for x, y in detect(world))
 
 
 def test_same_seed_same_run() -> None:
@@ -136,6 +138,14 @@ def test_sideways_push_moves_a_carton_back_towards_its_row_centre(world: PyBulle
     assert world.push_sideways(0.09, D / 2, -0.015)
     ((x, _),) = world.ground_truth().objects
     assert abs(x - SHELF.row_centre(0)) < 0.008
+
+
+@pytest.mark.parametrize("world", [("...,...", 1)], indirect=True)
+def test_a_sideways_push_that_cannot_move_the_carton_says_so(world: PyBulletArm) -> None:
+    t = SHELF.object_type
+    world.scene.spawn(*world.scene.to_world(t.width / 2 + 0.001, D / 2, t.height / 2 + 0.0005))  # 1 mm off the wall
+    world.pass_time(0.3)
+    assert not world.push_sideways(t.width / 2 + 0.001, D / 2, -0.015)  # into the wall: it moved 1 mm of 15
 
 
 def batched_push(arm: PyBulletArm, row: int, x: float, y: float) -> tuple[PushResult, list[tuple[float, ...]]]:

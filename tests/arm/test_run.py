@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 
 import syrepoe.services.arm.service as arm_service
-from syrepoe.services.arm.service import check_command, run
+from syrepoe.services.arm.service import check_command, describe_customers, run
 from syrepoe.services.arm.worlds import ArmConfig, PushMotion
 from syrepoe.services.arm.worlds.kinematic import BASE_EFFORTS, KinematicArm, KinematicPush
 from syrepoe.shared.messages import (
     ArmCommand,
     ArmResult,
     CameraFrame,
+    CustomerAction,
     GroundTruth,
     HapticVerdict,
     HapticVerdicts,
@@ -204,6 +205,12 @@ def test_commands_it_cannot_carry_out_are_refused_and_counted() -> None:
     assert r.action_id == 2 and results.empty()
     assert s.rejected[h.keys.command] == 2 and s.accepted[h.keys.command] == 1
     assert refused.err is not None and s.last_error.startswith(h.keys.command)
+
+
+def test_what_the_customers_did_in_words() -> None:
+    took, put = CustomerAction("take", 0, 0.075, 0.035), CustomerAction("misplace", 1, 0.2, 0.035)
+    assert describe_customers((took, took, put)) == "customers took 2 object(s), put one back off centre in row(s) [1]"
+    assert describe_customers((took,)) == "customers took 1 object(s)"
 
 
 def test_a_push_anywhere_in_its_row_s_lane_is_one_the_arm_does() -> None:

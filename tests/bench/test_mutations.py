@@ -24,7 +24,7 @@ def test_each_hand_mutant_changes_a_line_that_is_there(m: bm.Mutant) -> None:
 
 
 def test_every_explained_survivor_names_a_file_of_the_run() -> None:
-    for path, operator, line in bm.EXPLAINED:
+    for path, operator, line, *_ in bm.EXPLAINED:
         assert any(path.startswith(p + "/") for p in bm.PACKAGES), path
         assert line and operator and line in (ROOT / path).read_text(encoding="utf-8"), (path, line)
 

@@ -77,9 +77,23 @@ def test_window_fills_before_any_verdict_and_reset_forgets() -> None:
     assert d.update([30.0] * 7).threshold is None  # a fresh start, not a jump from 1 to 30
 
 
+def test_the_low_pass_has_the_cutoff_it_is_given() -> None:
+    # a step after rest: the first-order filter's response 1 - exp(-2 pi fc n / fs), sample by sample
+    config = DetectorConfig(sample_rate_hz=240.0, cutoff_hz=3.0)
+    d = BlockDetector(config)
+    d.update([0.0] * 7)
+    step = [d.update([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).filtered for _ in range(40)]
+    for n, y in enumerate(step, start=1):
+        assert y == pytest.approx(1.0 - math.exp(-2.0 * math.pi * 3.0 * n / 240.0), rel=1e-9)
+    # 40 samples (a sixth of a second) reach 1 - exp(-pi) = 96% of the step: no faster, no slower
+    assert 0.95 < step[-1] < 0.97
+
+
 def test_bad_config_and_input() -> None:
     with pytest.raises(ValueError, match=r"cutoff_hz must be in \(0, sample_rate_hz / 2 = 120.0\), got 200.0"):
         DetectorConfig(sample_rate_hz=240.0, cutoff_hz=200.0)  # says the bound it broke
+    with pytest.raises(ValueError, match=r"sample_rate_hz must be > 0, got 0\.0"):
+        DetectorConfig(sample_rate_hz=0.0)
     with pytest.raises(ValueError, match="window must be >= 1"):
         DetectorConfig(window=0)
     with pytest.raises(ValueError, match="joint effort 2 is not a finite number"):

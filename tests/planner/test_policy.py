@@ -94,3 +94,14 @@ def test_an_uncertain_front_object_is_looked_at_again_before_it_is_pushed_or_hid
     place = next_command(behind, REAL, 6)
     assert place is not None and (place.action, place.row) == ("place", 0)
     assert look_first(behind, REAL, place, {}, 0.004) is not None
+
+
+def test_a_push_of_a_row_is_aimed_at_that_row_s_front_object() -> None:
+    # row 0 full and blocked, its front carton 10 mm towards row 1 and a little nearer the front
+    # than row 1's: the push of row 1 goes to row 1's carton, not to the nearer one next door
+    objects = (ObjectState("a", X0 + 0.010, D / 2, True, "sight", 1.0),
+               ObjectState("b", X0, 1.5 * D, True, "sight", 1.0), ObjectState("c", X0, 2.5 * D, True, "sight", 1.0),
+               ObjectState("d", X1, D / 2 + 0.002, None, "sight", 1.0))
+    rows = (RowState(0, X0, 3, 3, True, True), RowState(1, X1, 1, 3, True, False))
+    cmd = next_command(WorldModelState(objects, rows, False, ()), REAL, 5)
+    assert cmd is not None and (cmd.action, cmd.row, cmd.x, cmd.y) == ("push", 1, X1, D / 2 + 0.002)

@@ -83,7 +83,16 @@ def test_numeric_encoding_keeps_the_thesis_goal() -> None:
     assert "(= (capacity row0) 3)" in text and "(:metric minimize (total-cost))" in text
 
 
+def test_only_the_strips_encoding_counts_the_cost() -> None:
+    # :action-costs: the strips task starts its total-cost at 0; the plain one (pyperplan) has no costs
+    strips, plain = problem([Row(1, True, False, 3)], "strips"), problem([Row(1, True, False, 3)], "plain")
+    assert "(= (total-cost) 0)" in strips and "(:metric minimize (total-cost))" in strips
+    assert "total-cost" not in plain
+
+
 def test_row_validation_and_from_reasoner_state() -> None:
+    with pytest.raises(ValueError, match=r"a row's capacity must be >= 1, got 0"):
+        Row(0, False, False, 0)
     with pytest.raises(ValueError, match=r"count must be in 0\.\.3"):
         Row(4, False, False, 3)
     with pytest.raises(ValueError, match="only be blocked when it is occupied"):

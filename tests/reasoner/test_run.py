@@ -95,3 +95,16 @@ def test_a_refused_observation_still_answers_the_planner() -> None:
         stats = h.stats(h.keys.observation, 2)
     assert stats.rejected[h.keys.observation] == 1 and after.errors == 1
     assert after.state.objects == before.state.objects
+
+
+def test_started_without_a_shelf_it_keeps_the_first_work_order_s_for_the_next() -> None:
+    # the next work order of the same shelf need not name it again
+    with in_process("reasoner", run, ReasonerConfig(None)) as h:
+        states = h.collect(h.keys.reasoner_state, ReasonerState)
+        first = h.ask(h.keys.reset("reasoner"), EpisodeReset(1, 7, shelf=REAL))
+        again = h.ask(h.keys.reset("reasoner"), EpisodeReset(2, 8))
+        h.put(h.keys.result, ArmResult(0, "observe", 0, None))
+        _observe(h, 0, 1.0, (X0, D / 2))
+        state = _after(states, 0)
+    assert first.ok is not None and again.ok is not None, again.err and again.err.payload.to_bytes()
+    assert [r.capacity for r in state.state.rows] == [3, 3] and len(state.state.objects) == 1
