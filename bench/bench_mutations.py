@@ -31,6 +31,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -356,17 +357,18 @@ def cosmic_ray_operators() -> list[tuple[str, Any]]:
     return ops
 
 
-def tool_mutants(path: str, operators: list[tuple[str, Any]]) -> Iterator[tuple[str, int, int]]:
-    """Every cosmic-ray mutant of ``path``: (operator, occurrence, line), in the order its init numbers them."""
+def tool_mutants(path: str, operators: list[tuple[str, Any]]) -> Iterator[tuple[str, int, str]]:
+    """Every cosmic-ray mutant of ``path``: (operator, occurrence, its line's text stripped), in
+    the order cosmic-ray's init numbers them."""
     from cosmic_ray.ast import ast_nodes, get_ast
 
-    tree = get_ast((ROOT / path).read_text(encoding="utf-8"))
-    nodes = list(ast_nodes(tree))
+    source = (ROOT / path).read_text(encoding="utf-8")
+    lines, nodes = source.splitlines(), list(ast_nodes(get_ast(source)))
     for name, op in operators:
         occurrence = 0
         for node in nodes:
             for start, _end in op.mutation_positions(node):
-                yield name, occurrence, start[0]
+                yield name, occurrence, lines[start[0] - 1].strip() if start[0] <= len(lines) else ""
                 occurrence += 1
 
 
@@ -391,22 +393,19 @@ def mutate(path: str, operators: dict[str, Any], name: str, occurrence: int) -> 
     return None
 
 
-def sample(per_package: int, seed: int, only: str) -> list[tuple[str, str, int]]:
+def sample(operators: list[tuple[str, Any]], per_package: int, seed: int, only: str) -> list[tuple[str, str, int]]:
     """A seeded sample of ``per_package`` tool mutants (path, operator, occurrence) from each
     package: those whose hash of (seed, file, operator, the line's text, the how-manyth on that
     line) is smallest. An edit elsewhere leaves the rest of the sample as it was, so that a run
     after a fix runs the same mutants again (a plain random sample of the list would shift)."""
-    operators = cosmic_ray_operators()
     chosen: list[tuple[str, str, int]] = []
     for package in PACKAGES:
         files = sorted(str(f.relative_to(ROOT)) for f in (ROOT / package).rglob("*.py")
                        if "__pycache__" not in f.parts and only in str(f.relative_to(ROOT)))
         keyed = []
         for f in files:
-            lines = (ROOT / f).read_text(encoding="utf-8").splitlines()
             on_line: Counter[tuple[str, str]] = Counter()
-            for name, occurrence, line in tool_mutants(f, operators):
-                text = lines[line - 1].strip() if line <= len(lines) else ""
+            for name, occurrence, text in tool_mutants(f, operators):
                 on_line[(name, text)] += 1
                 key = hashlib.sha256(f"{seed}|{f}|{name}|{text}|{on_line[(name, text)]}".encode()).hexdigest()
                 keyed.append((key, (f, name, occurrence)))
@@ -416,8 +415,6 @@ def sample(per_package: int, seed: int, only: str) -> list[tuple[str, str, int]]
 
 def baseline(package: str) -> float:
     """The package's tests without a mutant: they must pass, and their time sets the limit."""
-    import time
-
     t0 = time.monotonic()
     outcome = run_tests((PACKAGES[package],), timeout=900)
     if outcome.killed:
@@ -438,7 +435,8 @@ def main() -> None:
     if args.hand_only and args.tool_only:
         ap.error("--hand-only and --tool-only exclude each other")
     hand = [] if args.tool_only else [m for m in MUTANTS if args.only in m.path or args.only in m.claim]
-    tool = [] if args.hand_only else sample(args.sample, args.seed, args.only)
+    operators = [] if args.hand_only else cosmic_ray_operators()
+    tool = sample(operators, args.sample, args.seed, args.only) if operators else []
     if changed := dirty({m.path for m in hand} | {p for p, _, _ in tool}):
         raise SystemExit(f"error: uncommitted changes in {', '.join(changed)}: commit or stash them first "
                          "(the mutants are made in place)")
@@ -452,7 +450,7 @@ def main() -> None:
         print(f"| `{m.path}` | {m.claim} | {'killed' if outcome.killed else '**survived**'} | {outcome.last} |",
               flush=True)
     if tool:
-        operators = dict(cosmic_ray_operators())
+        by_name = dict(operators)
         limits = {p: max(60.0, 3 * baseline(p)) for p in sorted({p for p in PACKAGES
                                                                    if any(f.startswith(p + "/") for f, _, _ in tool)})}
         print()
@@ -461,7 +459,7 @@ def main() -> None:
         print("| file:line | operator | original -> mutant | outcome | tests |")
         print("|---|---|---|---|---|")
         for path, name, occurrence in tool:
-            made = mutate(path, operators, name, occurrence)
+            made = mutate(path, by_name, name, occurrence)
             if made is None:
                 continue
             text, tm = made

@@ -175,11 +175,11 @@ def reset_services(session: zenoh.Session, keys: Keys, reset: EpisodeReset, serv
     asked = [(service, session.get(keys.reset(service), payload=payload, timeout=timeout)) for service in services]
     for service, replies in asked:
         for reply in replies:
-            if reply.ok is None and not timed_out(reply):
-                why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
-                raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")
             if reply.ok is not None:
                 break
+            if not timed_out(reply):  # a refusal: Zenoh's own timeout reply is silence (below)
+                why = "" if reply.err is None else reply.err.payload.to_bytes().decode("utf-8", "replace")
+                raise RuntimeError(f"{service} refused episode {reset.episode}: {why}")
         else:  # no answer at once: nobody serves the key (the service is not up); later: it went silent
             waited = time.monotonic() - asked_at
             raise TimeoutError(f"{service} did not confirm the reset for episode {reset.episode} "
