@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from syrepoe.services.planner.episode import EpisodeReport
 from syrepoe.services.planner.journal import PlannerJournal, Sent, Started
 from syrepoe.services.planner.service import (
     PlannerConfig,
@@ -115,18 +116,25 @@ class StandIns:
         self._worker.join(10)
 
 
-def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened() -> None:
-    session, keys = local_session(), Keys()
+def _against_stand_ins(places_fail: bool = False) -> tuple[StandIns, EpisodeReport, ServiceStats, float]:
+    """An episode of the planner against :class:`StandIns` (done after one place): the stand-ins,
+    the report, the planner's counters and the episode's wall time (s)."""
+    session = local_session()
     try:
-        services = StandIns(session, keys, full_after=1)
-        node = Node("planner", session, keys, threading.Event())
+        services = StandIns(session, Keys(), full_after=1, places_fail=places_fail)
+        node = Node("planner", session, Keys(), threading.Event())
         t0 = time.monotonic()
         report = run_episode(node, PlannerConfig(REAL), alive_timeout=10)
         wall = time.monotonic() - t0
         services.close()
-        stats = node.stats.snapshot()
+        return services, report, node.stats.snapshot(), wall
     finally:
         session.close()
+
+
+def test_an_episode_ends_when_the_reasoner_says_done_and_reports_what_happened() -> None:
+    services, report, stats, wall = _against_stand_ins()
+    keys = Keys()
     assert [c.action for c in services.commands] == ["observe", "place"] and services.commands[1].row == 1
     assert report.success and report.done_reported and not report.error
     assert report.actions == [{"action": "place", "row": 1, "result": "success"}]
@@ -141,14 +149,7 @@ def test_an_action_that_keeps_failing_with_nothing_learned_ends_the_episode_at_o
     # before: 197 identical failed "place row 1" until the 200-action bound (a livelock); now the
     # failed place is not tried again on the same model, a fresh image is, and when that changes
     # nothing the episode says it is stuck
-    session, keys = local_session(), Keys()
-    try:
-        services = StandIns(session, keys, full_after=1, places_fail=True)
-        node = Node("planner", session, keys, threading.Event())
-        report = run_episode(node, PlannerConfig(REAL), alive_timeout=10)
-        services.close()
-    finally:
-        session.close()
+    services, report, _, _ = _against_stand_ins(places_fail=True)
     assert [c.action for c in services.commands] == ["observe", "place", "observe"]
     assert not report.success and report.actions == [{"action": "place", "row": 1, "result": "failed"}]
     assert report.error.startswith("stuck: place")
