@@ -71,7 +71,13 @@ class ReasonerSettings(Section, frozen=True):
     sight_noise: Annotated[Annotated[float, Meta(gt=0.0, le=1000.0)], Meta(
         description="the filter's model of a seen pose's error: its standard deviation per axis, mm at 1 m from "
                     "the camera, growing with distance (perception's own; the simulated sensing model's "
-                    "arm.pose_noise is added to it)")] = 4.0
+                    "arm.pose_noise is added to it); across the shelf, and into it too unless sight_depth_noise "
+                    "says otherwise")] = 4.0
+    sight_depth_noise: Annotated[Annotated[float, Meta(ge=0.0, le=1000.0)], Meta(
+        description="the same into the shelf (the camera's line of sight), mm at 1 m: a small marker's range "
+                    "is less certain than its place across the image (perception's own error measured per m "
+                    "of range, rms across / into: kinematic 0.9-1.2 / 2.3-2.9 mm, PyBullet 1.9-2.5 / 6.7-10.7 "
+                    "mm, biased deep; 0: sight_noise)")] = 12.0
     push_noise: Annotated[Annotated[float, Meta(ge=0.0, le=1.0)], Meta(
         description="how much less certain a pushed object's pose becomes: the standard deviation added, as a "
                     "share of the distance pushed")] = 0.1
@@ -129,9 +135,11 @@ class PlannerSettings(Section, frozen=True):
     recovery_timeout: Annotated[Positive, Meta(description="s a required service may be away (restarting) "
                                                            "before the episode fails")] = 60.0
     look_again: Annotated[Annotated[float, Meta(ge=0.0, le=1000.0)], Meta(
-        description="a fresh image first (up to twice) when a place or push is about to hide or move a row's "
-                    "front object whose pose is less certain than this: its standard deviation, mm (0: never; "
-                    "under reasoner.pose_filter kalman)")] = 4.0
+        description="a fresh image first (up to six times) when a place or push is about to hide or move a "
+                    "row's front object whose pose across the shelf is less certain than this: its standard "
+                    "deviation along x, mm (0: never; under reasoner.pose_filter kalman). In PyBullet a push "
+                    "aimed 4 mm off leaves a chain straight, 6 mm off drifts it 11 mm: 2.5 mm puts nine aims in "
+                    "ten within 4 mm")] = 2.5
 
 
 class StackConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

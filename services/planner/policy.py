@@ -117,20 +117,25 @@ def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, prob
     return None
 
 
-LOOKS_PER_OBJECT = 2  # fresh images for one uncertain object at most: a camera's own bias does not average out
+# fresh images for one uncertain object at most: enough to bring one seen from 0.75 m under 8 mm of
+# sensing noise (6.7 mm across per image) to 2.5 mm; more would not help, a camera's own bias does
+# not average out
+LOOKS_PER_OBJECT = 6
 
 
 def look_first(state: WorldModelState, shelf: ShelfSpec, cmd: ArmCommand, looks: dict[str, int],
                sigma: float) -> ArmCommand | None:
     """A fresh image (``observe``) before ``cmd`` when it is a place or a push of a row whose front
-    object is known to no better than ``sigma`` (m, the larger standard deviation of its pose):
-    the place hides it for good, the push is aimed at its centre (in PyBullet an aim 5 mm off
-    turns the box and the chain behind it drifts 5 mm per push, 6 mm off 11 mm). At most
+    object is known across the shelf to no better than ``sigma`` (m, its pose's standard deviation
+    along x): the push is aimed at its centre (in PyBullet an aim 5 mm off turns the box and the
+    chain behind it drifts 5 mm per push, 6 mm off 11 mm; 10 mm off moved a box 10 mm sideways in
+    one push) and the place hides it for good. Its depth is the arm's to settle (a place, a closed
+    chain), a marker's range being far less certain than its place across. At most
     ``LOOKS_PER_OBJECT`` per object (``looks``, updated here); None: go ahead with ``cmd``."""
     if sigma <= 0 or cmd.action not in ("place", "push"):
         return None
     front = _front_object(state, shelf, cmd.row)
-    if front is None or front.sigma is None or max(front.sigma) <= sigma:
+    if front is None or front.sigma is None or front.sigma[0] <= sigma:
         return None
     if looks.get(front.id, 0) >= LOOKS_PER_OBJECT:
         return None

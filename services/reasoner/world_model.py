@@ -71,13 +71,16 @@ DEFAULT_LIMITS = InputLimits()
 class PoseFilter:
     """How seen poses update the beliefs (``rules/observation.pl``): ``mode`` kalman (a Gaussian per
     object) or last (the paper's rule); ``sight_noise``: a seen pose's standard deviation per axis
-    at 1 m from the camera (m; an observation's ``distances`` scale it, 1 m without them);
+    at 1 m from the camera across the shelf (m; an observation's ``distances`` scale it, 1 m
+    without them), ``sight_depth_noise`` the same into it (the line of sight: a marker's range
+    is less certain);
     ``push_noise``: the standard deviation a push adds, a share of its distance; ``place_noise``:
     a placed object's (and a closed chain's objects') standard deviation per axis (m); ``threshold``: the
     least probability of existence a belief keeps; ``miss_rate``, ``spurious_rate``: the detector's."""
 
     mode: Literal["kalman", "last"] = DEFAULTS.reasoner.pose_filter
     sight_noise: float = DEFAULTS.reasoner.sight_noise / 1000.0
+    sight_depth_noise: float = (DEFAULTS.reasoner.sight_depth_noise or DEFAULTS.reasoner.sight_noise) / 1000.0
     push_noise: float = DEFAULTS.reasoner.push_noise
     place_noise: float = DEFAULTS.reasoner.place_noise / 1000.0
     threshold: float = DEFAULTS.reasoner.existence_threshold
@@ -89,7 +92,8 @@ class PoseFilter:
         """The filter of the stack's settings: perception's own noise and the simulated sensing
         model's (``[arm]``, 0 on a real robot) together."""
         r, a = settings.reasoner, settings.arm
-        return cls(r.pose_filter, math.hypot(r.sight_noise, a.pose_noise) / 1000.0, r.push_noise,
+        return cls(r.pose_filter, math.hypot(r.sight_noise, a.pose_noise) / 1000.0,
+                   math.hypot(r.sight_depth_noise or r.sight_noise, a.pose_noise) / 1000.0, r.push_noise,
                    r.place_noise / 1000.0, r.existence_threshold, a.miss_rate, a.spurious_rate)
 
 
@@ -219,10 +223,11 @@ class WorldModel:
         """Associates the seen poses with known objects, adds new ones, rejects unseen ones."""
         self._check_time(o.t, "observation")
         self.check_observation(o)
-        sight, w, d = self.pose_filter.sight_noise, self.shelf.width, self.shelf.depth
+        f, w, d = self.pose_filter, self.shelf.width, self.shelf.depth
+        sight, depth = f.sight_noise, f.sight_depth_noise
         distances = o.distances or (1.0,) * len(o.poses)  # without them: as if at 1 m
         self._call("reasoner:apply_observation(P, T)",
-                   P=[[min(max(x, 0.0), w), min(max(y, 0.0), d), sight * r]
+                   P=[[min(max(x, 0.0), w), min(max(y, 0.0), d), sight * r, depth * r]
                       for (x, y), r in zip(o.poses, distances, strict=True)], T=o.t)
         self.last_t = o.t
 

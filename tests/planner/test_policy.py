@@ -77,7 +77,7 @@ def test_an_uncertain_front_object_is_looked_at_again_before_it_is_pushed_or_hid
     s = _state((1, 0))
     front = s.objects[0]
     vague = msgspec.structs.replace(s, objects=(msgspec.structs.replace(front, sigma=(0.006, 0.003)),))
-    sharp = msgspec.structs.replace(s, objects=(msgspec.structs.replace(front, sigma=(0.003, 0.003)),))
+    sharp = msgspec.structs.replace(s, objects=(msgspec.structs.replace(front, sigma=(0.003, 0.008)),))
     looks: dict[str, int] = {}
     push = next_command(vague, REAL, 5)
     assert push is not None and (push.action, push.row) == ("push", 0)
@@ -85,7 +85,7 @@ def test_an_uncertain_front_object_is_looked_at_again_before_it_is_pushed_or_hid
         look = look_first(vague, REAL, push, looks, 0.004)
         assert look is not None and (look.action, look.action_id) == ("observe", 5)
     assert look_first(vague, REAL, push, looks, 0.004) is None  # the camera's bias does not average out
-    assert look_first(sharp, REAL, push, {}, 0.004) is None
+    assert look_first(sharp, REAL, push, {}, 0.004) is None  # sharp across: its depth is the arm's to settle
     assert look_first(s, REAL, push, {}, 0.004) is None  # a model that gives no uncertainty
     assert look_first(vague, REAL, push, {}, 0.0) is None
     # one object in the second slot, the front free: the place hides it

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.services.reasoner.world_model import DEFAULT_FILTER, WorldModel
 from syrepoe.shared.messages import Observation, PlaceResult, PushResult, ShelfSpec
 from tests.conftest import seen, slot
 
@@ -118,14 +118,13 @@ def test_a_blocked_push_closes_the_chain_to_the_back(sim_shelf: ShelfSpec) -> No
 def test_a_closed_chain_keeps_its_slots_against_a_far_sighting(sim_shelf: ShelfSpec) -> None:
     """A chain closed by a blocked push is known in depth as well as the arm's own actions tell
     (``place_noise``, 2 mm), whatever its objects were known to before: the slot-1 object, seen
-    once from 1.5 m (6 mm), seen 15 mm too deep afterwards (the back of a PyBullet row from 0.6 m)
-    is an outlier beyond the gate and moves a few millimetres (with its sighting's variance it was
-    within the gate and moved 13 mm)."""
+    once from 1.5 m (6 mm across, 18 mm in depth), seen 15 mm too deep afterwards (the back of a
+    PyBullet row from 0.6 m) moves a few millimetres (with its sighting's variance it moved 13 mm)."""
     m = WorldModel(sim_shelf)
     x = sim_shelf.row_centre(0)
     m.observe(Observation(t=1.0, poses=((x, 0.03), (x, 0.09)), distances=(0.5, 1.5)))
     slot1 = next(o for o in m.objects() if round(o.y, 3) == 0.09)
-    assert slot1.sigma is not None and slot1.sigma[1] == pytest.approx(0.006)
+    assert slot1.sigma == pytest.approx((1.5 * DEFAULT_FILTER.sight_noise, 1.5 * DEFAULT_FILTER.sight_depth_noise))
     m.apply_action(PushResult(t=2.0, x=x, y=0.03, distance=0.06, success=False))
     assert sum(o.detection == "inference" for o in m.objects()) == 3  # the chain to the back
     closed = next(o for o in m.objects() if o.id == slot1.id)

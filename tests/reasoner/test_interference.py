@@ -73,7 +73,7 @@ def test_what_is_hidden_behind_a_product_put_back_is_dropped() -> None:
 def test_a_belief_seen_off_its_pose_within_the_margin_is_revised() -> None:
     m = _stored()
     m.begin_visit()
-    m.observe(Observation(3600.0, ((X0, D / 2 + 0.15 * D), (X1 + 0.02 * W, D / 2))))
+    m.observe(Observation(3600.0, ((X0 + 0.15 * W, D / 2), (X1 + 0.02 * W, D / 2))))
     v = sorted(r.verdict for r in m.reconciliation())
     assert v == ["confirmed", "kept", "kept", "revised"]
 

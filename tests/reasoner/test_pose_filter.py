@@ -3,6 +3,7 @@ association by Mahalanobis distance, pushes widen it, and a probability of exist
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import pytest
@@ -50,8 +51,8 @@ def test_the_paper_rule_makes_it_another_object(real_shelf: ShelfSpec) -> None:
 
 
 def test_an_outlier_beyond_the_gate_moves_a_known_pose_only_as_far_as_the_gate(real_shelf: ShelfSpec) -> None:
-    """A sighting 20 mm off a pose seen twice (4 mm noise at 0.5 m: 2 mm) is far beyond the 99%
-    gate: before, a new object, and the conflict rule dropped the well-known one (at the last
+    """A sighting 20 mm to the side of a pose seen twice (4 mm noise across at 0.5 m: 2 mm) is far
+    beyond the 99% gate: before, a new object, and the conflict rule dropped the well-known one (at the last
     image before it was hidden, the model kept it 20 mm off). Now the same object, moved by a
     Huber update (as a pose on the gate would move it, not 20 mm), its variance opened up to a
     third of the residual so that the next sightings correct it at once."""
@@ -60,14 +61,14 @@ def test_an_outlier_beyond_the_gate_moves_a_known_pose_only_as_far_as_the_gate(r
     for t in (1.0, 2.0):
         m.observe(Observation(t, ((x, y),), distances=(0.5,)))
     (known,) = m.objects()
-    m.observe(Observation(3.0, ((x, y + 0.02),), distances=(0.5,)))
+    m.observe(Observation(3.0, ((x + 0.02, y),), distances=(0.5,)))
     (o,) = m.objects()
-    assert o.id == known.id and 0 < o.y - y < 0.01, o
-    assert o.sigma is not None and o.sigma[1] == pytest.approx(0.02 / 3)
+    assert o.id == known.id and 0 < o.x - x < 0.01, o
+    assert o.sigma is not None and o.sigma[0] == pytest.approx(0.02 / 3)
     for t in (4.0, 5.0, 6.0):  # the camera was wrong: three good sightings bring it back
         m.observe(Observation(t, ((x, y),), distances=(0.5,)))
     (o,) = m.objects()
-    assert abs(o.y - y) < 0.002, o
+    assert abs(o.x - x) < 0.002, o
 
 
 def test_a_push_widens_the_pose_in_proportion_to_its_distance(real_shelf: ShelfSpec) -> None:
@@ -136,3 +137,26 @@ def test_a_store_visit_widens_the_stored_poses(real_shelf: ShelfSpec) -> None:
     (o,) = m.objects()
     margin = m.pose_margin * real_shelf.object_type.width
     assert o.sigma is not None and o.sigma[0] == pytest.approx(margin)
+
+
+def test_a_seen_pose_is_less_certain_in_depth_than_across(real_shelf: ShelfSpec) -> None:
+    """A marker's range is less certain than its place across the image (perception in PyBullet:
+    ~2 mm rms per m of range across, 7-11 mm into the shelf, biased deep): a placed object seen
+    six times 15 mm too deep from 0.52 m (the traced PyBullet case, 8 mm of sensing noise) stays
+    within 5 mm of where the arm put it; six sightings 15 mm to the side move it twice as far.
+    With one noise for both axes the deep sightings pulled it 8 mm, a later one 17 mm deep
+    opened its variance, and the belief ended 13 mm deep: beyond the margin."""
+    use_pose_filter(PoseFilter(sight_noise=0.0089, sight_depth_noise=0.0144, miss_rate=0.1))
+    try:
+        moved = []
+        for dx, dy in ((0.0, 0.015), (0.015, 0.0)):
+            m = WorldModel(real_shelf)
+            x, y = slot(real_shelf, 0, 0)
+            m.apply_action(PlaceResult(1.0, x, y, True))
+            for t in range(6):
+                m.observe(Observation(2.0 + t, ((x + dx, y + dy),), distances=(0.52,)))
+            (o,) = m.objects()
+            moved.append(math.hypot(o.x - x, o.y - y))
+        assert moved[0] < 0.005 < 0.007 < moved[1], moved
+    finally:
+        use_pose_filter(PoseFilter())

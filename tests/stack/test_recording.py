@@ -75,10 +75,11 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     assert border.column("Boxes2D:colors").to_pylist()[-1] == [_rgba(BORDER_BLOCKED)] * 6  # type: ignore[attr-defined]
     assert _rgba(FILL["inference"]) in fill.column("Boxes2D:colors").to_pylist()[-1]  # type: ignore[attr-defined]
     # each pose's uncertainty: a box of two standard deviations, under half an object; the ones
-    # seen again and again are known to 2 mm, the inferred one and the pushed ones less well
+    # seen again and again are known across to 2 mm (in depth less: a marker's range), the
+    # inferred one and the pushed ones less well
     halves = last["/world_model/objects/uncertainty"].column("Boxes2D:half_sizes").to_pylist()[-1]  # type: ignore[attr-defined]
     assert len(halves) == 6 and all(0 < h < 0.035 for pair in halves for h in pair), halves
-    assert min(max(pair) for pair in halves) < 0.002 < max(max(pair) for pair in halves), halves
+    assert min(pair[0] for pair in halves) < 0.002 < max(max(pair) for pair in halves), halves
 
 
 def test_pybullet_episode_stocks_the_shelf_and_records_the_scene(tmp_path: Path) -> None:

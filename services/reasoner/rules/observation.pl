@@ -11,8 +11,10 @@
 :- use_module(world_model).
 :- use_module(spatial).
 
-%!  observe(+Poses, +T)  Poses: [[X, Y], ...] or [[X, Y, S], ...] in the shelf frame, S the
-%   seen pose's standard deviation per axis (m; the Kalman filter's measurement noise).
+%!  observe(+Poses, +T)  Poses: [[X, Y], ...], [[X, Y, S], ...] or [[X, Y, SX, SY], ...] in the
+%   shelf frame, S the seen pose's standard deviation per axis, SX across the shelf and SY into it
+%   (m; the Kalman filter's measurement noise: a marker's range is less certain than its place
+%   across the image).
 observe(Poses, T) :- kalman, !, observe_filtered(Poses, T).
 observe(Poses0, T) :-
     maplist(xy, Poses0, Poses),
@@ -65,15 +67,15 @@ xy([X, Y|_], [X, Y]).
 /*  The Kalman filter (thesis Sec. 5.2, future work: "a Bayesian filter with the stored pose as
     the prior"). Each object's pose is a Gaussian: the mean (has_pose/3) and a variance per
     axis (pose_var/3). A seen pose is a measurement with its own variance S^2:
-    1. association by Mahalanobis distance (D^2 = dx^2/(vx + S^2) + dy^2/(vy + S^2)), one to
+    1. association by Mahalanobis distance (D^2 = dx^2/(vx + SX^2) + dy^2/(vy + SY^2)), one to
        one, nearest first, never further than half an object away (one product's place cannot
        be another's); at a store visit's first observation only within the pose error margin
        (a product a customer put back off its place is another object: interference.pl);
     2. a matched object's pose is updated (gain K = v/(v + S^2) per axis; beyond the 99% gate
-       of two degrees of freedom, 9.21, robustly: robust_update/4) and its probability of
+       of two degrees of freedom, 9.21, robustly: robust_update/5) and its probability of
        existence raised (Bayes: the detector sees a present marker with 1 - MissRate, a false
        one with SpuriousRate);
-    3. a pose that matches nothing is a new object, its variance S^2, its probability of
+    3. a pose that matches nothing is a new object, its variance SX^2 and SY^2, its probability of
        existence 1 - SpuriousRate (at least 0.5);
     4. an object the view should show that no pose matched has its probability lowered, and
        goes when it falls below the threshold (with MissRate 0, a camera that misses nothing:
@@ -85,11 +87,11 @@ observe_filtered(Poses, T) :-
     ( remembered(_, _, _) -> Reconciling = true ; Reconciling = false ),
     numbered(Poses, 0, Numbered),
     findall(M2-(I-O),
-            ( member(I-[X, Y|Rest], Numbered), noise(Rest, Sight, S),
+            ( member(I-[X, Y|Rest], Numbered), noise(Rest, Sight, SX, SY),
               has_pose(O, XO, YO), DX is X - XO, DY is Y - YO,
               abs(DX) =< HW, abs(DY) =< HD,
               ( pose_var(O, VX, VY) -> true ; VX is (MX/2)**2, VY is (MY/2)**2 ),
-              M2 is DX**2/(VX + S**2) + DY**2/(VY + S**2),
+              M2 is DX**2/(VX + SX**2) + DY**2/(VY + SY**2),
               (   abs(DX) =< MX, abs(DY) =< MY
               ->  true
               ;   Reconciling == false
@@ -98,18 +100,19 @@ observe_filtered(Poses, T) :-
     keysort(Candidates0, Candidates),
     assign(Candidates, [], [], Matches),
     forall(member(I-O, Matches),
-           ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, S), robust_update(O, X, Y, S),
+           ( nth0(I, Poses, [X, Y|Rest]), noise(Rest, Sight, SX, SY), robust_update(O, X, Y, SX, SY),
              seen_again(O), add_detection(O, sight, T) )),
     pairs_keys(Matches, MatchedPoses),
     pose_filter(_, _, _, _, _, _, Spurious), P0 is max(0.5, 1 - Spurious),
     forall(( member(I-[X, Y|Rest], Numbered), \+ memberchk(I, MatchedPoses) ),
-           ( noise(Rest, Sight, S), within_walls(X, Y, XW, YW), new_object(XW, YW, sight, T, O), V is S**2,
-             set_uncertainty(O, V, V, P0) )),
+           ( noise(Rest, Sight, SX, SY), within_walls(X, Y, XW, YW), new_object(XW, YW, sight, T, O),
+             VX is SX**2, VY is SY**2, set_uncertainty(O, VX, VY, P0) )),
     findall(O, has_detection(O, sight, T), Seen),
     doubt_unseen(Seen).
 
-noise([S|_], _, S) :- !.
-noise([], Sight, Sight).
+noise([SX, SY|_], _, SX, SY) :- !.
+noise([S], _, S, S) :- !.
+noise([], Sight, Sight, Sight).
 
 %   Beyond the 99% gate (9.21) a seen pose is an outlier of the camera, or the belief is wrong:
 %   the update is Huber's (the measurement's variance scaled by D^2/9.21, so that it pulls as a
@@ -117,13 +120,13 @@ noise([], Sight, Sight).
 %   so that the next sightings move the belief quickly if it was the belief that was wrong. (A
 %   new object and the conflict rule instead replaced a well-known belief by one outlier: the
 %   last image before the object was hidden then left it 20 mm off.)
-robust_update(O, X, Y, S) :-
+robust_update(O, X, Y, SX, SY) :-
     has_pose(O, XO, YO), pose_var(O, VX, VY),
-    DX is X - XO, DY is Y - YO, M2 is DX**2/(VX + S**2) + DY**2/(VY + S**2),
+    DX is X - XO, DY is Y - YO, M2 is DX**2/(VX + SX**2) + DY**2/(VY + SY**2),
     (   M2 =< 9.21
-    ->  kalman_update(O, X, Y, S)
-    ;   S1 is S*sqrt(M2/9.21),
-        kalman_update(O, X, Y, S1),
+    ->  kalman_update(O, X, Y, SX, SY)
+    ;   SX1 is SX*sqrt(M2/9.21), SY1 is SY*sqrt(M2/9.21),
+        kalman_update(O, X, Y, SX1, SY1),
         pose_var(O, VX1, VY1),
         VX2 is max(VX1, (DX/3)**2), VY2 is max(VY1, (DY/3)**2),
         retractall(pose_var(O,_,_)), assertz(pose_var(O, VX2, VY2))
@@ -133,9 +136,9 @@ robust_update(O, X, Y, S) :-
 %   and the back; the front is open, a product may stand out of it): a marker at the back seen
 %   from ~1 m came out beyond the back wall by more than the margin, and the model kept an
 %   object where none can stand.
-kalman_update(O, X, Y, S) :-
-    has_pose(O, XO, YO), pose_var(O, VX, VY), R is S**2,
-    KX is VX/(VX + R), KY is VY/(VY + R),
+kalman_update(O, X, Y, SX, SY) :-
+    has_pose(O, XO, YO), pose_var(O, VX, VY),
+    KX is VX/(VX + SX**2), KY is VY/(VY + SY**2),
     X0 is XO + KX*(X - XO), Y0 is YO + KY*(Y - YO),
     VX1 is (1 - KX)*VX, VY1 is (1 - KY)*VY,
     within_walls(X0, Y0, X1, Y1),
