@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -77,6 +78,19 @@ class Recording:
             self.stream.set_time(timeline, sequence=sequence)
         elif duration is not None:
             self.stream.set_time(timeline, duration=duration)
+
+    def series(self, entity: str, action_id: int, samples: Sequence[int], times: Sequence[float],
+               values: Sequence[float]) -> None:
+        """A scalar series in one call (Rerun's columns, not a log per value) at
+        ``entity`` (under the shelf's path): ``values[i]`` at sample ``samples[i]``, at ``times[i]``
+        on the episode's clock, of action ``action_id`` in the recording's episode."""
+        import rerun as rr
+
+        n = len(values)
+        rr.send_columns(self.root + entity, indexes=[
+            rr.TimeColumn("episode", sequence=[self.episode] * n), rr.TimeColumn("action", sequence=[action_id] * n),
+            rr.TimeColumn("sample", sequence=samples), rr.TimeColumn(CLOCK, duration=times)],
+            columns=rr.Scalars.columns(scalars=values), recording=self.stream)
 
     def flush(self) -> None:
         self.stream.flush()

@@ -3,6 +3,7 @@ merged into one file."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -26,14 +27,20 @@ def fresh_parts(log_dir: Path) -> Path:
 def merge_parts(parts: Path, recording_id: str, record: Path, world: str,
            shelves: list[str] | None = None) -> tuple[str | None, str | None]:
     """The services' recordings merged into ``record`` (``shelves``: a store run's): (its path, None),
-    or (None, what went wrong)."""
+    or (None, what went wrong). Once merged the parts are removed (they hold the same again: a store
+    run's were as large as the recording); they stay if the merge failed."""
     from syrepoe.shared.recording import merge
 
+    files = sorted(parts.glob("*.rrd"))
     try:
-        return str(merge(sorted(parts.glob("*.rrd")), recording_id, record, scene=world == "pybullet",
-                         shelves=shelves)), None
+        merged = merge(files, recording_id, record, scene=world == "pybullet", shelves=shelves)
     except (OSError, subprocess.SubprocessError) as e:
         return None, str(e)
+    for f in files:
+        f.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):  # not empty: something else was put there; left as it is
+        parts.rmdir()
+    return str(merged), None
 
 
 def spawn_viewer(rrd: Path | None = None) -> tuple[subprocess.Popen[str], str, str]:

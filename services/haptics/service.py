@@ -31,7 +31,7 @@ from syrepoe.shared.messages import (
     Verdict,
 )
 from syrepoe.shared.node import Node, Received, Stats
-from syrepoe.shared.recording import at
+from syrepoe.shared.recording import Recording, at
 from syrepoe.shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.haptics")
@@ -81,24 +81,29 @@ class HapticsService:
             out = self.judge(m.action_id, m.seq, m.t, m.efforts)
             self.verdicts.put(HapticVerdict(m.action_id, m.seq, out.effort, out.filtered, out.threshold, out.blocked))
             return
-        # a batch: the same verdicts, sample by sample, up to and including the first blocked one
-        judged = []
+        # a batch: the same verdicts, sample by sample, up to and including the first blocked one;
+        # recorded after they went out, in columns (a log per sample cost the push its speed)
+        judged: list[tuple[float, DetectorSample]] = []
         for i, (t, joint_efforts) in enumerate(zip(m.times, m.efforts, strict=True)):
-            out = self.judge(m.action_id, m.first_seq + i, t, joint_efforts)
-            judged.append(Verdict(out.effort, out.filtered, out.threshold, out.blocked))
+            out = self.judge(m.action_id, m.first_seq + i, t, joint_efforts, record=False)
+            judged.append((t, out))
             if out.blocked:
                 break
-        self.batch_verdicts.put(HapticVerdicts(m.action_id, m.first_seq, tuple(judged)))
+        self.batch_verdicts.put(HapticVerdicts(m.action_id, m.first_seq, tuple(
+            Verdict(o.effort, o.filtered, o.threshold, o.blocked) for _, o in judged)))
+        if self.rec is not None:
+            self.record_batch(m.action_id, m.first_seq, judged)
 
-    def judge(self, action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...]) -> DetectorSample:
-        """One sample through the filter (a new push starts it afresh), recorded; the first
-        blocked one of a push is announced."""
+    def judge(self, action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...],
+              record: bool = True) -> DetectorSample:
+        """One sample through the filter (a new push starts it afresh), recorded (unless the caller
+        records it); the first blocked one of a push is announced."""
         # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
         if action_id != self.action or seq == 0:
             self.detector.reset()
             self.action, self.reported = action_id, False
         out = self.detector.update(joint_efforts)  # ValueError for a bad sample: rejected, the filter unchanged
-        if self.rec is not None:
+        if self.rec is not None and record:
             self.record(action_id, seq, t, out)
         if out.blocked and not self.reported:
             assert out.threshold is not None
@@ -106,19 +111,44 @@ class HapticsService:
             self.reported = True
         return out
 
-    def record(self, action_id: int, seq: int, t: float, out: DetectorSample) -> None:
-        """The sample on the episode's clock: the effort, its filtered value and the threshold."""
-        import rerun as rr  # only a recorded run loads rerun (~0.4 s)
-
+    def record_batch(self, action_id: int, first_seq: int, judged: list[tuple[float, DetectorSample]]) -> None:
+        """A batch's samples as :meth:`record` logs them one by one, each series in one call."""
         rec = self.rec
         assert rec is not None
-        if rec.root not in self.named:  # the first sample under this path: what the three series are
+        self.name_series(rec)
+        columns: dict[str, tuple[list[int], list[float], list[float]]] = {e: ([], [], []) for e in SERIES}
+        for i, (t, out) in enumerate(judged):
+            if first_seq + i == 0 and self.samples:  # the gap before a new push, at the last sample's index
+                for entity in SERIES:
+                    _add(columns[entity], self.samples, max(0.0, t - 1e-3), math.nan)
+            self.samples += 1
+            _add(columns["effort"], self.samples, t, out.effort)
+            _add(columns["filtered"], self.samples, t, out.filtered)
+            if out.threshold is not None:
+                _add(columns["threshold"], self.samples, t, out.threshold)
+        for entity, (samples, times, values) in columns.items():
+            if values:
+                rec.series(f"haptics/{entity}", action_id, samples, times, values)
+
+    def name_series(self, rec: Recording) -> None:
+        """What the three series are, once per entity path (a store run has one per shelf)."""
+        import rerun as rr  # only a recorded run loads rerun (~0.4 s)
+
+        if rec.root not in self.named:
             for entity, name, colour in (
                     ("effort", "effort norm (Nm)", (120, 120, 120)),
                     ("filtered", f"filtered, {self.config.cutoff_hz:g} Hz low-pass (Nm)", (30, 110, 220)),
                     ("threshold", f"threshold: window mean + {self.config.threshold:g} Nm (Nm)", (220, 30, 30))):
                 rec.log(f"haptics/{entity}", rr.SeriesLines(names=name, colors=colour), static=True)
             self.named.add(rec.root)
+
+    def record(self, action_id: int, seq: int, t: float, out: DetectorSample) -> None:
+        """The sample on the episode's clock: the effort, its filtered value and the threshold."""
+        import rerun as rr  # only a recorded run loads rerun (~0.4 s)
+
+        rec = self.rec
+        assert rec is not None
+        self.name_series(rec)
         if seq == 0 and self.samples:  # a gap before a new push: no line joins two pushes
             at(rec, action_id, max(0.0, t - 1e-3))
             for entity in SERIES:
@@ -130,6 +160,12 @@ class HapticsService:
         rec.log("haptics/filtered", rr.Scalars(out.filtered))
         if out.threshold is not None:
             rec.log("haptics/threshold", rr.Scalars(out.threshold))
+
+
+def _add(column: tuple[list[int], list[float], list[float]], sample: int, t: float, value: float) -> None:
+    column[0].append(sample)
+    column[1].append(t)
+    column[2].append(value)
 
 
 def run(node: Node, config: DetectorConfig, journal: Path | None = None) -> Stats:

@@ -8,7 +8,9 @@ import argparse
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+import cv2
 import numpy as np
 
 from syrepoe.services.perception.aruco import Detection, MarkerPerception
@@ -20,6 +22,9 @@ from syrepoe.shared.node import Node, Received, Stats
 from syrepoe.shared.recording import at
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.wire import decode, encode
+
+if TYPE_CHECKING:  # only a recorded run loads rerun (~0.4 s)
+    import rerun as rr
 
 log = logging.getLogger("syrepoe.perception")
 WARM_UP = 8  # rounds of the detection path before the first frame counts
@@ -100,7 +105,7 @@ class PerceptionService:
         rec = self.rec
         assert rec is not None
         at(rec, frame.action_id, frame.t)
-        rec.log("camera/image", rr.Image(image))
+        rec.log("camera/image", camera_image(image))
         labels = ["shelf marker" if i == SHELF_MARKER_ID else f"m{i}" for i in detection.marker_ids]
         rec.log("camera/markers", rr.LineStrips2D(
             [np.vstack([c.reshape(4, 2), c.reshape(4, 2)[:1]]) for c in detection.corners],
@@ -112,6 +117,22 @@ class PerceptionService:
             colors=[(0, 90, 160) if i == SHELF_MARKER_ID else (170, 0, 0) for i in detection.marker_ids],
             labels=labels, show_labels=True))
 
+
+
+# JPEG quality of the recorded camera images: a 640 x 480 image in ~23 kB instead of 307 kB raw
+# (a 5 x 10 episode's recording 56 -> ~6 MB); the markers stay sharp enough to read and to detect
+RECORDED_JPEG_QUALITY = 80
+
+
+def camera_image(image: np.ndarray) -> rr.EncodedImage:
+    """A grey camera image as the recording keeps it: JPEG, Rerun's encoded image (cv2 encodes it
+    in ~1 ms, after the observation has gone out)."""
+    import rerun as rr  # at run time: loaded only here
+
+    ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, RECORDED_JPEG_QUALITY])
+    if not ok:
+        raise ValueError(f"the camera image ({image.shape}, {image.dtype}) could not be encoded as JPEG")
+    return rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg")
 
 def run(node: Node, config: PerceptionConfig) -> Stats:
     """Serves until ``node.stop``; returns the counters. ``node.rec``: where to show images and markers."""

@@ -6,9 +6,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+import cv2
+import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
+from syrepoe.shared.markers import SHELF_MARKER_ID
 from syrepoe.shared.recording import BORDER_BLOCKED, CLOCK, FILL
 from tests.stack.test_episode import episode
 
@@ -29,6 +32,7 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     reader = RrdReader(out)
     assert len(reader.recordings()) == 1, "every service records into the same recording id"
     assert len(reader.blueprints()) == 1
+    assert not (tmp_path / "logs" / "rrd-parts").exists(), "the services' parts are removed once merged"
     timelines: dict[str, set[str]] = {}
     last: dict[str, object] = {}
     batches: dict[str, list[Any]] = {}
@@ -47,6 +51,15 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
         # one clock for the whole episode on every entity, beside the action index
         assert {"action", CLOCK} <= timelines[path], (path, timelines[path])
     assert "sample" in timelines["/haptics/filtered"]
+    # the camera's images as JPEG (raw, a 640 x 480 image is 307 kB), the first and one after each
+    # action: each decodes, markers and all
+    jpegs = [bytes(blob[0]) for b in batches["/camera/image"] if "EncodedImage:blob" in b.schema.names
+             for blob in b.column("EncodedImage:blob").to_pylist()]
+    assert len(jpegs) == 1 + len(r["actions"]) and all(j[:2] == b"\xff\xd8" and len(j) < 60_000 for j in jpegs)
+    image = cv2.imdecode(np.frombuffer(jpegs[-1], np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert image is not None and image.shape == (480, 640)
+    ids = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)).detectMarkers(image)[1]
+    assert ids is not None and SHELF_MARKER_ID in ids.ravel()
     assert "/world_model/legend" in batches  # static
     # effort samples at their own times: a push's samples are spread over its duration
     times = [t for b in batches["/haptics/filtered"] if CLOCK in b.schema.names for t in _clock(b)]
