@@ -53,8 +53,7 @@ class HapticsService:
         self.detector = BlockDetector(config)
         self.action: int | None = None  # the push under way
         self.reported = False  # its first blocked sample was announced
-        self.samples = 0  # recorded so far (the recording's "sample" timeline)
-        self.named: set[str] = set()  # the entity paths (a store run's shelves) whose series are named
+        self.recorder = None if node.rec is None else EffortRecorder(node.rec, config)
         self.journal = None if journal is None else LastOrder(journal)  # the last work order: where the signal goes
         if self.journal is not None and (order := self.journal.read()) is not None and self.rec is not None:
             self.rec.at_order(order)
@@ -91,8 +90,8 @@ class HapticsService:
                 break
         self.batch_verdicts.put(HapticVerdicts(m.action_id, m.first_seq, tuple(
             Verdict(o.effort, o.filtered, o.threshold, o.blocked) for _, o in judged)))
-        if self.rec is not None:
-            self.record_batch(m.action_id, m.first_seq, judged)
+        if self.recorder is not None:
+            self.recorder.batch(m.action_id, m.first_seq, judged)
 
     def judge(self, action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...],
               record: bool = True) -> DetectorSample:
@@ -103,19 +102,28 @@ class HapticsService:
             self.detector.reset()
             self.action, self.reported = action_id, False
         out = self.detector.update(joint_efforts)  # ValueError for a bad sample: rejected, the filter unchanged
-        if self.rec is not None and record:
-            self.record(action_id, seq, t, out)
+        if self.recorder is not None and record:
+            self.recorder.sample(action_id, seq, t, out)
         if out.blocked and not self.reported:
             assert out.threshold is not None
             self.blocked_events.put(BlockedEvent(action_id, seq, t, out.filtered, out.threshold))
             self.reported = True
         return out
 
-    def record_batch(self, action_id: int, first_seq: int, judged: list[tuple[float, DetectorSample]]) -> None:
-        """A batch's samples as :meth:`record` logs them one by one, each series in one call."""
-        rec = self.rec
-        assert rec is not None
-        self.name_series(rec)
+class EffortRecorder:
+    """The effort signal in the recording: per push, the effort norm, its filtered value and the
+    threshold on the episode's clock and on the ``sample`` timeline, a gap (NaN) before each push
+    but the first so that no line joins two pushes. A batch's samples go in columns, one call per
+    series, logged exactly as :meth:`sample` logs them one by one."""
+
+    def __init__(self, rec: Recording, config: DetectorConfig) -> None:
+        self.rec, self.config = rec, config
+        self.samples = 0  # recorded so far (the recording's "sample" timeline)
+        self.named: set[str] = set()  # the entity paths (a store run's shelves) whose series are named
+
+    def batch(self, action_id: int, first_seq: int, judged: list[tuple[float, DetectorSample]]) -> None:
+        """A batch's samples (time, detector output), from sample ``first_seq`` of the push on."""
+        self.name_series()
         columns: dict[str, tuple[list[int], list[float], list[float]]] = {e: ([], [], []) for e in SERIES}
         for i, (t, out) in enumerate(judged):
             if first_seq + i == 0 and self.samples:  # the gap before a new push, at the last sample's index
@@ -128,12 +136,13 @@ class HapticsService:
                 _add(columns["threshold"], self.samples, t, out.threshold)
         for entity, (samples, times, values) in columns.items():
             if values:
-                rec.series(f"haptics/{entity}", action_id, samples, times, values)
+                self.rec.series(f"haptics/{entity}", action_id, samples, times, values)
 
-    def name_series(self, rec: Recording) -> None:
+    def name_series(self) -> None:
         """What the three series are, once per entity path (a store run has one per shelf)."""
         import rerun as rr  # only a recorded run loads rerun (~0.4 s)
 
+        rec = self.rec
         if rec.root not in self.named:
             for entity, name, colour in (
                     ("effort", "effort norm (Nm)", (120, 120, 120)),
@@ -142,13 +151,12 @@ class HapticsService:
                 rec.log(f"haptics/{entity}", rr.SeriesLines(names=name, colors=colour), static=True)
             self.named.add(rec.root)
 
-    def record(self, action_id: int, seq: int, t: float, out: DetectorSample) -> None:
-        """The sample on the episode's clock: the effort, its filtered value and the threshold."""
+    def sample(self, action_id: int, seq: int, t: float, out: DetectorSample) -> None:
+        """Sample ``seq`` of the push of action ``action_id``, at ``t`` on the episode's clock."""
         import rerun as rr  # only a recorded run loads rerun (~0.4 s)
 
         rec = self.rec
-        assert rec is not None
-        self.name_series(rec)
+        self.name_series()
         if seq == 0 and self.samples:  # a gap before a new push: no line joins two pushes
             at(rec, action_id, max(0.0, t - 1e-3))
             for entity in SERIES:
