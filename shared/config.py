@@ -95,6 +95,12 @@ class ReasonerSettings(Section, frozen=True):
     max_line: Annotated[Count, Meta(description="the longest line of an event log that replay reads, "
                                                 "bytes")] = 1 << 20
 
+    @property
+    def depth_noise(self) -> float:
+        """The filter's model of a seen pose's error into the shelf, mm at 1 m (``sight_depth_noise``,
+        or ``sight_noise`` when that is 0)."""
+        return self.sight_depth_noise or self.sight_noise
+
 
 class ArmSettings(Section, frozen=True):
     """The arm, its simulated world and the customers between two store visits."""

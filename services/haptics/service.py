@@ -31,7 +31,7 @@ from syrepoe.shared.messages import (
     Verdict,
 )
 from syrepoe.shared.node import Node, Received, Stats
-from syrepoe.shared.recording import Recording, at
+from syrepoe.shared.recording import Recording
 from syrepoe.shared.service import serve, service_parser
 
 log = logging.getLogger("syrepoe.haptics")
@@ -76,53 +76,54 @@ class HapticsService:
             if self.journal is not None:  # before it is confirmed: a restart records where this one did
                 self.journal.write(m)
             return
+        # recorded after the verdicts went out, in columns (a log per sample cost the push its speed)
         if isinstance(m, JointEfforts):
             out = self.judge(m.action_id, m.seq, m.t, m.efforts)
             self.verdicts.put(HapticVerdict(m.action_id, m.seq, out.effort, out.filtered, out.threshold, out.blocked))
+            if self.recorder is not None:
+                self.recorder.record(m.action_id, m.seq, [(m.t, out)])
             return
-        # a batch: the same verdicts, sample by sample, up to and including the first blocked one;
-        # recorded after they went out, in columns (a log per sample cost the push its speed)
+        # a batch: the same verdicts, sample by sample, up to and including the first blocked one
         judged: list[tuple[float, DetectorSample]] = []
         for i, (t, joint_efforts) in enumerate(zip(m.times, m.efforts, strict=True)):
-            out = self.judge(m.action_id, m.first_seq + i, t, joint_efforts, record=False)
+            out = self.judge(m.action_id, m.first_seq + i, t, joint_efforts)
             judged.append((t, out))
             if out.blocked:
                 break
         self.batch_verdicts.put(HapticVerdicts(m.action_id, m.first_seq, tuple(
             Verdict(o.effort, o.filtered, o.threshold, o.blocked) for _, o in judged)))
         if self.recorder is not None:
-            self.recorder.batch(m.action_id, m.first_seq, judged)
+            self.recorder.record(m.action_id, m.first_seq, judged)
 
-    def judge(self, action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...],
-              record: bool = True) -> DetectorSample:
-        """One sample through the filter (a new push starts it afresh), recorded (unless the caller
-        records it); the first blocked one of a push is announced."""
+    def judge(self, action_id: int, seq: int, t: float, joint_efforts: tuple[float, ...]) -> DetectorSample:
+        """One sample through the filter (a new push starts it afresh); the first blocked one of a
+        push is announced."""
         # a new push: a new action, or sample 0 again (a new episode restarts the action ids)
         if action_id != self.action or seq == 0:
             self.detector.reset()
             self.action, self.reported = action_id, False
         out = self.detector.update(joint_efforts)  # ValueError for a bad sample: rejected, the filter unchanged
-        if self.recorder is not None and record:
-            self.recorder.sample(action_id, seq, t, out)
         if out.blocked and not self.reported:
             assert out.threshold is not None
             self.blocked_events.put(BlockedEvent(action_id, seq, t, out.filtered, out.threshold))
             self.reported = True
         return out
 
+
 class EffortRecorder:
     """The effort signal in the recording: per push, the effort norm, its filtered value and the
     threshold on the episode's clock and on the ``sample`` timeline, a gap (NaN) before each push
-    but the first so that no line joins two pushes. A batch's samples go in columns, one call per
-    series, logged exactly as :meth:`sample` logs them one by one."""
+    but the first so that no line joins two pushes. Samples go in columns, one call per series:
+    a push recorded in one batch or a sample at a time gives the same recording."""
 
     def __init__(self, rec: Recording, config: DetectorConfig) -> None:
         self.rec, self.config = rec, config
         self.samples = 0  # recorded so far (the recording's "sample" timeline)
         self.named: set[str] = set()  # the entity paths (a store run's shelves) whose series are named
 
-    def batch(self, action_id: int, first_seq: int, judged: list[tuple[float, DetectorSample]]) -> None:
-        """A batch's samples (time, detector output), from sample ``first_seq`` of the push on."""
+    def record(self, action_id: int, first_seq: int, judged: list[tuple[float, DetectorSample]]) -> None:
+        """Samples (time, detector output) of the push of action ``action_id``, from its sample
+        ``first_seq`` on."""
         self.name_series()
         columns: dict[str, tuple[list[int], list[float], list[float]]] = {e: ([], [], []) for e in SERIES}
         for i, (t, out) in enumerate(judged):
@@ -150,24 +151,6 @@ class EffortRecorder:
                     ("threshold", f"threshold: window mean + {self.config.threshold:g} Nm (Nm)", (220, 30, 30))):
                 rec.log(f"haptics/{entity}", rr.SeriesLines(names=name, colors=colour), static=True)
             self.named.add(rec.root)
-
-    def sample(self, action_id: int, seq: int, t: float, out: DetectorSample) -> None:
-        """Sample ``seq`` of the push of action ``action_id``, at ``t`` on the episode's clock."""
-        import rerun as rr  # only a recorded run loads rerun (~0.4 s)
-
-        rec = self.rec
-        self.name_series()
-        if seq == 0 and self.samples:  # a gap before a new push: no line joins two pushes
-            at(rec, action_id, max(0.0, t - 1e-3))
-            for entity in SERIES:
-                rec.log(f"haptics/{entity}", rr.Scalars(math.nan))
-        self.samples += 1
-        rec.set_time("sample", sequence=self.samples)
-        at(rec, action_id, t)  # each sample at its own time on the episode's clock
-        rec.log("haptics/effort", rr.Scalars(out.effort))
-        rec.log("haptics/filtered", rr.Scalars(out.filtered))
-        if out.threshold is not None:
-            rec.log("haptics/threshold", rr.Scalars(out.threshold))
 
 
 def _add(column: tuple[list[int], list[float], list[float]], sample: int, t: float, value: float) -> None:

@@ -118,9 +118,8 @@ class PerceptionService:
             labels=labels, show_labels=True))
 
 
-
 # JPEG quality of the recorded camera images: a 640 x 480 image in ~23 kB instead of 307 kB raw
-# (a 5 x 10 episode's recording 56 -> ~6 MB); the markers stay sharp enough to read and to detect
+# (a 5 x 10 episode's recording 56.7 -> ~5 MB); the markers stay sharp enough to read and to detect
 RECORDED_JPEG_QUALITY = 80
 
 
@@ -133,6 +132,7 @@ def camera_image(image: np.ndarray) -> rr.EncodedImage:
     if not ok:
         raise ValueError(f"the camera image ({image.shape}, {image.dtype}) could not be encoded as JPEG")
     return rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg")
+
 
 def run(node: Node, config: PerceptionConfig) -> Stats:
     """Serves until ``node.stop``; returns the counters. ``node.rec``: where to show images and markers."""

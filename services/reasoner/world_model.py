@@ -80,7 +80,7 @@ class PoseFilter:
 
     mode: Literal["kalman", "last"] = DEFAULTS.reasoner.pose_filter
     sight_noise: float = DEFAULTS.reasoner.sight_noise / 1000.0
-    sight_depth_noise: float = (DEFAULTS.reasoner.sight_depth_noise or DEFAULTS.reasoner.sight_noise) / 1000.0
+    sight_depth_noise: float = DEFAULTS.reasoner.depth_noise / 1000.0
     push_noise: float = DEFAULTS.reasoner.push_noise
     place_noise: float = DEFAULTS.reasoner.place_noise / 1000.0
     threshold: float = DEFAULTS.reasoner.existence_threshold
@@ -93,7 +93,7 @@ class PoseFilter:
         model's (``[arm]``, 0 on a real robot) together."""
         r, a = settings.reasoner, settings.arm
         return cls(r.pose_filter, math.hypot(r.sight_noise, a.pose_noise) / 1000.0,
-                   math.hypot(r.sight_depth_noise or r.sight_noise, a.pose_noise) / 1000.0, r.push_noise,
+                   math.hypot(r.depth_noise, a.pose_noise) / 1000.0, r.push_noise,
                    r.place_noise / 1000.0, r.existence_threshold, a.miss_rate, a.spurious_rate)
 
 

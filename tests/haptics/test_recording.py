@@ -1,4 +1,5 @@
-"""The effort signal in the recording (no Zenoh): a batch's columns are what one log per sample gives."""
+"""The effort signal in the recording (no Zenoh): a push recorded in one batch is the push recorded a
+sample at a time (the arm sends a push it cannot foresee one sample at a time)."""
 
 from __future__ import annotations
 
@@ -50,10 +51,10 @@ def test_a_batch_is_recorded_as_its_samples_one_by_one(tmp_path: Path) -> None:
         recorder = EffortRecorder(Recording(stream), DetectorConfig())
         for action, samples in _pushes():
             if how == "batch":
-                recorder.batch(action, 0, samples)
+                recorder.record(action, 0, samples)
             else:
                 for seq, (t, out) in enumerate(samples):
-                    recorder.sample(action, seq, t, out)
+                    recorder.record(action, seq, [(t, out)])
         stream.flush()
         stream.disconnect()
     one_by_one, columns = _read(paths["sample"]), _read(paths["batch"])
