@@ -130,10 +130,6 @@ EXPLAINED: dict[tuple[str, str, str] | tuple[str, str, str, str], str] = {
     ("services/haptics/service.py", "NumberReplacer",
      '("threshold", f"threshold: window mean + {self.config.threshold:g} Nm (Nm)", (220, 30, 30))):'):
         "a recording's looks: the threshold line's colour",
-    ("services/haptics/service.py", "AddNot",
-     "if seq == 0 and self.samples:  # a gap before a new push: no line joins two pushes"):
-        "a recording's looks, read back by tests/stack/test_recording.py (a gap before every push but the "
-        "first), which is not among the package's tests",
     ("services/perception/service.py", "NumberReplacer",
      "blank = encode(CameraFrame(0, 0.0, 64, 48, 50.0, 50.0, 31.5, 23.5, bytes(64 * 48)))"):
         "equivalent: the warm-up's blank frame is decoded and dropped; its intrinsics are never used",
