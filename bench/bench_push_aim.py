@@ -1,6 +1,6 @@
 """Benchmark: how far a push aimed off a box's centre turns the chain behind it (PyBullet).
 
-Why ``planner.look_again`` is 4 mm: the arm pushes a row's front object at the x the world model
+Why ``planner.look_again`` is there: the arm pushes a row's front object at the x the world model
 believes; an estimate off by a few millimetres puts the fingers off the face's centre, the box
 turns, and the boxes behind it slide sideways, hidden, out of the pose margin.
 

@@ -141,11 +141,13 @@ class PlannerSettings(Section, frozen=True):
     recovery_timeout: Annotated[Positive, Meta(description="s a required service may be away (restarting) "
                                                            "before the episode fails")] = 60.0
     look_again: Annotated[Annotated[float, Meta(ge=0.0, le=1000.0)], Meta(
-        description="a fresh image first (up to six times) when a place or push is about to hide or move a "
-                    "row's front object whose pose across the shelf is less certain than this: its standard "
+        description="a fresh image first (up to 14 times) when a place or push is about to hide or move a "
+                    "row's front object (not one the arm placed itself) whose pose across the shelf is less "
+                    "certain than this: its standard "
                     "deviation along x, mm (0: never; under reasoner.pose_filter kalman). In PyBullet a push "
-                    "aimed 4 mm off leaves a chain straight, 6 mm off drifts it 11 mm: 2.5 mm puts nine aims in "
-                    "ten within 4 mm")] = 2.5
+                    "aimed 4 mm off leaves a chain straight, 6 mm off drifts it 11 mm: 1.5 mm puts 99 aims in "
+                    "100 within 4 mm (2.5 mm, nine in ten, left 2 of 90 PyBullet 2x5 episodes under 8 mm of "
+                    "pose noise with a hidden chain drifted out of the margin)")] = 1.5
 
 
 class StackConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):

@@ -30,6 +30,7 @@ from syrepoe.services.planner.policy import (
     look_first,
     model_signature,
     next_command,
+    placed_object,
     probe_command,
 )
 from syrepoe.shared.bus import query_one, query_stats, timed_out, wait_alive
@@ -183,6 +184,7 @@ class Episode:
         observed_on: tuple[object, ...] | None = None  # the model a fresh image was asked for on
         probed: set[Attempt] = set()  # what was tried to check a "done" short of the capacity
         looks: dict[str, int] = {}  # fresh images taken of an uncertain front object before acting on it
+        placed: set[str] = set()  # the objects the arm placed: where it put them, no image needed
         previous = state.state
         while True:
             probe = None  # done, but short of the capacity: information to gather first
@@ -198,6 +200,9 @@ class Episode:
             _all_back(self.states, self.liveness, config.recovery_timeout)
             _result_of(self.cmd, self.results, self.commands, self.report, self.heard, self.journal)
             signature = model_signature(state.state)
+            if self.cmd.action == "place" and self.report.actions and self.report.actions[-1]["result"] == "success" \
+                    and (new := placed_object(state.state, shelf, self.cmd.row)) is not None:
+                placed.add(new)
             if self.report.actions and self.cmd.action != "observe" and self.report.actions[-1]["result"] == "failed":
                 failed[attempt_of(self.cmd, previous)] = signature  # not again until the model changes
             elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on \
@@ -218,7 +223,7 @@ class Episode:
             if nxt.action == "observe":
                 observed_on = signature
                 log.info("every action left failed on this world model: a fresh image")
-            elif (look := look_first(state.state, shelf, nxt, looks, config.look_again)) is not None:
+            elif (look := look_first(state.state, shelf, nxt, looks, config.look_again, placed)) is not None:
                 log.info("the front object of row %d is not yet known well enough to %s: a fresh image first",
                          nxt.row, nxt.action)
                 nxt, observed_on = look, None  # not a fresh image after failures: no sign of being stuck

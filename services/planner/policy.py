@@ -9,6 +9,7 @@ and cached: a row's state recurs far more often than a shelf's.
 from __future__ import annotations
 
 import functools
+from collections.abc import Collection
 
 from syrepoe.planning.grounding import ground
 from syrepoe.planning.pddl import parse_domain, parse_problem
@@ -118,29 +119,37 @@ def probe_command(state: WorldModelState, shelf: ShelfSpec, action_id: int, prob
 
 
 # fresh images for one uncertain object at most: enough to bring one seen from 0.75 m under 8 mm of
-# sensing noise (6.7 mm across per image) to 2.5 mm; more would not help, a camera's own bias does
-# not average out
-LOOKS_PER_OBJECT = 6
+# sensing noise (6.7 mm across per image) to 1.7 mm; more would hardly help, a camera's own bias
+# does not average out
+LOOKS_PER_OBJECT = 14
 
 
 def look_first(state: WorldModelState, shelf: ShelfSpec, cmd: ArmCommand, looks: dict[str, int],
-               sigma: float) -> ArmCommand | None:
+               sigma: float, placed: Collection[str] = ()) -> ArmCommand | None:
     """A fresh image (``observe``) before ``cmd`` when it is a place or a push of a row whose front
     object is known across the shelf to no better than ``sigma`` (m, its pose's standard deviation
     along x): the push is aimed at its centre (in PyBullet an aim 5 mm off turns the box and the
     chain behind it drifts 5 mm per push, 6 mm off 11 mm; 10 mm off moved a box 10 mm sideways in
     one push) and the place hides it for good. Its depth is the arm's to settle (a place, a closed
-    chain), a marker's range being far less certain than its place across. At most
-    ``LOOKS_PER_OBJECT`` per object (``looks``, updated here); None: go ahead with ``cmd``."""
+    chain), a marker's range being far less certain than its place across. Not for an object the
+    arm placed itself (``placed``: their ids): it stands where the arm put it (PyBullet: within
+    0.3 mm), which images only blur, though the model's place noise is a conservative 2 mm. At
+    most ``LOOKS_PER_OBJECT`` per object (``looks``, updated here); None: go ahead with ``cmd``."""
     if sigma <= 0 or cmd.action not in ("place", "push"):
         return None
     front = _front_object(state, shelf, cmd.row)
-    if front is None or front.sigma is None or front.sigma[0] <= sigma:
+    if front is None or front.sigma is None or front.sigma[0] <= sigma or front.id in placed:
         return None
     if looks.get(front.id, 0) >= LOOKS_PER_OBJECT:
         return None
     looks[front.id] = looks.get(front.id, 0) + 1
     return ArmCommand(cmd.action_id, "observe", row=cmd.row)
+
+
+def placed_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> str | None:
+    """The id of the object a successful place in ``row`` has just put there: the row's front one."""
+    front = _front_object(state, shelf, row)
+    return None if front is None else front.id
 
 
 def _attempt(step: str) -> Attempt:

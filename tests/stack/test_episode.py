@@ -115,3 +115,15 @@ def test_a_run_leaves_nothing_in_shared_memory(tmp_path: Path) -> None:
     r = episode(tmp_path, "--initial", "x..,...", "--seed", "1")
     assert r["success"], r["error"]
     assert {p.name for p in shm.glob("*.zenoh")} - before == set()
+
+
+def test_the_arm_looks_again_at_what_it_did_not_place_itself(tmp_path: Path) -> None:
+    """A look-again threshold so low that every belief is "uncertain": on an empty shelf every
+    object is one the arm placed, where it put it, and no fresh image is taken before acting on it;
+    on the paper's shelf the cartons that were there before are looked at again."""
+    report = episode(tmp_path / "empty", "--initial", "...,...", "--set", "planner.look_again=0.1")
+    assert report["success"] and [a["action"] for a in report["actions"]] == ["place", "push", "place", "push",
+                                                                              "place"] * 2
+    assert "a fresh image first" not in (tmp_path / "empty/logs/planner.log").read_text()
+    report = episode(tmp_path / "paper", "--initial", ".xx,x..", "--set", "planner.look_again=0.1")
+    assert report["success"] and "a fresh image first" in (tmp_path / "paper/logs/planner.log").read_text()
