@@ -12,9 +12,11 @@ world run twice:
   ``decision_ms``, from its result to the next command reaching it.
 
 Also the first decision of a fresh stack (separate ``syrepoe episode`` runs) against a warm
-one. Prints p50 / p99 in milliseconds and the issue's targets.
+one, and the episodes per second of the run through the processes (its start-up included).
+Prints p50 / p99 in milliseconds and the issue's targets. ``--ros2``: the stack with the ROS 2
+bridge (what it costs).
 
-    .venv/bin/python -m bench.bench_decisions [--episodes 100] [--fresh 10] [--sizes 2x5]
+    .venv/bin/python -m bench.bench_decisions [--episodes 100] [--fresh 10] [--sizes 2x5] [--ros2]
 """
 
 from __future__ import annotations
@@ -85,12 +87,13 @@ def in_process(rows: int, depth: int, seeds: range) -> list[float]:
     return times
 
 
-def fresh_first(rows: int, depth: int, seeds: range, logs: Path) -> list[float]:
-    """The first decision (ms) of each of separate ``syrepoe episode`` runs (a fresh stack each)."""
+def fresh_first(rows: int, depth: int, seeds: range, logs: Path, *extra: str) -> list[float]:
+    """The first decision (ms) of each of separate ``syrepoe episode`` runs (a fresh stack each;
+    ``extra``: more options)."""
     out = []
     for seed in tqdm(seeds, desc=f"fresh stacks {rows}x{depth}", unit="stack", file=sys.stderr, disable=None):
         p = subprocess.run([str(ROOT / ".venv/bin/syrepoe"), "episode", "--rows", str(rows), "--depth", str(depth),
-                            "--random", "--seed", str(seed), "--json", "--no-record", "--log-dir", str(logs)],
+                            "--random", "--seed", str(seed), "--json", "--no-record", "--log-dir", str(logs), *extra],
                            capture_output=True, text=True, timeout=300, check=False)
         report = json.loads(p.stdout.strip().splitlines()[-1])
         if report["decision_ms"]:
@@ -104,26 +107,32 @@ def main() -> None:
     ap.add_argument("--fresh", type=int, default=10, help="fresh stacks for the first decision (default 10)")
     ap.add_argument("--sizes", default="2x5", help="shelves, rows x depth, comma-separated (default 2x5)")
     ap.add_argument("--first-seed", type=int, default=1, help="the first seed (default 1)")
+    ap.add_argument("--ros2", action="store_true", help="the stack with the ROS 2 bridge (its cost)")
     args = ap.parse_args()
+    extra = ("--ros2",) if args.ros2 else ()
     print(f"# decisions, {args.episodes} episodes per shelf (seeds from {args.first_seed}), {args.fresh} fresh "
-          f"stacks; {platform.machine()}, Python {platform.python_version()}")
+          f"stacks{'; with the ROS 2 bridge' if args.ros2 else ''}; {platform.machine()}, "
+          f"Python {platform.python_version()}")
     print("| shelf | decisions | in one process p50 / p99 (ms) | across the processes p50 / p99 (ms) "
-          "| p50 ratio | target p50 <= 1.5 x in-process + 1 ms | fresh first decision p50 (ms) | fresh / warm p50 |")
-    print("|---|---|---|---|---|---|---|---|")
+          "| p50 ratio | target p50 <= 1.5 x in-process + 1 ms | fresh first decision p50 (ms) | fresh / warm p50 "
+          "| episodes/s across the processes |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for size in args.sizes.split(","):
         rows, depth = (int(v) for v in size.split("x"))
         seeds = range(args.first_seed, args.first_seed + args.episodes)
         local = in_process(rows, depth, seeds)
         logs = ROOT / "out/bench-decisions" / size
-        reports, _ = run_episodes(rows, depth, seeds, logs, timeout_per_episode=60)
+        began = time.perf_counter()
+        reports, _ = run_episodes(rows, depth, seeds, logs, *extra, timeout_per_episode=60)
+        rate = len(reports) / (time.perf_counter() - began)  # the stack's start-up included
         across = [float(d) for r in reports for d in r["decision_ms"]]  # type: ignore[attr-defined]
-        fresh = fresh_first(rows, depth, range(args.first_seed, args.first_seed + args.fresh), logs / "fresh")
+        fresh = fresh_first(rows, depth, range(args.first_seed, args.first_seed + args.fresh), logs / "fresh", *extra)
         lp50, ap50 = percentile(local, 0.5), percentile(across, 0.5)
         target = 1.5 * lp50 + 1.0
         verdict = "met" if ap50 <= target else "not met"
         print(f"| {size} | {len(across)} | {lp50:.2f} / {percentile(local, 0.99):.2f} | {ap50:.2f} / "
               f"{percentile(across, 0.99):.2f} | {ap50 / lp50:.2f} | {target:.2f}: {verdict} "
-              f"| {percentile(fresh, 0.5):.2f} | {percentile(fresh, 0.5) / ap50:.2f} |", flush=True)
+              f"| {percentile(fresh, 0.5):.2f} | {percentile(fresh, 0.5) / ap50:.2f} | {rate:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -150,13 +150,28 @@ class PlannerSettings(Section, frozen=True):
                     "pose noise with a hidden chain drifted out of the margin)")] = 1.5
 
 
+class Ros2Settings(Section, frozen=True):
+    """The ROS 2 bridge (``--ros2``): the stack's topics as a ROS 2 node on rmw_zenoh's wire format."""
+
+    domain_id: Annotated[int, Meta(ge=0, le=232, description="the ROS 2 domain (ROS_DOMAIN_ID; 0-232: what "
+                                                             "rmw implementations accept)")] = 0
+    namespace: Annotated[str, Meta(pattern=r"^(/[A-Za-z][A-Za-z0-9_]*)*$", description=(
+        "the node's namespace, e.g. /store/aisle3 (empty: /syrepoe/<robot>)"))] = ""
+    node_name: Annotated[str, Meta(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="the ROS 2 node's "
+                                                                                   "name")] = "syrepoe_bridge"
+    distro: Annotated[Literal["jazzy", "kilted", "lyrical"], Meta(
+        description="the ROS 2 distribution whose type hashes the keys carry (the types the bridge speaks "
+                    "hash alike in the three)")] = "jazzy"
+
+
 class StackConfig(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
-    """Every section: ``[haptics]``, ``[reasoner]``, ``[arm]``, ``[planner]``."""
+    """Every section: ``[haptics]``, ``[reasoner]``, ``[arm]``, ``[planner]``, ``[ros2]``."""
 
     haptics: HapticsSettings = msgspec.field(default_factory=HapticsSettings)
     reasoner: ReasonerSettings = msgspec.field(default_factory=ReasonerSettings)
     arm: ArmSettings = msgspec.field(default_factory=ArmSettings)
     planner: PlannerSettings = msgspec.field(default_factory=PlannerSettings)
+    ros2: Ros2Settings = msgspec.field(default_factory=Ros2Settings)
 
 
 DEFAULTS = StackConfig()

@@ -19,7 +19,15 @@ from syrepoe.processes import (
     make_log_dir,
     prepare_tls,
 )
-from syrepoe.run import add_run_options, add_security_options, default_start, drive, write_settings
+from syrepoe.run import (
+    add_ros2_option,
+    add_run_options,
+    add_security_options,
+    default_start,
+    drive,
+    stack_of,
+    write_settings,
+)
 from syrepoe.shared import jsonout
 from syrepoe.shared.config import StackConfig, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
@@ -74,6 +82,7 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
                   connect: str | None) -> int:
     """The episodes of ``syrepoe episode`` on one stack (see :func:`run_episode`)."""
     try:
+        stack = stack_of(args)
         tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -94,7 +103,7 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
                     connect=connect, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
     planner = [] if args.episodes == 1 else ["--episodes", str(args.episodes), "--seed", str(args.seed), *initial]
-    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": planner})
+    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": planner}, stack=stack)
     said: list[dict[str, Any]] = []
 
     def say(report: dict[str, Any]) -> None:  # each report as its episode ends: Ctrl-C loses none
@@ -140,6 +149,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                    help="run N episodes on one stack (seeds --seed, --seed + 1, ...; the arm and the reasoner "
                         "are reset between them); prints one report (JSON line) per episode")
     add_run_options(p, "out/episode", "episode.rrd", "episode")
+    add_ros2_option(p)
     add_options(p, "reasoner", only=("vision_only",))
     live = p.add_mutually_exclusive_group()
     live.add_argument("--connect", metavar="URL",

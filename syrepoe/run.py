@@ -21,7 +21,7 @@ from typing import Any
 from syrepoe.processes import disk_full
 from syrepoe.shared import argtypes
 from syrepoe.shared.config import StackConfig, add_config_options, add_options, write
-from syrepoe.shared.stack import STACK
+from syrepoe.shared.stack import ROS2_STACK, STACK, Stack
 from syrepoe.supervisor import Supervisor
 from syrepoe.viewer import merge_parts
 
@@ -60,6 +60,25 @@ def add_run_options(ap: argparse.ArgumentParser, log_dir: str, record: str, unit
     ap.add_argument("--record", help=f"the merged Rerun recording (default <log-dir>/{record})")
     ap.add_argument("--no-record", action="store_true", help="record nothing (faster; the benchmarks use it)")
     ap.add_argument("--timeout", type=argtypes.seconds, default=300.0, help=f"seconds per {unit} (default 300)")
+
+
+def add_ros2_option(ap: argparse.ArgumentParser) -> None:
+    """``--ros2``: the ROS 2 bridge started with the stack (its settings: ``[ros2]``)."""
+    ap.add_argument("--ros2", action="store_true",
+                    help="also start the ROS 2 bridge (syrepoe-ros2): the camera, the detections and the world "
+                         "model as ROS 2 topics on rmw_zenoh's wire format (settings: [ros2], see docs/ros2.md); "
+                         "not with --secure yet")
+
+
+def stack_of(args: argparse.Namespace) -> Stack:
+    """The stack a run starts: with the ROS 2 bridge under ``--ros2``. ValueError for ``--ros2``
+    with ``--secure``: the router's rows of access cover the stack's own keys, not ROS 2's."""
+    if not getattr(args, "ros2", False):
+        return STACK
+    if getattr(args, "secure", False):
+        raise ValueError("--ros2 and --secure: the secure router allows each process only the stack's own keys, "
+                         "and the bridge publishes on ROS 2's; run the bridge with --insecure for now")
+    return ROS2_STACK
 
 
 SENSING = ("pose_noise", "miss_rate", "spurious_rate", "false_trigger_rate")

@@ -10,7 +10,15 @@ import threading
 from pathlib import Path
 
 from syrepoe.processes import Wiring, check_port_free, commands, make_log_dir, prepare_tls
-from syrepoe.run import add_security_options, add_sensing_options, default_start, last_line, write_settings
+from syrepoe.run import (
+    add_ros2_option,
+    add_security_options,
+    add_sensing_options,
+    default_start,
+    last_line,
+    stack_of,
+    write_settings,
+)
 from syrepoe.shared import argtypes
 from syrepoe.shared.config import add_config_options, add_options, from_args
 from syrepoe.shared.helptext import HelpFormatter
@@ -35,6 +43,7 @@ def run_up(args: argparse.Namespace) -> int:
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
+        stack = stack_of(args)
         tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
     except ValueError as e:  # ConfigError is one
         print(f"error: {e}", file=sys.stderr)
@@ -43,7 +52,7 @@ def run_up(args: argparse.Namespace) -> int:
     wiring = Wiring(router, rows=shelf.rows, depth=shelf.row_capacity, tls=tls,
                     config=config, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
-    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": ["--stay"]})
+    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": ["--stay"]}, stack=stack)
     credentials = None if tls is None else Credentials(identity("robot1", "observer"), tls)
     stop = threading.Event()
     set_on_signals(stop)
@@ -125,6 +134,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     add_config_options(settings)
     add_options(settings, "arm", only=("world",))
     add_sensing_options(u)
+    add_ros2_option(u)
     u.add_argument("--port", type=argtypes.port, default=7447, help="the router's port on 127.0.0.1")
     u.add_argument("--log-dir", default="out/up", help="where the processes' logs go")
     add_security_options(u, secure_by_default=True)

@@ -18,6 +18,7 @@ from syrepoe.shared.security import access_control
 from syrepoe.shared.stack import (
     ACCESS,
     REQUIRED,
+    ROS2_STACK,
     SERVICES,
     STACK,
     WORK_ORDER_TAKERS,
@@ -32,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_the_console_scripts_are_the_tables() -> None:
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
-    wanted = {s.script: f"{s.module}:{'router_main' if s.router else 'main'}" for s in STACK.services}
+    wanted = {s.script: f"{s.module}:{'router_main' if s.router else 'main'}" for s in ROS2_STACK.services}
     assert {k: v for k, v in scripts.items() if k in wanted} == wanted
     assert set(scripts) - set(wanted) == {"syrepoe", "syrepoe-alive"}  # the launcher and the health probe
 
@@ -43,6 +44,10 @@ def test_what_is_derived_from_the_table() -> None:
     assert REQUIRED == ("haptics", "perception", "reasoner", "arm")  # what the planner waits for
     assert WORK_ORDER_TAKERS == REQUIRED
     assert STACK.driver.name == "planner"
+    # the ROS 2 bridge: one more entry, started only with --ros2, before the driver; nobody waits for it
+    assert ROS2_STACK.names == ("router", "haptics", "perception", "reasoner", "arm", "ros2", "planner")
+    assert ROS2_STACK["ros2"].access().subscribes == ("arm/camera", "perception/observation", "reasoner/state")
+    assert ROS2_STACK.where(required=True, router=False) == REQUIRED
     assert STACK.where(journaled=True) == ("haptics", "perception", "reasoner", "arm", "planner")
     # each row: its topics, its counters and configuration, its work order
     assert ACCESS["perception"].serves == ("perception/reset", "perception/stats", "perception/config")

@@ -1,0 +1,117 @@
+"""The bridge among the real processes: an episode's camera, detections and world model arrive on
+rmw_zenoh's keys, each sample with its attachment, decoded by an independent implementation
+(rosbags) to the values the stack had; the node and its publishers are in the ROS 2 graph."""
+
+from __future__ import annotations
+
+import json
+import queue
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import zenoh
+from rosbags.typesys import Stores, get_typestore
+
+from syrepoe.processes import Wiring, commands, free_port
+from syrepoe.services.ros2.rmw_zenoh import gid_of, read_attachment
+from syrepoe.services.ros2.service import TOPICS
+from syrepoe.shared.bus import open_client, wait_alive
+from syrepoe.shared.keys import Keys
+from syrepoe.shared.stack import REQUIRED, ROS2_STACK
+from syrepoe.supervisor import Supervisor
+from tests.ros2.test_rmw_zenoh import graph_cache_reads
+
+NAMESPACE = "/syrepoe/robot1"
+
+
+def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
+    store = get_typestore(Stores.ROS2_JAZZY)
+    wiring = Wiring(f"tcp/127.0.0.1:{free_port()}", rows=2, depth=3, journal_dir=tmp_path)
+    cmds = commands(wiring, {"arm": ["--seed", "1", "--initial", ".xx,x.."]}, stack=ROS2_STACK)
+    assert list(cmds) == ["router", "haptics", "perception", "reasoner", "arm", "ros2", "planner"]
+    planner = {"planner": cmds.pop("planner")}
+    samples: queue.Queue[tuple[str, bytes, bytes | None]] = queue.Queue()
+    tokens: list[str] = []
+    stack = Supervisor(cmds, tmp_path, watched=list(cmds), on_give_up=lambda: None)
+    driver = Supervisor(planner, tmp_path, watched=[], on_give_up=lambda: None)
+    session = None
+    try:
+        stack.start()
+        session = open_client(wiring.router)
+
+        def heard(s: zenoh.Sample) -> None:
+            samples.put((str(s.key_expr), s.payload.to_bytes(), None if s.attachment is None
+                         else s.attachment.to_bytes()))
+        session.declare_subscriber("0/syrepoe/robot1/**", heard)
+        wait_alive(session, Keys(), [*REQUIRED, "ros2"], timeout=60)  # every service up: nothing missed from here
+        replies = session.liveliness().get("@ros2_lv/0/**", timeout=10)
+        tokens = [str(r.ok.key_expr) for r in replies if r.ok is not None]
+        driver.start()  # the episode begins
+        out = driver.procs["planner"].stdout
+        assert out is not None
+        report = json.loads(out.readline())
+        assert driver.procs["planner"].wait(timeout=60) == 0 and report["success"], report
+
+        # the graph: the node and its five publishers, as rmw_zenoh's graph cache reads them
+        read = [graph_cache_reads(t) for t in tokens]
+        assert [(r["entity"], r["namespace"], r["node"]) for r in read if r["entity"] == "NN"] == [
+            ("NN", NAMESPACE, "syrepoe_bridge")]
+        published = {str(r["topic"]): r for r in read if r["entity"] == "MP"}
+        assert sorted(published) == sorted(f"{NAMESPACE}/{name}" for name, _ in TOPICS)
+        gids = {f"{NAMESPACE}/{name}": gid_of(next(t for t in tokens if f"%{name.replace('/', '%')}/" in t))
+                for name, _ in TOPICS}
+
+        # every image after an action (one per action and the first look), then the final state
+        by_topic: dict[str, list[Any]] = {}
+        sequence: dict[str, list[int]] = {}
+
+        def take() -> None:
+            key, payload, attachment = samples.get(timeout=30)
+            domain, *name, dds_type, type_hash = key.split("/")
+            topic = "/" + "/".join(name)
+            ros_type = published[topic]["type"]
+            assert (domain, dds_type, type_hash) == ("0", ros_type, published[topic]["hash"])
+            package, _, rest = str(ros_type).partition("::msg::dds_::")
+            message = store.deserialize_cdr(payload, f"{package}/msg/{rest.removesuffix('_')}")
+            assert attachment is not None
+            seq, _, gid = read_attachment(attachment)
+            assert gid == gids[topic]
+            by_topic.setdefault(topic, []).append(message)
+            sequence.setdefault(topic, []).append(seq)
+
+        def final_state_heard() -> bool:
+            states = by_topic.get(f"{NAMESPACE}/shelf_state", [])
+            return bool(states) and json.loads(states[-1].data)["done"]
+
+        images = len(report["actions"]) + 1
+        while len(by_topic.get(f"{NAMESPACE}/camera/image_raw", [])) < images or not final_state_heard():
+            take()
+        for seqs in sequence.values():  # from 1, one by one, per publisher
+            assert seqs == list(range(1, len(seqs) + 1))
+        image = by_topic[f"{NAMESPACE}/camera/image_raw"][-1]
+        info = by_topic[f"{NAMESPACE}/camera/camera_info"][-1]
+        assert (image.encoding, image.header.frame_id) == ("mono8", "camera")
+        assert len(image.data) == image.width * image.height
+        assert (info.width, info.height) == (image.width, image.height) and info.k[8] == 1.0
+        assert all(len(p.poses) > 0 for p in by_topic[f"{NAMESPACE}/detections"])
+        state = json.loads(by_topic[f"{NAMESPACE}/shelf_state"][-1].data)
+        assert [r["count"] for r in state["rows"]] == [r["count"] for r in report["world_model"]["rows"]]
+        markers = by_topic[f"{NAMESPACE}/world_model"][-1].markers
+        boxes = sorted((m.pose.position.x, m.pose.position.y) for m in markers if m.ns == "beliefs")
+        beliefs = sorted((o["x"], o["y"]) for o in report["world_model"]["objects"])  # the report's, rounded
+        assert [c for b in boxes for c in b] == pytest.approx([c for b in beliefs for c in b], abs=1e-4)
+    finally:
+        if session is not None:
+            session.close()
+        driver.stop()
+        stack.stop()
+
+
+def test_the_bridge_is_refused_with_the_secure_router_saying_why() -> None:
+    done = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--ros2", "--secure"], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2
+    assert "--ros2 and --secure: the secure router allows each process only the stack's own keys" in done.stderr
