@@ -45,6 +45,7 @@ Count = Annotated[int, Meta(ge=0)]
 ActionId = Annotated[int, Meta(ge=0)]
 Name = Annotated[str, Meta(min_length=1)]
 XY = tuple[Finite, Finite]
+Pose7 = tuple[Finite, Finite, Finite, Finite, Finite, Finite, Finite]  # x, y, z (m), qx, qy, qz, qw
 
 
 MOST_PER_SIDE = 1_000_000
@@ -458,7 +459,11 @@ class ArmResult(Typed, frozen=True, tag="arm_result"):
 
 
 class CameraFrame(Typed, frozen=True, tag="camera_frame"):
-    """A grey camera image (row-major uint8 bytes) with its pinhole intrinsics."""
+    """A grey camera image (row-major uint8 bytes) with its pinhole intrinsics, and where the
+    world says the camera and the shelf are (None: not said; perception needs neither, it finds
+    the shelf by its marker): ``camera_pose`` the camera's optical frame (x right, y down, z
+    along the line of sight) in the shelf frame, ``shelf_pose`` the shelf frame in the world's
+    (the robot's base), each (x, y, z, qx, qy, qz, qw) in metres and a unit quaternion."""
 
     action_id: ActionId
     t: Finite
@@ -469,12 +474,17 @@ class CameraFrame(Typed, frozen=True, tag="camera_frame"):
     cx: Finite
     cy: Finite
     pixels: bytes
+    camera_pose: Pose7 | None = None
+    shelf_pose: Pose7 | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if len(self.pixels) != self.width * self.height:
             raise ValueError(f"pixels: expected {self.width * self.height} bytes of a {self.width}x{self.height} "
                              f"grey image, got {len(self.pixels)}")
+        for name, pose in (("camera_pose", self.camera_pose), ("shelf_pose", self.shelf_pose)):
+            if pose is not None and abs(math.fsum(q * q for q in pose[3:]) - 1.0) > 1e-6:
+                raise ValueError(f"{name}: its quaternion {pose[3:]} is not a unit one")
 
 
 class HapticVerdict(Typed, frozen=True, tag="haptic_verdict"):

@@ -1,9 +1,10 @@
 """What the stack's messages are as ROS 2 messages (no Zenoh here: the bridge service sends them).
 
-Frames: ``shelf`` is the shelf's own frame as the rest of the stack uses it (x across the shelf
-from its left wall, y into it from its open front, z up from its floor, metres); ``camera`` the
-camera's optical frame (z along the line of sight, x right, y down in the image), the frame of
-the image and its intrinsics.
+Frames: ``world`` is the world's (the robot's base in PyBullet, the knowledge base's frame of the
+shelf's location in the kinematic world); ``shelf`` the shelf's own frame as the rest of the stack
+uses it (x across the shelf from its left wall, y into it from its open front, z up from its
+floor, metres); ``camera`` the camera's optical frame (z along the line of sight, x right, y down
+in the image), the frame of the image and its intrinsics.
 """
 
 from __future__ import annotations
@@ -21,14 +22,18 @@ from syrepoe.services.ros2.interfaces import (
     Point,
     Pose,
     PoseArray,
+    Quaternion,
     String,
+    TFMessage,
     Time,
+    Transform,
+    TransformStamped,
     Vector3,
 )
 from syrepoe.shared.messages import CameraFrame, Observation, ReasonerState, ShelfSpec
 from syrepoe.shared.recording import BORDER_BLOCKED, DETECTION_WORDS, FILL
 
-SHELF_FRAME, CAMERA_FRAME = "shelf", "camera"
+WORLD_FRAME, SHELF_FRAME, CAMERA_FRAME = "world", "shelf", "camera"
 
 
 def _colour(rgb: tuple[int, int, int], alpha: float) -> ColorRGBA:
@@ -47,6 +52,25 @@ def camera_info(frame: CameraFrame) -> CameraInfo:
     p = (frame.fx, 0.0, frame.cx, 0.0, 0.0, frame.fy, frame.cy, 0.0, 0.0, 0.0, 1.0, 0.0)
     return CameraInfo(Header(Time.of(frame.t), CAMERA_FRAME), frame.height, frame.width, "plumb_bob", [0.0] * 5, k,
                       (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), p)
+
+
+def _transform(t: Time, parent: str, child: str, pose: tuple[float, ...]) -> TransformStamped:
+    x, y, z, qx, qy, qz, qw = pose
+    return TransformStamped(Header(t, parent), child, Transform(Vector3(x, y, z), Quaternion(qx, qy, qz, qw)))
+
+
+def shelf_transform(frame: CameraFrame) -> TFMessage | None:
+    """``world`` -> ``shelf`` (for /tf_static), where the world says the shelf is; None if it does not."""
+    if frame.shelf_pose is None:
+        return None
+    return TFMessage([_transform(Time.of(frame.t), WORLD_FRAME, SHELF_FRAME, frame.shelf_pose)])
+
+
+def camera_transform(frame: CameraFrame) -> TFMessage | None:
+    """``shelf`` -> ``camera`` (for /tf) at the image's time; None if the world does not say."""
+    if frame.camera_pose is None:
+        return None
+    return TFMessage([_transform(Time.of(frame.t), SHELF_FRAME, CAMERA_FRAME, frame.camera_pose)])
 
 
 def detections(observation: Observation, shelf: ShelfSpec) -> PoseArray:

@@ -9,7 +9,8 @@ unless ``ros2.namespace`` says otherwise), on domain ``ros2.domain_id``:
 - ``detections`` (geometry_msgs/msg/PoseArray, shelf frame),
 - ``world_model`` (visualization_msgs/msg/MarkerArray: each belief a box in the thesis' colours,
   its id and detection method as text, its pose's 2-sigma ellipse),
-- ``shelf_state`` (std_msgs/msg/String holding JSON: the rows and done).
+- ``shelf_state`` (std_msgs/msg/String holding JSON: the rows and done),
+- ``/tf`` (shelf -> camera, with each image) and ``/tf_static`` (world -> shelf), tf2_msgs/msg/TFMessage.
 
 Its ROS 2 graph entities are liveliness tokens: the node and one per publisher. It publishes on
 ROS 2 keys outside the stack's own (``syrepoe/...``) with the session itself: the table's rows
@@ -29,8 +30,8 @@ import zenoh
 
 from syrepoe.services.ros2 import convert
 from syrepoe.services.ros2.cdr import encode
-from syrepoe.services.ros2.interfaces import CameraInfo, Image, MarkerArray, PoseArray, String
-from syrepoe.services.ros2.rmw_zenoh import DEFAULT_QOS, NodeName, QoS, attachment, gid_of, topic_key
+from syrepoe.services.ros2.interfaces import CameraInfo, Image, MarkerArray, PoseArray, String, TFMessage
+from syrepoe.services.ros2.rmw_zenoh import DEFAULT_QOS, LATCHED_QOS, NodeName, QoS, attachment, gid_of, topic_key
 from syrepoe.services.ros2.schema import ros_name
 from syrepoe.shared.config import Ros2Settings, StackConfig
 from syrepoe.shared.messages import CameraFrame, Observation, ReasonerState, ShelfSpec
@@ -41,12 +42,15 @@ from syrepoe.shared.stack import ROS2_STACK
 log = logging.getLogger("syrepoe.ros2")
 
 # (relative topic name, ROS 2 type): what the node publishes, in the order of its entity ids
-TOPICS: tuple[tuple[str, type], ...] = (
-    ("camera/image_raw", Image),
-    ("camera/camera_info", CameraInfo),
-    ("detections", PoseArray),
-    ("world_model", MarkerArray),
-    ("shelf_state", String),
+TOPICS: tuple[tuple[str, type, QoS], ...] = (
+    ("camera/image_raw", Image, DEFAULT_QOS),
+    ("camera/camera_info", CameraInfo, DEFAULT_QOS),
+    ("detections", PoseArray, DEFAULT_QOS),
+    ("world_model", MarkerArray, DEFAULT_QOS),
+    ("shelf_state", String, DEFAULT_QOS),
+    ("/tf", TFMessage, DEFAULT_QOS),
+    # as tf2 declares it; there is no publication cache for a late subscriber: it comes with every image
+    ("/tf_static", TFMessage, LATCHED_QOS),
 )
 
 
@@ -105,13 +109,17 @@ class Ros2Bridge:
         s = config.settings
         self.ros_node = NodeName(s.domain_id, config.namespace, s.node_name, str(node.session.info.zid()))
         self.node_token: Any = node.session.liveliness().declare_token(self.ros_node.node_token())
-        self.publishers = {name: RosPublisher(node.session, self.ros_node, k + 1, name, t)
-                           for k, (name, t) in enumerate(TOPICS)}
+        self.publishers = {name: RosPublisher(node.session, self.ros_node, k + 1, name, t, qos)
+                           for k, (name, t, qos) in enumerate(TOPICS)}
 
     def handle(self, received: Received[CameraFrame | Observation | ReasonerState]) -> None:
         m = received.message
         shelf = self.config.shelf
         if isinstance(m, CameraFrame):
+            if (static := convert.shelf_transform(m)) is not None:
+                self.publishers["/tf_static"].put(static)
+            if (moving := convert.camera_transform(m)) is not None:
+                self.publishers["/tf"].put(moving)
             self.publishers["camera/image_raw"].put(convert.image(m))
             self.publishers["camera/camera_info"].put(convert.camera_info(m))
         elif shelf is None:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
 
 from syrepoe.services.arm.worlds.base import ArmConfig
+from syrepoe.services.arm.worlds.camera import PinholeCamera, pose7
 from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, generate
 from syrepoe.services.arm.worlds.kinematic import KinematicArm, KinematicPush
 from syrepoe.shared.messages import ArmCommand, ObjectType, ShelfSpec
@@ -165,3 +167,27 @@ def test_generator_follows_the_thesis_and_is_deterministic() -> None:
         assert 0 <= len(w.objects) <= slots
     mean = sum(counts) / len(counts)
     assert 4.5 < mean < 5.5  # 50% of 10 grid poses
+
+
+def _rotation_of(q: tuple[float, ...]) -> list[list[float]]:
+    x, y, z, w = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+
+@pytest.mark.parametrize("pitch", [0.0, 0.35, -1.2, 3.1])
+def test_a_frame_says_where_the_camera_and_the_shelf_are(pitch: float) -> None:
+    """The camera's optical frame in the shelf frame: its quaternion turns the optical axes
+    (right, down, forward) into the camera's rows (every branch of the conversion: a level camera
+    has trace 1, one pitched by 3.1 rad a negative one); the shelf in the world at its location."""
+    camera = PinholeCamera(position=(0.1, -0.5, 0.2), pitch=pitch)
+    pose = pose7(camera.position, camera.rotation())
+    assert pose[:3] == (0.1, -0.5, 0.2)
+    assert [v for row in _rotation_of(pose[3:]) for v in row] == pytest.approx(
+        camera.rotation().T.ravel().tolist(), abs=1e-9)
+    shelf = REAL
+    frame = KinematicArm(ArmConfig(shelf, None, 1)).frame(0)
+    assert frame.camera_pose is not None and frame.camera_pose[1] < 0  # in front of the open face
+    x, y, z, theta = shelf.location or (0.0, 0.0, 0.0, 0.0)
+    assert frame.shelf_pose == pytest.approx((x, y, z, 0.0, 0.0, math.sin(theta / 2), math.cos(theta / 2)))

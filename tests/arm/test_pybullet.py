@@ -196,3 +196,30 @@ def test_an_image_redrawn_where_objects_moved_is_the_whole_render(world: PyBulle
     redrawn = camera.image()
     assert np.array_equal(redrawn, camera.render_window(0, 0, camera.width, camera.height))
     assert not np.array_equal(redrawn, first)
+
+
+@pytest.mark.parametrize("world", [("x..,...", 1)], indirect=True)
+def test_a_frame_says_where_the_camera_and_the_shelf_are(world: PyBulletArm) -> None:
+    """A point of the shelf projected with the frame's camera pose and intrinsics lands where
+    PyBullet's own view and projection matrices put it (within half a pixel: the principal point
+    at (w - 1) / 2); the shelf's pose takes shelf coordinates to the world's."""
+    f = world.frame(0)
+    assert f.camera_pose is not None and f.shelf_pose is not None
+    scene, camera = world.scene, world.camera
+    for point in ((0.05, 0.03, 0.05), (0.25, 0.2, 0.1), (0.0, 0.0, 0.0)):
+        clip = camera._camera @ np.array([*scene.to_world(*point), 1.0])
+        ndc = clip[:3] / clip[3]
+        expected = ((ndc[0] + 1) / 2 * f.width, (1 - ndc[1]) / 2 * f.height)
+        x, y, z, *q = f.camera_pose
+        seen = _rotation(q).T @ (np.array(point) - (x, y, z))
+        assert seen[2] > 0  # in front of the camera
+        assert (f.fx * seen[0] / seen[2] + f.cx, f.fy * seen[1] / seen[2] + f.cy) == pytest.approx(expected, abs=0.6)
+        x, y, z, *q = f.shelf_pose
+        assert _rotation(q) @ np.array(point) + (x, y, z) == pytest.approx(scene.to_world(*point), abs=1e-9)
+
+
+def _rotation(q: list[float]) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

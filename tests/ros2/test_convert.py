@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import msgspec
+
 from syrepoe.services.ros2 import convert
 from syrepoe.services.ros2.interfaces import Marker
 from syrepoe.shared.messages import (
@@ -68,3 +70,20 @@ def test_the_shelf_state_as_json() -> None:
     assert data == {"shelf": SHELF.name, "t": 7.25, "done": False, "objects": 3, "rows": [
         {"index": 0, "count": 2, "capacity": 3, "front_occupied": True, "front_blocked": True},
         {"index": 1, "count": 1, "capacity": 3, "front_occupied": True, "front_blocked": False}]}
+
+
+def test_the_frames_world_shelf_camera_as_the_world_says() -> None:
+    bare = CameraFrame(4, 12.5, 1, 1, 600.0, 600.0, 0.0, 0.0, b"\x00")
+    assert convert.shelf_transform(bare) is None and convert.camera_transform(bare) is None  # not said: none
+    posed = msgspec.structs.replace(bare, camera_pose=(0.15, -0.45, 0.1, -0.5, 0.5, -0.5, 0.5),
+                                    shelf_pose=(1.0, 2.0, 0.3, 0.0, 0.0, 0.6, 0.8))
+    static = convert.shelf_transform(posed)
+    assert static is not None
+    (shelf,) = static.transforms
+    assert (shelf.header.frame_id, shelf.child_frame_id, shelf.transform.translation.x,
+            shelf.transform.rotation.z) == ("world", "shelf", 1.0, 0.6)
+    moving = convert.camera_transform(posed)
+    assert moving is not None
+    (camera,) = moving.transforms
+    assert (camera.header.frame_id, camera.child_frame_id, camera.transform.translation.y,
+            camera.transform.rotation.w, camera.header.stamp.sec) == ("shelf", "camera", -0.45, 0.5, 12)

@@ -16,10 +16,12 @@ import zenoh
 from rosbags.typesys import Stores, get_typestore
 
 from syrepoe.processes import Wiring, commands, free_port
+from syrepoe.services.arm.worlds.camera import shelf_pose
 from syrepoe.services.ros2.rmw_zenoh import gid_of, read_attachment
 from syrepoe.services.ros2.service import TOPICS
 from syrepoe.shared.bus import open_client, wait_alive
 from syrepoe.shared.keys import Keys
+from syrepoe.shared.shelves import grid_shelf
 from syrepoe.shared.stack import REQUIRED, ROS2_STACK
 from syrepoe.supervisor import Supervisor
 from tests.ros2.test_rmw_zenoh import graph_cache_reads
@@ -45,7 +47,7 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         def heard(s: zenoh.Sample) -> None:
             samples.put((str(s.key_expr), s.payload.to_bytes(), None if s.attachment is None
                          else s.attachment.to_bytes()))
-        session.declare_subscriber("0/syrepoe/robot1/**", heard)
+        session.declare_subscriber("0/**", heard)
         wait_alive(session, Keys(), [*REQUIRED, "ros2"], timeout=60)  # every service up: nothing missed from here
         replies = session.liveliness().get("@ros2_lv/0/**", timeout=10)
         tokens = [str(r.ok.key_expr) for r in replies if r.ok is not None]
@@ -55,14 +57,16 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         report = json.loads(out.readline())
         assert driver.procs["planner"].wait(timeout=60) == 0 and report["success"], report
 
-        # the graph: the node and its five publishers, as rmw_zenoh's graph cache reads them
-        read = [graph_cache_reads(t) for t in tokens]
-        assert [(r["entity"], r["namespace"], r["node"]) for r in read if r["entity"] == "NN"] == [
+        # the graph: the node and its publishers, as rmw_zenoh's graph cache reads them
+        read = {t: graph_cache_reads(t) for t in tokens}
+        assert [(r["entity"], r["namespace"], r["node"]) for r in read.values() if r["entity"] == "NN"] == [
             ("NN", NAMESPACE, "syrepoe_bridge")]
-        published = {str(r["topic"]): r for r in read if r["entity"] == "MP"}
-        assert sorted(published) == sorted(f"{NAMESPACE}/{name}" for name, _ in TOPICS)
-        gids = {f"{NAMESPACE}/{name}": gid_of(next(t for t in tokens if f"%{name.replace('/', '%')}/" in t))
-                for name, _ in TOPICS}
+        published = {str(r["topic"]): r for r in read.values() if r["entity"] == "MP"}
+        assert sorted(published) == sorted(name if name.startswith("/") else f"{NAMESPACE}/{name}"
+                                           for name, _, _ in TOPICS)
+        latched = published["/tf_static"]["qos"]
+        assert isinstance(latched, list) and latched[1] == "1"  # transient local, as tf2 declares it
+        gids = {str(r["topic"]): gid_of(t) for t, r in read.items() if r["entity"] == "MP"}
 
         # every image after an action (one per action and the first look), then the final state
         by_topic: dict[str, list[Any]] = {}
@@ -97,6 +101,15 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         assert len(image.data) == image.width * image.height
         assert (info.width, info.height) == (image.width, image.height) and info.k[8] == 1.0
         assert all(len(p.poses) > 0 for p in by_topic[f"{NAMESPACE}/detections"])
+        (static,) = by_topic["/tf_static"][-1].transforms  # world -> shelf: the shelf's place in the world
+        assert (static.header.frame_id, static.child_frame_id) == ("world", "shelf")
+        where = shelf_pose(grid_shelf(2, 3))
+        t, q = static.transform.translation, static.transform.rotation
+        assert [t.x, t.y, t.z, q.x, q.y, q.z, q.w] == pytest.approx(list(where))
+        (camera,) = by_topic["/tf"][-1].transforms  # shelf -> camera, stamped as the image
+        assert (camera.header.frame_id, camera.child_frame_id, camera.header.stamp) == ("shelf", "camera",
+                                                                                         image.header.stamp)
+        assert camera.transform.translation.y < 0  # in front of the shelf's open face
         state = json.loads(by_topic[f"{NAMESPACE}/shelf_state"][-1].data)
         assert [r["count"] for r in state["rows"]] == [r["count"] for r in report["world_model"]["rows"]]
         markers = by_topic[f"{NAMESPACE}/world_model"][-1].markers

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import msgpack
 import pytest
 
@@ -101,6 +103,8 @@ EVERY_TYPE = [
     ArmResult(4, "push", 1, PushResult(9.0, 0.225, 0.035, 0.07, True), 4.5),
     ArmResult(0, "observe", 0, None),
     CameraFrame(4, 9.0, 4, 2, 600.0, 600.0, 1.5, 0.5, bytes(range(8))),
+    CameraFrame(4, 9.0, 4, 2, 600.0, 600.0, 1.5, 0.5, bytes(range(8)), (0.15, -0.45, 0.1, -0.5, 0.5, -0.5, 0.5),
+                (0.45, -0.15, 0.3, 0.0, 0.0, 0.0, 1.0)),
     HapticVerdict(3, 17, 15.2, 14.9, None, False),
     ReasonerState(4, 4, WorldModelState(
         (ObjectState("object_1", 0.075, 0.035, None, "sight", 1.0),),
@@ -123,3 +127,14 @@ def test_a_plain_msgpack_client_reads_and_writes_every_message(message: Message)
     assert plain == msgpack.unpackb(msgpack.packb(message.to_dict()))  # the same shape as to_dict's
     # and what it writes back, from its own dict, is accepted as the same message
     assert decode(msgpack.packb(plain, use_bin_type=True), type(message)) == message
+
+
+@pytest.mark.parametrize(("pose", "message"), [
+    ([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 2.0], r"camera_pose: its quaternion .* is not a unit one"),
+    ([0.1, 0.2, 0.3, 0.0, 0.0, 1.0], "camera_pose"),
+    ([0.1, math.nan, 0.3, 0.0, 0.0, 0.0, 1.0], "camera_pose"),
+])
+def test_a_camera_pose_that_is_not_one_is_refused(pose: list[float], message: str) -> None:
+    frame = CameraFrame(4, 9.0, 2, 1, 600.0, 600.0, 0.5, 0.0, b"\x00\x01").to_dict()
+    with pytest.raises(WireError, match=message):
+        decode(msgpack.packb({**frame, "camera_pose": pose}, use_bin_type=True), CameraFrame, "k")

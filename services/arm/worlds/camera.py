@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -19,7 +20,7 @@ from numpy.typing import NDArray
 
 from syrepoe.services.arm.worlds.geometry import KinematicWorld
 from syrepoe.shared.markers import SHELF_MARKER_ID, MarkerLayout, marker_corners
-from syrepoe.shared.messages import ShelfSpec
+from syrepoe.shared.messages import Pose7, ShelfSpec
 
 FLAT_HEIGHT = 0.1  # m: products lower than this are seen from above, at FLAT_PITCH
 FLAT_PITCH = math.radians(20.0)
@@ -81,6 +82,34 @@ class PinholeCamera:
         uv = cam[:, :2] / cam[:, 2:3]
         pixels = uv * np.array([self.fx, self.fy]) + np.array([(self.width - 1) / 2, (self.height - 1) / 2])
         return np.asarray(pixels, dtype=np.float64)
+
+
+def pose7(position: Sequence[float], rotation: NDArray[np.float64]) -> Pose7:
+    """A frame at ``position`` whose axes are the rows of ``rotation`` (a rotation matrix from the
+    parent frame into this one), as (x, y, z, qx, qy, qz, qw): the quaternion of its transpose, the
+    rotation from this frame into the parent (Shepperd's method: the largest of the four first)."""
+    m = rotation.T
+    trace = float(m[0, 0] + m[1, 1] + m[2, 2])
+    if trace > 0.0:
+        k = 2.0 * math.sqrt(trace + 1.0)
+        q = (float(m[2, 1] - m[1, 2]) / k, float(m[0, 2] - m[2, 0]) / k, float(m[1, 0] - m[0, 1]) / k, 0.25 * k)
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, n = (i + 1) % 3, (i + 2) % 3
+        k = 2.0 * math.sqrt(max(0.0, 1.0 + float(m[i, i] - m[j, j] - m[n, n])))
+        v = [0.0, 0.0, 0.0]
+        v[i], v[j], v[n] = 0.25 * k, float(m[j, i] + m[i, j]) / k, float(m[n, i] + m[i, n]) / k
+        q = (v[0], v[1], v[2], float(m[n, j] - m[j, n]) / k)
+    norm = math.sqrt(sum(c * c for c in q))
+    x, y, z = (float(c) for c in position)
+    return (x, y, z, *(c / norm for c in q))  # type: ignore[return-value]
+
+
+def shelf_pose(shelf: ShelfSpec) -> Pose7:
+    """The shelf frame in the world's: the knowledge base's location (x, y, z, theta about the
+    vertical), or the world's origin."""
+    x, y, z, theta = shelf.location or (0.0, 0.0, 0.0, 0.0)
+    return (x, y, z, 0.0, 0.0, math.sin(theta / 2), math.cos(theta / 2))
 
 
 @functools.cache

@@ -14,7 +14,7 @@ if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
 
 from syrepoe.services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
-from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera
+from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera, pose7, shelf_pose
 from syrepoe.services.arm.worlds.geometry import KinematicWorld
 from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
 
@@ -59,8 +59,10 @@ class KinematicArm:
     def frame(self, action_id: int) -> CameraFrame:
         k = self.camera.camera.matrix
         img = self.config.sensed(self.camera.render(self.world, self.rng), k, self.rng)
+        cam = self.camera.camera
         return CameraFrame(action_id, self.clock, img.shape[1], img.shape[0], float(k[0, 0]), float(k[1, 1]),
-                           float(k[0, 2]), float(k[1, 2]), img.tobytes())
+                           float(k[0, 2]), float(k[1, 2]), img.tobytes(), pose7(cam.position, cam.rotation()),
+                           shelf_pose(self.config.world_shelf()))
 
     def ground_truth(self) -> GroundTruth:
         return GroundTruth(tuple(self.world.objects), tuple(self.world.row_counts()), self.world.is_full(),

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from syrepoe.services.arm.worlds.camera import add_pixel_noise
+from syrepoe.services.arm.worlds.camera import add_pixel_noise, pose7
 from syrepoe.shared.messages import CameraFrame
 
 if TYPE_CHECKING:
@@ -45,8 +45,17 @@ class Camera:
         scale = max(1.0, (sh.width + 0.1) / 0.4)
         self.width, self.height = round(s.image_width * scale / 16) * 16, round(s.image_height * scale / 16) * 16
         cx = sh.width / 2
-        eye = scene.to_world(cx, -max(0.45, 1.1 * (sh.width + 0.1)), 0.32)
-        target = scene.to_world(cx, 0.05, 0.09)
+        eye_on_shelf, target_on_shelf = (cx, -max(0.45, 1.1 * (sh.width + 0.1)), 0.32), (cx, 0.05, 0.09)
+        eye, target = scene.to_world(*eye_on_shelf), scene.to_world(*target_on_shelf)
+        # where the camera is, for the frame: its optical axes (right, down, forward) in the shelf frame
+        sight = np.subtract(target_on_shelf, eye_on_shelf)
+        forward = sight / np.linalg.norm(sight)
+        right = np.cross(forward, (0.0, 0.0, 1.0))
+        right /= np.linalg.norm(right)
+        self.pose = pose7(eye_on_shelf, np.array([right, np.cross(forward, right), forward]))
+        # the shelf frame in the world's (the Panda's base): x across is the world's -y, y in its +x
+        self.shelf_pose = pose7(scene.to_world(0.0, 0.0, 0.0), np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0],
+                                                                          [0.0, 0.0, 1.0]]))
         self.view = list(scene.p.computeViewMatrix(eye, target, (0, 0, 1)))
         self.proj = list(scene.p.computeProjectionMatrixFOV(s.fov, self.width / self.height, 0.05, 4.0))
         self._camera = np.array(self.proj).reshape(4, 4).T @ np.array(self.view).reshape(4, 4).T  # column-major
@@ -126,4 +135,5 @@ class Camera:
         if sensed is not None:
             clean = sensed(clean, np.array([[fx, 0.0, (w - 1) / 2], [0.0, fy, (h - 1) / 2], [0.0, 0.0, 1.0]]), rng)
         grey = add_pixel_noise(clean, self.scene.settings.pixel_noise, rng)
-        return CameraFrame(action_id, self.scene.clock, w, h, fx, fy, (w - 1) / 2, (h - 1) / 2, grey.tobytes())
+        return CameraFrame(action_id, self.scene.clock, w, h, fx, fy, (w - 1) / 2, (h - 1) / 2, grey.tobytes(),
+                           self.pose, self.shelf_pose)
