@@ -6,8 +6,9 @@ and the observation, the planner plans on the rows. The same seeded episodes of 
 world run twice:
 
 - in one process: the arm's world, ``MarkerPerception.detect``, ``WorldModel`` and
-  ``next_command`` called in turn (the push judged by the thesis filter in the same process),
-  each decision timed from the image to the command;
+  ``next_command`` called in turn, with the planner's fresh images before acting on an uncertain
+  front object (``look_first``; the push judged by the thesis filter in the same process), each
+  decision timed from the image to the command;
 - through the real processes on one stack (``syrepoe episode --episodes N``): the arm's
   ``decision_ms``, from its result to the next command reaching it.
 
@@ -37,10 +38,13 @@ from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.kinematic import KinematicArm
 from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
 from syrepoe.services.perception.aruco import MarkerPerception
-from syrepoe.services.planner.policy import next_command
+from syrepoe.services.planner.policy import look_first, next_command, placed_object
 from syrepoe.services.reasoner.world_model import WorldModel
-from syrepoe.shared.messages import ActionResult, Observation, PlaceResult, SidewaysPushResult
+from syrepoe.shared.config import DEFAULTS
+from syrepoe.shared.messages import ActionResult, ArmCommand, Observation, PlaceResult, SidewaysPushResult
 from syrepoe.shared.shelves import grid_shelf
+
+LOOK_AGAIN = DEFAULTS.planner.look_again / 1000.0  # m, as the planner service takes it
 
 
 def in_process(rows: int, depth: int, seeds: range) -> list[float]:
@@ -53,6 +57,9 @@ def in_process(rows: int, depth: int, seeds: range) -> list[float]:
         arm = KinematicArm(ArmConfig(shelf, None, seed))
         model = WorldModel(shelf)
         result: ActionResult | None = None
+        cmd: ArmCommand | None = None
+        looks: dict[str, int] = {}  # the planner's fresh images before acting on an uncertain object
+        placed: set[str] = set()
         for action_id in range(8 * rows * depth + 10):
             frame = arm.frame(action_id)
             start = time.perf_counter()
@@ -63,11 +70,19 @@ def in_process(rows: int, depth: int, seeds: range) -> list[float]:
                 model.apply_action(result)
             model.observe(Observation(frame.t, seen.poses, action_id))
             state = model.state()
+            if cmd is not None and cmd.action == "place" and isinstance(result, PlaceResult) and result.success \
+                    and (new := placed_object(state, shelf, cmd.row)) is not None:
+                placed.add(new)
             cmd = None if state.done else next_command(state, shelf, action_id + 1)
+            if cmd is not None:  # as the planner does (episode.py): a look first at an uncertain front object
+                cmd = look_first(state, shelf, cmd, looks, LOOK_AGAIN, placed) or cmd
             if action_id > 0:  # the first is the observation before any action, as in the stack
                 times.append((time.perf_counter() - start) * 1000.0)
             if cmd is None:
                 break
+            if cmd.action == "observe":  # an image only
+                result = None
+                continue
             if cmd.action == "push":  # the thesis filter on the push's samples, to the first blocked one
                 motion = arm.start_push(cmd)
                 detector, n, blocked = BlockDetector(DetectorConfig()), 0, False

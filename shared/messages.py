@@ -487,6 +487,27 @@ class CameraFrame(Typed, frozen=True, tag="camera_frame"):
                 raise ValueError(f"{name}: its quaternion {pose[3:]} is not a unit one")
 
 
+class JointTrajectory(Typed, frozen=True, tag="joint_trajectory"):
+    """The arm's joints over action ``action_id``, sampled: at ``times[i]`` the joints ``names``
+    were at ``positions[i]`` (rad; none: the world does not model them) under ``efforts[i]``
+    (Nm; none: not known). The PyBullet world samples its Panda throughout every motion, the
+    kinematic world the efforts it models during a push."""
+
+    action_id: ActionId
+    names: Annotated[tuple[Name, ...], Meta(min_length=1)]
+    times: tuple[Finite, ...]
+    positions: tuple[tuple[Finite, ...], ...] = ()
+    efforts: tuple[tuple[Finite, ...], ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for what, rows in (("positions", self.positions), ("efforts", self.efforts)):
+            if rows and len(rows) != len(self.times):
+                raise ValueError(f"{what}: {len(rows)} samples for {len(self.times)} times")
+            if any(len(r) != len(self.names) for r in rows):
+                raise ValueError(f"{what}: a sample without one value per joint ({len(self.names)})")
+
+
 class HapticVerdict(Typed, frozen=True, tag="haptic_verdict"):
     """Haptics' answer to one effort sample: the filtered signal, its threshold, blocked or not."""
 

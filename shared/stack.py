@@ -39,6 +39,7 @@ from syrepoe.shared.messages import (
     HapticVerdicts,
     JointEfforts,
     JointEffortsBatch,
+    JointTrajectory,
     Message,
     Observation,
     ReasonerState,
@@ -83,6 +84,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic("arm/efforts", (JointEfforts,), "a push's joint efforts, sample by sample, arm -> haptics"),
     Topic("arm/efforts_batch", (JointEffortsBatch,), "a push the world can foresee, in one batch, arm -> haptics"),
     Topic("arm/ground_truth", (GroundTruth,), "the simulated world's truth (a queryable), arm -> planner's report"),
+    Topic("arm/joints", (JointTrajectory,), "the arm's joints over an action, sampled, arm -> anyone (the ROS 2 "
+          "bridge)"),
     Topic("haptics/verdict", (HapticVerdict,), "each sample's verdict, haptics -> arm"),
     Topic("haptics/verdicts", (HapticVerdicts,), "a batch's verdicts, haptics -> arm"),
     Topic("haptics/blocked", (BlockedEvent,), "the first blocked sample of a push, haptics -> anyone"),
@@ -284,7 +287,7 @@ STACK = Stack((
             publishes=("reasoner/state",), subscribes=("arm/result", "perception/observation"),
             serves=("reasoner/state",), journaled=True, settings="reasoner", script="syrepoe-reasoner"),
     Service("arm", "syrepoe.services.arm.service", "executes actions in a simulated world",
-            publishes=("arm/result", "arm/camera", "arm/efforts", "arm/efforts_batch"),
+            publishes=("arm/result", "arm/camera", "arm/efforts", "arm/efforts_batch", "arm/joints"),
             subscribes=("arm/command", "haptics/verdict", "haptics/verdicts"), serves=("arm/ground_truth",),
             journaled=True, settings="arm", script="syrepoe-arm"),
     Service("planner", "syrepoe.services.planner.service", "plans on the rows and drives the episodes",
@@ -296,7 +299,7 @@ STACK = Stack((
 
 # The ROS 2 bridge, started only when asked (``--ros2``): the stack's topics as a ROS 2 node.
 ROS2 = Service("ros2", "syrepoe.services.ros2.service", "the stack as a ROS 2 node on rmw_zenoh's wire format",
-               subscribes=("arm/camera", "perception/observation", "reasoner/state"), work_order=False,
+               subscribes=("arm/camera", "arm/joints", "perception/observation", "reasoner/state"), work_order=False,
                recorded=False, required=False, settings="ros2", script="syrepoe-ros2")
 ROS2_STACK = STACK.plus(ROS2)
 """The stack with the ROS 2 bridge."""

@@ -84,8 +84,9 @@ class ArmService:
         node.subscribe(keys.verdicts, HapticVerdicts, self.verdicts)
         self.truth: bytes | str = NO_WORLD if self.arm is None else self.ground_truth(self.arm)
         node.serve(keys.ground_truth, lambda: self.truth)
-        self.efforts, self.batches, self.results, self.camera = (
-            node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result, keys.camera))
+        self.efforts, self.batches, self.results, self.camera, self.joints = (
+            node.publisher(k) for k in (keys.efforts, keys.efforts_batch, keys.result, keys.camera,
+                                        keys.topic("arm/joints")))
         self.haptics_away = threading.Event()  # a push waiting for a verdict stops at once when haptics goes
         self.last_result: float | None = None
 
@@ -215,6 +216,12 @@ class ArmService:
         self.executed[cmd.action_id] = (cmd, answer)
         self.last_frame = frame
         self.results.put(answer)
+        # the joints through the action, after the result: no part of the decision waits for them
+        if (joints := arm.joints(cmd.action_id)) is not None:
+            try:
+                self.joints.put(checked(joints))
+            except ValueError as e:  # a world's bad sample (a NaN): the action stands, its joints go unsaid
+                log.warning("action %d: its joints not sent: %s", cmd.action_id, e)
 
 
 def run(node: Node, config: ArmConfig, world: ArmBackend | None = None) -> Stats:

@@ -17,6 +17,7 @@ from syrepoe.services.ros2.interfaces import (
     ColorRGBA,
     Header,
     Image,
+    JointState,
     Marker,
     MarkerArray,
     Point,
@@ -30,7 +31,7 @@ from syrepoe.services.ros2.interfaces import (
     TransformStamped,
     Vector3,
 )
-from syrepoe.shared.messages import CameraFrame, Observation, ReasonerState, ShelfSpec
+from syrepoe.shared.messages import CameraFrame, JointTrajectory, Observation, ReasonerState, ShelfSpec
 from syrepoe.shared.recording import BORDER_BLOCKED, DETECTION_WORDS, FILL
 
 WORLD_FRAME, SHELF_FRAME, CAMERA_FRAME = "world", "shelf", "camera"
@@ -71,6 +72,14 @@ def camera_transform(frame: CameraFrame) -> TFMessage | None:
     if frame.camera_pose is None:
         return None
     return TFMessage([_transform(Time.of(frame.t), SHELF_FRAME, CAMERA_FRAME, frame.camera_pose)])
+
+
+def joint_states(joints: JointTrajectory) -> list[JointState]:
+    """Each sample of an action's joints as a JointState at its time (what the world does not
+    model stays empty: the kinematic world's positions)."""
+    names = list(joints.names)
+    return [JointState(Header(Time.of(t)), names, list(joints.positions[i]) if joints.positions else [], [],
+                       list(joints.efforts[i]) if joints.efforts else []) for i, t in enumerate(joints.times)]
 
 
 def detections(observation: Observation, shelf: ShelfSpec) -> PoseArray:

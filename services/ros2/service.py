@@ -1,10 +1,12 @@
 """The ROS 2 bridge: the stack as one ROS 2 node on the same Zenoh network, in rmw_zenoh's wire
 format (:mod:`.rmw_zenoh`), so that ROS 2 tools on a host with rmw_zenoh see it as one of their own.
 
-It hears the arm's camera (``arm/camera``), perception's poses (``perception/observation``) and
-the world model (``reasoner/state``), and publishes, under the node's namespace (``/syrepoe/<robot>``
-unless ``ros2.namespace`` says otherwise), on domain ``ros2.domain_id``:
+It hears the arm's camera (``arm/camera``) and joints (``arm/joints``), perception's poses
+(``perception/observation``) and the world model (``reasoner/state``), and publishes, under the
+node's namespace (``/syrepoe/<robot>`` unless ``ros2.namespace`` says otherwise), on domain
+``ros2.domain_id``:
 
+- ``joint_states`` (sensor_msgs/msg/JointState: each sample of the arm's joints),
 - ``camera/image_raw`` (sensor_msgs/msg/Image, mono8) and ``camera/camera_info``,
 - ``detections`` (geometry_msgs/msg/PoseArray, shelf frame),
 - ``world_model`` (visualization_msgs/msg/MarkerArray: each belief a box in the thesis' colours,
@@ -23,6 +25,7 @@ import argparse
 import logging
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,11 +33,11 @@ import zenoh
 
 from syrepoe.services.ros2 import convert
 from syrepoe.services.ros2.cdr import encode
-from syrepoe.services.ros2.interfaces import CameraInfo, Image, MarkerArray, PoseArray, String, TFMessage
+from syrepoe.services.ros2.interfaces import CameraInfo, Image, JointState, MarkerArray, PoseArray, String, TFMessage
 from syrepoe.services.ros2.rmw_zenoh import DEFAULT_QOS, LATCHED_QOS, NodeName, QoS, attachment, gid_of, topic_key
 from syrepoe.services.ros2.schema import ros_name
 from syrepoe.shared.config import Ros2Settings, StackConfig
-from syrepoe.shared.messages import CameraFrame, Observation, ReasonerState, ShelfSpec
+from syrepoe.shared.messages import CameraFrame, JointTrajectory, Observation, ReasonerState, ShelfSpec
 from syrepoe.shared.node import Node, Received
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.stack import ROS2_STACK
@@ -43,6 +46,7 @@ log = logging.getLogger("syrepoe.ros2")
 
 # (relative topic name, ROS 2 type): what the node publishes, in the order of its entity ids
 TOPICS: tuple[tuple[str, type, QoS], ...] = (
+    ("joint_states", JointState, DEFAULT_QOS),
     ("camera/image_raw", Image, DEFAULT_QOS),
     ("camera/camera_info", CameraInfo, DEFAULT_QOS),
     ("detections", PoseArray, DEFAULT_QOS),
@@ -85,6 +89,13 @@ class RosPublisher:
         self.pub = session.declare_publisher(self.key, congestion_control=zenoh.CongestionControl.BLOCK)
         self.declared: list[Any] = [self.pub, session.liveliness().declare_token(self.token_key)]
 
+    @property
+    def wanted(self) -> bool:
+        """Whether any subscriber matches (Zenoh knows it from the subscribers' declarations): a
+        message nobody hears is not encoded (an image is the bridge's largest cost)."""
+        status: Any = self.pub.matching_status  # a MatchingStatus (zenoh's stub says bool)
+        return bool(status.matching)
+
     def put(self, message: Any) -> None:
         """``message`` in CDR with its attachment."""
         if type(message) is not self.ros_type:
@@ -105,6 +116,7 @@ class Ros2Bridge:
         keys = node.keys
         self.inbox = node.subscribe(keys.camera, CameraFrame)
         node.subscribe(keys.observation, Observation, self.inbox)
+        node.subscribe(keys.topic("arm/joints"), JointTrajectory, self.inbox)
         node.subscribe(keys.topic("reasoner/state"), ReasonerState, self.inbox)
         s = config.settings
         self.ros_node = NodeName(s.domain_id, config.namespace, s.node_name, str(node.session.info.zid()))
@@ -112,23 +124,32 @@ class Ros2Bridge:
         self.publishers = {name: RosPublisher(node.session, self.ros_node, k + 1, name, t, qos)
                            for k, (name, t, qos) in enumerate(TOPICS)}
 
-    def handle(self, received: Received[CameraFrame | Observation | ReasonerState]) -> None:
+    def handle(self, received: Received[CameraFrame | JointTrajectory | Observation | ReasonerState]) -> None:
         m = received.message
         shelf = self.config.shelf
-        if isinstance(m, CameraFrame):
-            if (static := convert.shelf_transform(m)) is not None:
-                self.publishers["/tf_static"].put(static)
-            if (moving := convert.camera_transform(m)) is not None:
-                self.publishers["/tf"].put(moving)
-            self.publishers["camera/image_raw"].put(convert.image(m))
-            self.publishers["camera/camera_info"].put(convert.camera_info(m))
+        if isinstance(m, JointTrajectory):
+            publisher = self.publishers["joint_states"]
+            if publisher.wanted:
+                for state in convert.joint_states(m):
+                    publisher.put(state)
+        elif isinstance(m, CameraFrame):
+            self._send("/tf_static", lambda: convert.shelf_transform(m))
+            self._send("/tf", lambda: convert.camera_transform(m))
+            self._send("camera/image_raw", lambda: convert.image(m))
+            self._send("camera/camera_info", lambda: convert.camera_info(m))
         elif shelf is None:
             return  # poses and beliefs need the objects' size: nothing to say of them yet
         elif isinstance(m, Observation):
-            self.publishers["detections"].put(convert.detections(m, shelf))
+            self._send("detections", lambda: convert.detections(m, shelf))
         else:
-            self.publishers["world_model"].put(convert.world_model(m, shelf))
-            self.publishers["shelf_state"].put(convert.shelf_state(m, shelf))
+            self._send("world_model", lambda: convert.world_model(m, shelf))
+            self._send("shelf_state", lambda: convert.shelf_state(m, shelf))
+
+    def _send(self, topic: str, make: Callable[[], Any]) -> None:
+        """``make()``'s message on ``topic``, if anyone listens and there is one."""
+        publisher = self.publishers[topic]
+        if publisher.wanted and (message := make()) is not None:
+            publisher.put(message)
 
     def close(self) -> None:
         for p in self.publishers.values():

@@ -101,6 +101,12 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         assert len(image.data) == image.width * image.height
         assert (info.width, info.height) == (image.width, image.height) and info.k[8] == 1.0
         assert all(len(p.poses) > 0 for p in by_topic[f"{NAMESPACE}/detections"])
+        # the kinematic world's pushes: the efforts it models, the Panda's seven joints, no positions
+        joints = by_topic[f"{NAMESPACE}/joint_states"]
+        assert joints and all(list(j.name) == [f"panda_joint{k}" for k in range(1, 8)] for j in joints)
+        assert all(len(j.effort) == 7 and len(j.position) == 0 for j in joints)
+        stamps = [j.header.stamp.sec + 1e-9 * j.header.stamp.nanosec for j in joints]
+        assert stamps == sorted(stamps)
         (static,) = by_topic["/tf_static"][-1].transforms  # world -> shelf: the shelf's place in the world
         assert (static.header.frame_id, static.child_frame_id) == ("world", "shelf")
         where = shelf_pose(grid_shelf(2, 3))

@@ -46,7 +46,8 @@ def test_what_is_derived_from_the_table() -> None:
     assert STACK.driver.name == "planner"
     # the ROS 2 bridge: one more entry, started only with --ros2, before the driver; nobody waits for it
     assert ROS2_STACK.names == ("router", "haptics", "perception", "reasoner", "arm", "ros2", "planner")
-    assert ROS2_STACK["ros2"].access().subscribes == ("arm/camera", "perception/observation", "reasoner/state")
+    assert ROS2_STACK["ros2"].access().subscribes == ("arm/camera", "arm/joints", "perception/observation",
+                                                      "reasoner/state")
     assert ROS2_STACK.where(required=True, router=False) == REQUIRED
     assert STACK.where(journaled=True) == ("haptics", "perception", "reasoner", "arm", "planner")
     # each row: its topics, its counters and configuration, its work order

@@ -20,6 +20,7 @@ from syrepoe.shared.messages import (
     HapticVerdicts,
     JointEfforts,
     JointEffortsBatch,
+    JointTrajectory,
     Message,
     ObjectState,
     ObjectType,
@@ -106,6 +107,9 @@ EVERY_TYPE = [
     CameraFrame(4, 9.0, 4, 2, 600.0, 600.0, 1.5, 0.5, bytes(range(8)), (0.15, -0.45, 0.1, -0.5, 0.5, -0.5, 0.5),
                 (0.45, -0.15, 0.3, 0.0, 0.0, 0.0, 1.0)),
     HapticVerdict(3, 17, 15.2, 14.9, None, False),
+    JointTrajectory(3, ("panda_joint1", "panda_joint2"), (1.0, 1.033), ((0.1, -0.2), (0.11, -0.21)),
+                    ((4.0, -12.0), (4.1, -12.2))),
+    JointTrajectory(3, ("panda_joint1",), (1.0,), efforts=((4.0,),)),
     ReasonerState(4, 4, WorldModelState(
         (ObjectState("object_1", 0.075, 0.035, None, "sight", 1.0),),
         (RowState(0, 0.075, 1, 3, True, False),), False, (SidewaysPushSuggestion("object_1", 0.1, 0.035, -0.025),))),
@@ -138,3 +142,11 @@ def test_a_camera_pose_that_is_not_one_is_refused(pose: list[float], message: st
     frame = CameraFrame(4, 9.0, 2, 1, 600.0, 600.0, 0.5, 0.0, b"\x00\x01").to_dict()
     with pytest.raises(WireError, match=message):
         decode(msgpack.packb({**frame, "camera_pose": pose}, use_bin_type=True), CameraFrame, "k")
+
+
+def test_a_joint_trajectory_has_one_value_per_joint_and_sample() -> None:
+    with pytest.raises(ValueError, match="positions: 1 samples for 2 times"):
+        JointTrajectory(1, ("a",), (0.0, 0.1), ((0.0,),))
+    with pytest.raises(ValueError, match=r"efforts: a sample without one value per joint \(2\)"):
+        JointTrajectory(1, ("a", "b"), (0.0,), efforts=((0.0,),))
+

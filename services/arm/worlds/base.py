@@ -25,7 +25,7 @@ from syrepoe.services.arm.worlds.geometry import KinematicWorld, from_spec, gene
 from syrepoe.services.arm.worlds.sensing import SensingModel
 from syrepoe.shared.config import DEFAULTS, StackConfig
 from syrepoe.shared.markers import MarkerLayout
-from syrepoe.shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, PushResult, ShelfSpec
+from syrepoe.shared.messages import XY, ArmCommand, CameraFrame, GroundTruth, JointTrajectory, PushResult, ShelfSpec
 
 WorldName = Literal["kinematic", "pybullet"]
 GRAZING = 0.003  # m: a push whose chain stops this little short of its end may count as blocked or not
@@ -115,6 +115,10 @@ class ForeseeablePush(PushMotion, Protocol):
         many ``step`` calls)."""
 
 
+JOINT_RATE = 30.0  # Hz: how often a world samples its joints for arm/joints (a viewer's frame rate)
+PANDA_JOINTS = tuple(f"panda_joint{k}" for k in range(1, 8))  # the Panda's arm joints, as its URDF names them
+
+
 class ArmBackend(Protocol):
     """A world the arm acts in."""
 
@@ -134,6 +138,9 @@ class ArmBackend(Protocol):
     def frame(self, action_id: int) -> CameraFrame: ...
 
     def ground_truth(self) -> GroundTruth: ...
+
+    def joints(self, action_id: int) -> JointTrajectory | None:
+        """The joints' samples since the last call (action ``action_id``'s), None if there were none."""
 
     def show(self, rec: Recording) -> None:
         """Logs the simulated scene (where the backend has one)."""

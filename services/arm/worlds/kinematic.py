@@ -13,10 +13,10 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
 
-from syrepoe.services.arm.worlds.base import GRAZING, ArmConfig, PushMotion
+from syrepoe.services.arm.worlds.base import GRAZING, JOINT_RATE, PANDA_JOINTS, ArmConfig, PushMotion
 from syrepoe.services.arm.worlds.camera import CameraRenderer, PinholeCamera, pose7, shelf_pose
 from syrepoe.services.arm.worlds.geometry import KinematicWorld
-from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, PushResult, PushTruth
+from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, JointTrajectory, PushResult, PushTruth
 
 BASE_EFFORTS = (4.0, -12.0, 2.0, 9.0, 0.5, 1.5, 0.2)  # a Panda-like posture's gravity load, Nm
 
@@ -31,6 +31,7 @@ class KinematicArm:
         self.camera = CameraRenderer(PinholeCamera.facing(config.world_shelf()))
         self.clock = config.start_time
         self.pushes: list[PushTruth] = []  # what the world knows of each push (the ground truth has them)
+        self.joint_samples: list[tuple[float, tuple[float, ...]]] = []  # (t, efforts) since the last joints()
 
     def load(self, pressing_for: NDArray[np.float64], moving: int) -> NDArray[np.float64]:
         """The effort model, without noise, for each time pressing against a block (< 0: not
@@ -63,6 +64,15 @@ class KinematicArm:
         return CameraFrame(action_id, self.clock, img.shape[1], img.shape[0], float(k[0, 0]), float(k[1, 1]),
                            float(k[0, 2]), float(k[1, 2]), img.tobytes(), pose7(cam.position, cam.rotation()),
                            shelf_pose(self.config.world_shelf()))
+
+    def joints(self, action_id: int) -> JointTrajectory | None:
+        """The efforts it modelled during the push since the last call (no positions: this world
+        models no joints' motion)."""
+        samples, self.joint_samples = self.joint_samples, []
+        if not samples:
+            return None
+        return JointTrajectory(action_id, PANDA_JOINTS, tuple(t for t, _ in samples),
+                               efforts=tuple(e for _, e in samples))
 
     def ground_truth(self) -> GroundTruth:
         return GroundTruth(tuple(self.world.objects), tuple(self.world.row_counts()), self.world.is_full(),
@@ -122,6 +132,9 @@ class KinematicPush:
 
     def finish(self, blocked: bool) -> PushResult:
         arm = self.arm
+        every = max(1, round(arm.config.sample_rate_hz / JOINT_RATE))  # the samples that happened, at JOINT_RATE
+        arm.joint_samples += [(self._times[i], self._efforts[i]) for i in range(self.k)
+                              if i % every == 0 or i == self.k - 1]
         arm.clock += self.k / arm.config.sample_rate_hz
         # as PyBullet's: a chain that stops within GRAZING of the push's end may count either way;
         # contact to stop in simulated time (the arm waits for every verdict: a slow link cannot lengthen it)

@@ -7,7 +7,7 @@ import random
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-from syrepoe.services.arm.worlds.base import ArmConfig, PushMotion
+from syrepoe.services.arm.worlds.base import JOINT_RATE, PANDA_JOINTS, ArmConfig, PushMotion
 from syrepoe.services.arm.worlds.pybullet.camera import Camera
 from syrepoe.services.arm.worlds.pybullet.panda import (
     ARM_JOINTS,
@@ -20,7 +20,7 @@ from syrepoe.services.arm.worlds.pybullet.panda import (
 )
 from syrepoe.services.arm.worlds.pybullet.push import PushRecord, PyBulletPush
 from syrepoe.services.arm.worlds.pybullet.scene import PyBulletSettings, Scene, pb
-from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, PushTruth, ShelfSpec
+from syrepoe.shared.messages import ArmCommand, CameraFrame, GroundTruth, JointTrajectory, PushTruth, ShelfSpec
 
 if TYPE_CHECKING:  # rerun costs ~0.4 s to import: only a recorded run loads it
     from syrepoe.shared.recording import Recording
@@ -72,11 +72,29 @@ class PyBulletArm:
         self.scene.run(0.3)  # settle
         self.target: tuple[float, float, float] | None = None  # of the current action, for the 3D view
         self.camera = Camera(self.scene, self.panda.body)
+        # the Panda's joints at JOINT_RATE through every motion: (t, positions, efforts) since the last joints()
+        self.joint_samples: list[tuple[float, tuple[float, ...], tuple[float, ...]]] = []
+        self.scene.on_step = self._sample_joints
 
     @property
     def clock(self) -> float:
         """Simulated seconds."""
         return self.scene.clock
+
+    def _sample_joints(self) -> None:
+        samples, now = self.joint_samples, self.scene.clock
+        while samples and samples[-1][0] >= now:  # a push's preview went back in time: what it saw did not happen
+            samples.pop()
+        if not samples or now - samples[-1][0] >= 1.0 / JOINT_RATE - 1e-9:
+            samples.append((now, tuple(self.panda.joints()), self.panda.efforts()))
+
+    def joints(self, action_id: int) -> JointTrajectory | None:
+        """The Panda's joints (positions and applied torques) through the motions since the last call."""
+        samples, self.joint_samples = self.joint_samples, []
+        if not samples:
+            return None
+        return JointTrajectory(action_id, PANDA_JOINTS, tuple(t for t, _, _ in samples),
+                               tuple(p for _, p, _ in samples), tuple(e for _, _, e in samples))
 
     def ground_truth(self) -> GroundTruth:
         w = self.scene.model()

@@ -14,7 +14,7 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -108,6 +108,7 @@ class Scene:
         self.p.setGravity(0.0, 0.0, -9.81)
         self.p.loadURDF("plane.urdf")
         self.objects: list[SceneObject] = []
+        self.on_step: Callable[[], None] | None = None
         self.panels: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = []
 
     # --- frames -------------------------------------------------------------------------------
@@ -186,9 +187,11 @@ class Scene:
     # --- time ---------------------------------------------------------------------------------
 
     def step(self) -> None:
-        """One simulation step."""
+        """One simulation step (then ``on_step``, if set: the arm samples its joints)."""
         self.p.stepSimulation()
         self.clock += self.settings.time_step
+        if self.on_step is not None:
+            self.on_step()
 
     def run(self, seconds: float) -> None:
         """Simulation steps for ``seconds``."""
