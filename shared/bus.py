@@ -194,10 +194,11 @@ def timed_out(reply: zenoh.Reply) -> bool:
             and reply.err.payload.to_bytes() == b"Timeout")
 
 
-def query_one(session: zenoh.Session, key: str, kind: type[M], timeout: float) -> M | None:
-    """The first answer to a query on ``key``, decoded as a ``kind`` (WireError if it is not one);
-    None if nothing but error replies came within ``timeout`` s."""
-    for reply in session.get(key, timeout=timeout):
+def query_one(session: zenoh.Session, key: str, kind: type[M], timeout: float, payload: bytes | None = None
+              ) -> M | None:
+    """The first answer to a query on ``key`` (carrying ``payload``, if given), decoded as a
+    ``kind`` (WireError if it is not one); None if nothing but error replies came within ``timeout`` s."""
+    for reply in session.get(key, timeout=timeout, payload=payload):
         if reply.ok is not None:
             return decode(reply.ok.payload.to_bytes(), kind, key)
     return None

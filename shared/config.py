@@ -159,6 +159,8 @@ class Ros2Settings(Section, frozen=True):
         "the node's namespace, e.g. /store/aisle3 (empty: /syrepoe/<robot>)"))] = ""
     node_name: Annotated[str, Meta(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="the ROS 2 node's "
                                                                                    "name")] = "syrepoe_bridge"
+    stock_timeout: Annotated[Positive, Meta(description="s a stock_shelf call waits for its episode (the "
+                                                          "planner's answer) before it says it failed")] = 600.0
     distro: Annotated[Literal["jazzy", "kilted", "lyrical"], Meta(
         description="the ROS 2 distribution whose type hashes the keys carry (the types the bridge speaks "
                     "hash alike in the three)")] = "jazzy"

@@ -584,6 +584,22 @@ class GroundTruth(Typed, frozen=True, tag="ground_truth"):
     customers: tuple[CustomerAction, ...] = ()
 
 
+class StockRequest(Typed, frozen=True, tag="stock_request"):
+    """Stock the shelf now: an episode on demand, in a new world (``syrepoe up``'s planner). ``by``:
+    who asks, for the log (the ROS 2 bridge's ``stock_shelf`` service)."""
+
+    by: Name = "anyone"
+
+
+class StockResult(Typed, frozen=True, tag="stock_result"):
+    """How a :class:`StockRequest`'s episode ended: its number, success in the honest sense (done,
+    full, the model exact) and one line that says so."""
+
+    episode: Count
+    success: bool
+    message: str
+
+
 class EpisodeReset(Typed, frozen=True, tag="episode_reset"):
     """The work order: starts a new episode on a running stack.
 

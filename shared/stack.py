@@ -45,6 +45,8 @@ from syrepoe.shared.messages import (
     ReasonerState,
     ServiceConfig,
     ServiceStats,
+    StockRequest,
+    StockResult,
 )
 
 Use = Literal["publishes", "subscribes", "serves", "queries"]
@@ -91,6 +93,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic("haptics/blocked", (BlockedEvent,), "the first blocked sample of a push, haptics -> anyone"),
     Topic("perception/observation", (Observation,), "the object poses in an image, perception -> reasoner"),
     Topic("reasoner/state", (ReasonerState,), "the world model (published, and a queryable), reasoner -> planner"),
+    Topic("planner/stock", (StockRequest, StockResult), "stock the shelf now: an episode on demand, answered when it "
+          "ends (a queryable of syrepoe up's planner), the ROS 2 bridge -> planner"),
 )
 STATS = Topic("*/stats", (ServiceStats,), "every service's counters (a queryable), service -> anyone")
 CONFIG = Topic("*/config", (ServiceConfig,), "the configuration a service runs with (a queryable), service -> anyone")
@@ -291,7 +295,7 @@ STACK = Stack((
             subscribes=("arm/command", "haptics/verdict", "haptics/verdicts"), serves=("arm/ground_truth",),
             journaled=True, settings="arm", script="syrepoe-arm"),
     Service("planner", "syrepoe.services.planner.service", "plans on the rows and drives the episodes",
-            publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"),
+            publishes=("arm/command",), subscribes=("reasoner/state", "arm/result"), serves=("planner/stock",),
             queries=("reasoner/state", "arm/ground_truth", "*/reset", "*/stats", "*/config"), work_order=False,
             journaled=True, required=False, driver=True, settings="planner", script="syrepoe-planner"),
 ))
@@ -299,8 +303,9 @@ STACK = Stack((
 
 # The ROS 2 bridge, started only when asked (``--ros2``): the stack's topics as a ROS 2 node.
 ROS2 = Service("ros2", "syrepoe.services.ros2.service", "the stack as a ROS 2 node on rmw_zenoh's wire format",
-               subscribes=("arm/camera", "arm/joints", "perception/observation", "reasoner/state"), work_order=False,
-               recorded=False, required=False, settings="ros2", script="syrepoe-ros2")
+               subscribes=("arm/camera", "arm/joints", "perception/observation", "reasoner/state"),
+               queries=("planner/stock",), work_order=False, recorded=False, required=False, settings="ros2",
+               script="syrepoe-ros2")
 ROS2_STACK = STACK.plus(ROS2)
 """The stack with the ROS 2 bridge."""
 

@@ -52,7 +52,8 @@ def run_up(args: argparse.Namespace) -> int:
     wiring = Wiring(router, rows=shelf.rows, depth=shelf.row_capacity, tls=tls,
                     config=config, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
-    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial], "planner": ["--stay"]}, stack=stack)
+    cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial],
+                             "planner": ["--stay", "--seed", str(args.seed), *initial]}, stack=stack)
     credentials = None if tls is None else Credentials(identity("robot1", "observer"), tls)
     stop = threading.Event()
     set_on_signals(stop)

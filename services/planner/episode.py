@@ -61,7 +61,8 @@ class PlannerConfig:
 
     ``resets``: one per episode on the running stack (the arm's new world, the reasoner's
     empty model); none: one episode in the world the arm started with. ``stay``: after the
-    episodes, stay up until stopped (``syrepoe up``).
+    episodes, stay up until stopped (``syrepoe up``), running an episode whenever one is asked
+    for (``planner/stock``) in a new world from ``seed`` + its number (or ``initial``).
     """
 
     shelf: ShelfSpec | None  # None: every episode's work order names its shelf (resets with a shelf)
@@ -78,6 +79,9 @@ class PlannerConfig:
     # a fresh image before hiding or pushing a front object less certain than this (m; policy.look_first;
     # 0 under the paper's rule, whose variances are the margin's, not measured)
     look_again: float = DEFAULTS.planner.look_again / 1000.0 if DEFAULTS.reasoner.pose_filter == "kalman" else 0.0
+    # the worlds of the episodes asked for while it stays (planner/stock): seed + episode, SPEC initial
+    seed: int = 1
+    initial: str | None = None
 
 
 @dataclass

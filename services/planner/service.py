@@ -22,13 +22,14 @@ from syrepoe.services.planner.journal import PlannerJournal, Reported, Resume, S
 from syrepoe.services.planner.orders import store_orders, store_shelves
 from syrepoe.services.planner.policy import next_command, warm_up
 from syrepoe.shared import jsonout
-from syrepoe.shared.bus import reset_services, wait_alive
+from syrepoe.shared.bus import answer, reset_services, wait_alive
 from syrepoe.shared.config import StackConfig
-from syrepoe.shared.messages import EpisodeReset, ShelfSpec
+from syrepoe.shared.messages import EpisodeReset, ShelfSpec, StockRequest, StockResult
 from syrepoe.shared.node import Node
 from syrepoe.shared.options import add_seed, add_store_visits
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.stack import REQUIRED, WORK_ORDER_TAKERS
+from syrepoe.shared.wire import encode
 
 __all__ = ["PlannerConfig", "episodes", "main", "next_command", "parser", "run", "run_episode"]
 log = logging.getLogger("syrepoe.planner")
@@ -119,10 +120,45 @@ def run(node: Node, config: PlannerConfig) -> int:
         if journal is not None:
             journal.close()
     if config.stay:
-        node.ready()
-        node.stop.wait()
+        stay(node, config, first=max(1, len(config.resets)))
     node.close()
     return 0 if ok else 1
+
+
+def stay(node: Node, config: PlannerConfig, first: int) -> None:
+    """Until ``node.stop``: every stock request (``planner/stock``) is an episode, numbered from
+    ``first``, in a new world (seed ``config.seed`` + its number, or ``config.initial``), its report
+    printed as the others are and its result the answer. One at a time: a request that comes
+    during an episode waits for it (Zenoh holds the asker's query until its timeout)."""
+    requests = node.requests(node.keys.topic("planner/stock"), StockRequest)
+    node.ready()
+    episode = first
+    settings: dict[str, dict[str, object]] = {}
+    while not node.stop.is_set():
+        received = requests.get(timeout=0.5)
+        if received is None or received.query is None:
+            continue
+        log.info("stock request from %s: episode %d", received.message.by, episode)
+        order = EpisodeReset(episode, config.seed + episode, config.initial, config.shelf)
+        try:
+            give_work_order(node, order, config.recovery_timeout)
+        except (RuntimeError, TimeoutError) as e:
+            result = StockResult(episode, False, f"the work order failed: {e}")
+        else:
+            report = run_episode(node, config, order=order, settings=settings)
+            settings = settings or report.settings
+            print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
+            result = StockResult(episode, report.success, summary(report))
+        node.accept(received.key)
+        answer(received.query, encode(result))
+        episode += 1
+
+
+def summary(report: EpisodeReport) -> str:
+    """One line on an episode: success or not, its actions, the objects known and present, its error."""
+    line = (f"{'success' if report.success else 'failed'}: {len(report.actions)} actions, {report.objects_known}/"
+            f"{report.objects_present} objects known")
+    return line + (f"; {report.error}" if report.error else "")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -130,7 +166,10 @@ def parser() -> argparse.ArgumentParser:
     ap = service_parser("planner", __doc__, journal="record the episodes in FILE (a restarted planner resumes the "
                                                     "episode under way and its report keeps what came before)")
     ap.add_argument("--verbose", action="store_true", help="log every reasoner state")
-    ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up)")
+    ap.add_argument("--stay", action="store_true", help="after the episode, stay up until stopped (syrepoe up), "
+                                                        "running an episode whenever one is asked for (planner/stock: "
+                                                        "the ROS 2 bridge's stock_shelf) in a new world from --seed "
+                                                        "+ its number (or --initial)")
     ap.add_argument("--episodes", type=int, default=1,
                     help="run this many episodes on the running stack, seeds --seed, --seed + 1, ...; each "
                          "starts with a reset of the arm's world and the reasoner (default 1: the world the "
@@ -174,7 +213,8 @@ def planner_config(args: argparse.Namespace, shelf: ShelfSpec | None, settings: 
         raise ValueError("the planner needs a shelf: --rows and --depth (the services' shelf), or --store")
     p, kalman = settings.planner, settings.reasoner.pose_filter == "kalman"
     return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
-                         settings.reasoner.pose_margin, kalman, p.look_again / 1000.0 if kalman else 0.0)
+                         settings.reasoner.pose_margin, kalman, p.look_again / 1000.0 if kalman else 0.0, args.seed,
+                         args.initial)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,7 +12,10 @@ node's namespace (``/syrepoe/<robot>`` unless ``ros2.namespace`` says otherwise)
 - ``world_model`` (visualization_msgs/msg/MarkerArray: each belief a box in the thesis' colours,
   its id and detection method as text, its pose's 2-sigma ellipse),
 - ``shelf_state`` (std_msgs/msg/String holding JSON: the rows and done),
-- ``/tf`` (shelf -> camera, with each image) and ``/tf_static`` (world -> shelf), tf2_msgs/msg/TFMessage.
+- ``/tf`` (shelf -> camera, with each image) and ``/tf_static`` (world -> shelf), tf2_msgs/msg/TFMessage,
+
+and serves ``stock_shelf`` (std_srvs/srv/Trigger): an episode in a new world, asked of ``syrepoe
+up``'s planner (``planner/stock``), answered when it ends with its success and one line.
 
 Its ROS 2 graph entities are liveliness tokens: the node and one per publisher. It publishes on
 ROS 2 keys outside the stack's own (``syrepoe/...``) with the session itself: the table's rows
@@ -23,8 +26,10 @@ from __future__ import annotations
 
 import argparse
 import logging
+import queue
 import re
 import sys
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -33,14 +38,44 @@ import zenoh
 
 from syrepoe.services.ros2 import convert
 from syrepoe.services.ros2.cdr import encode
-from syrepoe.services.ros2.interfaces import CameraInfo, Image, JointState, MarkerArray, PoseArray, String, TFMessage
-from syrepoe.services.ros2.rmw_zenoh import DEFAULT_QOS, LATCHED_QOS, NodeName, QoS, attachment, gid_of, topic_key
+from syrepoe.services.ros2.interfaces import (
+    CameraInfo,
+    Image,
+    JointState,
+    MarkerArray,
+    PoseArray,
+    String,
+    TFMessage,
+    Trigger,
+    TriggerResponse,
+)
+from syrepoe.services.ros2.rmw_zenoh import (
+    DEFAULT_QOS,
+    LATCHED_QOS,
+    NodeName,
+    QoS,
+    attachment,
+    gid_of,
+    read_attachment,
+    topic_key,
+)
 from syrepoe.services.ros2.schema import ros_name
+from syrepoe.shared.bus import query_one
 from syrepoe.shared.config import Ros2Settings, StackConfig
-from syrepoe.shared.messages import CameraFrame, JointTrajectory, Observation, ReasonerState, ShelfSpec
+from syrepoe.shared.messages import (
+    CameraFrame,
+    JointTrajectory,
+    Observation,
+    ReasonerState,
+    ShelfSpec,
+    StockRequest,
+    StockResult,
+)
 from syrepoe.shared.node import Node, Received
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.stack import ROS2_STACK
+from syrepoe.shared.wire import WireError
+from syrepoe.shared.wire import encode as encode_message
 
 log = logging.getLogger("syrepoe.ros2")
 
@@ -108,6 +143,61 @@ class RosPublisher:
             self.declared.pop().undeclare()
 
 
+class StockShelf:
+    """The node's ``stock_shelf`` service (std_srvs/srv/Trigger): a queryable on its rmw_zenoh key
+    and its liveliness token. Each call is answered on a thread of its own (an episode takes
+    seconds to minutes): the planner is asked for an episode (``planner/stock``) and the reply, a
+    Trigger response with the episode's success and one line, carries the call's sequence number
+    and the caller's GID, as rmw_zenoh's services answer."""
+
+    def __init__(self, node: Node, ros_node: NodeName, entity_id: int, timeout: float) -> None:
+        self.node, self.timeout = node, timeout
+        self.name = ros_node.fully_qualified("stock_shelf")
+        self.key = topic_key(ros_node.domain, self.name, Trigger)
+        self.calls: queue.Queue[zenoh.Query] = queue.Queue()
+        session = node.session
+        self.declared: list[Any] = [
+            session.declare_queryable(self.key, self.calls.put, complete=True),
+            session.liveliness().declare_token(ros_node.entity_token(entity_id, "SS", self.name, Trigger))]
+        self.worker = threading.Thread(target=self._serve, name="stock_shelf", daemon=True)
+        self.worker.start()
+
+    def _serve(self) -> None:
+        while not self.node.stop.is_set():
+            try:
+                call = self.calls.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            try:
+                self.answer(call)
+            finally:
+                call.drop()
+
+    def answer(self, call: zenoh.Query) -> None:
+        """One call: its request checked, the episode asked for, the response sent."""
+        try:
+            seq, _, caller = read_attachment(b"" if call.attachment is None else call.attachment.to_bytes())
+        except ValueError as e:  # not a ROS 2 client's call: no sequence number to answer with
+            log.warning("stock_shelf: a call without an rmw_zenoh attachment refused: %s", e)
+            call.reply_err(f"stock_shelf: {e}".encode())
+            return
+        log.info("stock_shelf: call %d: asking the planner for an episode", seq)
+        try:
+            result = query_one(self.node.session, self.node.keys.topic("planner/stock"), StockResult,
+                               self.timeout, encode_message(StockRequest("ros2")))
+        except WireError as e:
+            result = None
+            log.warning("stock_shelf: the planner's answer: %s", e)
+        response = (TriggerResponse(False, f"no episode: the planner did not answer within {self.timeout:g} s "
+                                           "(is it syrepoe up's, which stays?)") if result is None
+                    else TriggerResponse(result.success, f"episode {result.episode}: {result.message}"))
+        call.reply(self.key, encode(response), attachment=attachment(seq, caller))
+
+    def undeclare(self) -> None:
+        while self.declared:
+            self.declared.pop().undeclare()
+
+
 class Ros2Bridge:
     """The node's publishers and the shelf; each message heard becomes its ROS 2 messages."""
 
@@ -123,6 +213,7 @@ class Ros2Bridge:
         self.node_token: Any = node.session.liveliness().declare_token(self.ros_node.node_token())
         self.publishers = {name: RosPublisher(node.session, self.ros_node, k + 1, name, t, qos)
                            for k, (name, t, qos) in enumerate(TOPICS)}
+        self.stock_shelf = StockShelf(node, self.ros_node, len(TOPICS) + 1, s.stock_timeout)
 
     def handle(self, received: Received[CameraFrame | JointTrajectory | Observation | ReasonerState]) -> None:
         m = received.message
@@ -152,6 +243,7 @@ class Ros2Bridge:
             publisher.put(message)
 
     def close(self) -> None:
+        self.stock_shelf.undeclare()
         for p in self.publishers.values():
             p.undeclare()
         self.node_token.undeclare()

@@ -25,7 +25,9 @@ STORES = {"jazzy": Stores.ROS2_JAZZY, "kilted": Stores.ROS2_KILTED, "lyrical": S
 TRIGGER_SRV = "---\nbool success\nstring message\n"
 
 
-def _typestore(distro: str = "jazzy") -> Any:
+def typestore(distro: str = "jazzy") -> Any:
+    """rosbags' type store of ``distro``, with std_srvs/srv/Trigger's request and response (rosbags
+    has no std_srvs)."""
     store = get_typestore(STORES[distro])
     for name, text in (("Trigger_Request", ""), ("Trigger_Response", "bool success\nstring message")):
         (definition,) = get_types_from_msg(text, f"std_srvs/msg/{name}").values()  # rosbags reads .msg only
@@ -107,7 +109,7 @@ def _plain(value: Any) -> Any:
 
 @pytest.mark.parametrize("message", _samples(), ids=lambda m: m.ROS_TYPE)
 def test_every_encoding_reads_back_in_rosbags_field_by_field(message: Any) -> None:
-    store = _typestore()
+    store = typestore()
     data = encode(message)
     assert data[:4] == b"\x00\x01\x00\x00"  # CDR, little-endian
     decoded = store.deserialize_cdr(data, message.ROS_TYPE)

@@ -17,13 +17,14 @@ from rosbags.typesys import Stores, get_typestore
 
 from syrepoe.processes import Wiring, commands, free_port
 from syrepoe.services.arm.worlds.camera import shelf_pose
-from syrepoe.services.ros2.rmw_zenoh import gid_of, read_attachment
+from syrepoe.services.ros2.rmw_zenoh import attachment, gid_of, read_attachment
 from syrepoe.services.ros2.service import TOPICS
 from syrepoe.shared.bus import open_client, wait_alive
 from syrepoe.shared.keys import Keys
 from syrepoe.shared.shelves import grid_shelf
 from syrepoe.shared.stack import REQUIRED, ROS2_STACK
 from syrepoe.supervisor import Supervisor
+from tests.ros2.test_interfaces import typestore
 from tests.ros2.test_rmw_zenoh import graph_cache_reads
 
 NAMESPACE = "/syrepoe/robot1"
@@ -134,3 +135,48 @@ def test_the_bridge_is_refused_with_the_secure_router_saying_why() -> None:
                           text=True, timeout=60)
     assert done.returncode == 2
     assert "--ros2 and --secure: the secure router allows each process only the stack's own keys" in done.stderr
+
+
+def test_stock_shelf_called_as_a_ros2_client_calls_it_runs_an_episode(tmp_path: Path) -> None:
+    """``syrepoe up``'s stack with the bridge: a call of ``stock_shelf`` as rmw_zenoh's clients make
+    it (a query on the service's key, the request in CDR, the attachment with the call's sequence
+    number and the client's GID) runs an episode in a new world and is answered when it ends: a
+    Trigger response (decoded by rosbags) with its success and one line, the attachment echoing
+    the sequence number and the client's GID."""
+    store = typestore()
+    wiring = Wiring(f"tcp/127.0.0.1:{free_port()}", rows=2, depth=3, journal_dir=tmp_path)
+    cmds = commands(wiring, {"arm": ["--seed", "1", "--initial", ".xx,x.."],
+                             "planner": ["--stay", "--seed", "1", "--initial", ".xx,x.."]}, stack=ROS2_STACK)
+    stack = Supervisor(cmds, tmp_path, watched=[n for n in cmds if n != "planner"], on_give_up=lambda: None)
+    session = None
+    try:
+        stack.start()
+        session = open_client(wiring.router)
+        wait_alive(session, Keys(), [*REQUIRED, "ros2", "planner"], timeout=60)  # the planner stays: its token
+        out = stack.procs["planner"].stdout
+        assert out is not None and json.loads(out.readline())["success"]  # the first episode, the arm's world
+        tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=10)
+                  if r.ok is not None]
+        (service,) = [graph_cache_reads(t) for t in tokens if "/SS/" in t]
+        assert (service["topic"], service["type"]) == (f"{NAMESPACE}/stock_shelf", "std_srvs::srv::dds_::Trigger_")
+        key = f"0{NAMESPACE}/stock_shelf/std_srvs::srv::dds_::Trigger_/{service['hash']}"
+        client_gid = bytes(range(16))
+        request = store.serialize_cdr(store.types["std_srvs/srv/Trigger_Request"](), "std_srvs/srv/Trigger_Request")
+        replies = list(session.get(key, payload=bytes(request), attachment=attachment(7, client_gid), timeout=120))
+        reply = replies[0].ok
+        assert len(replies) == 1 and reply is not None and reply.attachment is not None
+        response = store.deserialize_cdr(reply.payload.to_bytes(), "std_srvs/srv/Trigger_Response")
+        assert response.success and response.message.startswith("episode 1: success: "), response.message
+        seq, _, gid = read_attachment(reply.attachment.to_bytes())
+        assert (seq, gid, str(reply.key_expr)) == (7, client_gid, key)
+        report = json.loads(out.readline())  # the planner printed the episode it ran for the call
+        assert report["success"] and response.message == (
+            f"episode 1: success: {len(report['actions'])} actions, {report['objects_known']}/"
+            f"{report['objects_present']} objects known")
+        # a call without rmw_zenoh's attachment is no ROS 2 call: refused, saying why
+        (bad,) = list(session.get(key, payload=bytes(request), timeout=10))
+        assert bad.err is not None and "attachment is 33 bytes, got 0" in bad.err.payload.to_string()
+    finally:
+        if session is not None:
+            session.close()
+        stack.stop()

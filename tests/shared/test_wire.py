@@ -35,6 +35,8 @@ from syrepoe.shared.messages import (
     ShelfSpec,
     SidewaysPushResult,
     SidewaysPushSuggestion,
+    StockRequest,
+    StockResult,
     Verdict,
     WorldModelState,
     type_name,
@@ -115,6 +117,8 @@ EVERY_TYPE = [
         (RowState(0, 0.075, 1, 3, True, False),), False, (SidewaysPushSuggestion("object_1", 0.1, 0.035, -0.025),))),
     GroundTruth(((0.075, 0.035),), (1, 0), False, 2.5, (PushTruth(True, True, 16.7),)),
     EpisodeReset(2, 7, ".x,x."),
+    StockRequest("ros2"),
+    StockResult(1, True, "success: 6 actions, 6/6 objects known"),
 ]
 
 

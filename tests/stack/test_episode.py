@@ -35,8 +35,10 @@ def test_paper_scenarios(tmp_path: Path, spec: str, present: int, actions: list[
     assert sorted(a["action"] for a in r["actions"]) == sorted(actions)
     assert r["model_exact"] and r["world_model"]["rows"] == r["ground_truth"]["rows"] == [{"count": 3}, {"count": 3}]
     assert r["objects_present"] == r["objects_known"] == 6
-    # one decision per action, each a part of the episode's wall time
-    assert len(r["decision_ms"]) == len(actions) and all(x > 0 for x in r["decision_ms"])
+    # one decision per command (the actions, and the fresh images taken of an uncertain initial carton
+    # before acting on it), each a part of the episode's wall time
+    looks = (tmp_path / "logs/planner.log").read_text().count("a fresh image first")
+    assert len(r["decision_ms"]) == len(actions) + looks and all(x > 0 for x in r["decision_ms"])
     assert sum(r["decision_ms"]) < 1000.0 * r["episode_seconds"]
     if spec == "xxx,xxx":
         assert [a["result"] for a in r["actions"]] == ["blocked", "blocked"]
