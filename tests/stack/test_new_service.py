@@ -54,10 +54,12 @@ def test_a_service_added_by_one_entry_is_started_wired_and_allowed(tmp_path: Pat
         wait_alive(session, Keys(), ["echo"], timeout=30)
         (reply,) = list(session.get(Keys().config("echo"), timeout=10))  # the observer may ask its config
         assert reply.ok is not None and decode(reply.ok.payload.to_bytes(), ServiceConfig).service == "echo"
+        # every result: the actions', the first image's and each fresh image's the planner took first
+        results = len(report["actions"]) + 1 + (tmp_path / "planner.log").read_text().count("a fresh image first")
         counts = [heard.get(timeout=10)]
-        while not heard.empty() or counts[-1] < len(report["actions"]) + 1:  # every result, observe's too
+        while not heard.empty() or counts[-1] < results:
             counts.append(heard.get(timeout=10))
-        assert counts[-1] == len(report["actions"]) + 1
+        assert counts[-1] == results
         # and what its row does not allow was dropped by the router: the arm never saw action 99
         deadline = time.monotonic() + 20
         while DENIAL not in (tmp_path / "router.log").read_text() and time.monotonic() < deadline:

@@ -51,11 +51,13 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
         # one clock for the whole episode on every entity, beside the action index
         assert {"action", CLOCK} <= timelines[path], (path, timelines[path])
     assert "sample" in timelines["/haptics/filtered"]
-    # the camera's images as JPEG (raw, a 640 x 480 image is 307 kB), the first and one after each
-    # action: each decodes, markers and all
+    # the camera's images as JPEG (raw, a 640 x 480 image is 307 kB), the first, one after each
+    # action and each fresh image the planner took of an uncertain carton: each decodes, markers and all
     jpegs = [bytes(blob[0]) for b in batches["/camera/image"] if "EncodedImage:blob" in b.schema.names
              for blob in b.column("EncodedImage:blob").to_pylist()]
-    assert len(jpegs) == 1 + len(r["actions"]) and all(j[:2] == b"\xff\xd8" and len(j) < 60_000 for j in jpegs)
+    looks = (tmp_path / "logs/planner.log").read_text().count("a fresh image first")
+    assert len(jpegs) == 1 + len(r["actions"]) + looks
+    assert all(j[:2] == b"\xff\xd8" and len(j) < 60_000 for j in jpegs)
     image = cv2.imdecode(np.frombuffer(jpegs[-1], np.uint8), cv2.IMREAD_GRAYSCALE)
     assert image is not None and image.shape == (480, 640)
     ids = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)).detectMarkers(image)[1]
