@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
     # Sub-command modules import their heavy dependencies (rdflib, janus) only when run,
     # so that a quick command such as `syrepoe plan` starts fast.
-    from syrepoe import __version__, compose, episode, store, up
+    from syrepoe import __version__, compose, episode, export_bag, store, up
     from syrepoe.planning import cli as planner_cli
     from syrepoe.services.reasoner import cli as reasoner_cli
 
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_parser(sub)
     compose.add_parser(sub)
     store.add_parser(sub)
+    export_bag.add_parser(sub)
     certs = sub.add_parser("certs", help="make a local CA and a certificate per process (mutual TLS)",
                            formatter_class=HelpFormatter,
                            description="A local CA (kept if DIR has one) and a certificate and key per identity: the "

@@ -99,7 +99,8 @@ def _cli(*args: str) -> tuple[int, str]:
 
 def test_a_mistyped_command_or_option_is_answered_where_it_was_given() -> None:
     assert _cli("epsiode") == (2, "syrepoe: error: unknown command 'epsiode' (did you mean 'episode'?); the "
-                                  "commands: reasoner, plan, up, episode, compose, store, certs, merge, demo, config")
+                                  "commands: reasoner, plan, up, episode, compose, store, export-bag, certs, merge, "
+                                  "demo, config")
     assert _cli("store", "rnu") == (2, "syrepoe store: error: unknown command 'rnu' (did you mean 'run'?); the "
                                        "commands: import, query, run")
     # before: the top-level usage, as if the option were syrepoe's

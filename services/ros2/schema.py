@@ -179,3 +179,29 @@ def type_hash(cls: type) -> str:
     """``RIHS01_`` and the SHA-256 (hex) of the type description, as ROS 2 computes it."""
     text = json.dumps(type_description(cls), ensure_ascii=True, allow_nan=False, separators=(", ", ": "))
     return "RIHS01_" + hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+_MSG_NAMES = {"boolean": "bool", "float": "float32", "double": "float64"}  # IDL's names -> a .msg file's
+
+
+def _msg_type(f: Field) -> str:
+    if f.nested is not None:
+        package, _, name = ros_name(f.nested).split("/")
+        base = f"{package}/{name}"
+    else:
+        base = _MSG_NAMES.get(typing.cast(Primitive, f.element).name, typing.cast(Primitive, f.element).name)
+    return base + {"single": "", "sequence": "[]", "bounded": f"[<={f.capacity}]", "array": f"[{f.capacity}]"}[f.kind]
+
+
+def msg_definition(cls: type) -> str:
+    """The type's definition as ROS 2 tools write it into a bag (MCAP's ``ros2msg`` schema): its
+    fields as a ``.msg`` file has them, then each type it refers to after a line of ``=`` and
+    ``MSG: package/Name``."""
+    def body(t: type) -> str:
+        return "\n".join(f"{_msg_type(f)} {f.name}" for f in fields(t)) + "\n"
+
+    parts = [body(cls)]
+    for t in referenced(cls):
+        package, _, name = ros_name(t).split("/")
+        parts.append("=" * 80 + f"\nMSG: {package}/{name}\n" + body(t))
+    return "".join(parts)

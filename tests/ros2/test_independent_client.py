@@ -30,7 +30,7 @@ def test_an_independent_client_library_hears_the_shelf_and_calls_stock_shelf(tmp
                              "planner": ["--stay", "--seed", "1", "--initial", ".xx,x.."]}, stack=ROS2_STACK)
     stack = Supervisor(cmds, tmp_path, watched=[n for n in cmds if n != "planner"], on_give_up=lambda: None)
     heard: queue.Queue[Any] = queue.Queue()
-    session = None
+    session = subscriber = client = None
     try:
         stack.start()
         session = open_client(wiring.router)
@@ -53,6 +53,13 @@ def test_an_independent_client_library_hears_the_shelf_and_calls_stock_shelf(tmp
             states.append(json.loads(heard.get(timeout=30).data))
         assert states[-1]["shelf"] == "real_shelf" and [r["count"] for r in states[-1]["rows"]] == [3, 3]
     finally:
+        # the library's session is one per process, kept open for its next user: an open Zenoh
+        # session at the interpreter's exit hangs it (the suite's process never ended)
+        for entity in (client, subscriber):
+            if entity is not None:
+                entity.close()
+        if subscriber is not None:
+            subscriber.session_mgr.close()
         if session is not None:
             session.close()
         stack.stop()

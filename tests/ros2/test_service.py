@@ -154,7 +154,9 @@ def test_stock_shelf_called_as_a_ros2_client_calls_it_runs_an_episode(tmp_path: 
         session = open_client(wiring.router)
         wait_alive(session, Keys(), [*REQUIRED, "ros2", "planner"], timeout=60)  # the planner stays: its token
         out = stack.procs["planner"].stdout
-        assert out is not None and json.loads(out.readline())["success"]  # the first episode, the arm's world
+        assert out is not None
+        first = json.loads(out.readline())
+        assert first["success"], first  # the first episode, the arm's world
         tokens = [str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=10)
                   if r.ok is not None]
         (service,) = [graph_cache_reads(t) for t in tokens if "/SS/" in t]
@@ -163,8 +165,9 @@ def test_stock_shelf_called_as_a_ros2_client_calls_it_runs_an_episode(tmp_path: 
         client_gid = bytes(range(16))
         request = store.serialize_cdr(store.types["std_srvs/srv/Trigger_Request"](), "std_srvs/srv/Trigger_Request")
         replies = list(session.get(key, payload=bytes(request), attachment=attachment(7, client_gid), timeout=120))
-        reply = replies[0].ok
-        assert len(replies) == 1 and reply is not None and reply.attachment is not None
+        reply = replies[0].ok if replies else None
+        assert len(replies) == 1 and reply is not None and reply.attachment is not None, (
+            replies, (tmp_path / "ros2.log").read_text()[-2000:])
         response = store.deserialize_cdr(reply.payload.to_bytes(), "std_srvs/srv/Trigger_Response")
         assert response.success and response.message.startswith("episode 1: success: "), response.message
         seq, _, gid = read_attachment(reply.attachment.to_bytes())
