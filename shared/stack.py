@@ -304,8 +304,7 @@ STACK = Stack((
 # The ROS 2 bridge, started only when asked (``--ros2``): the stack's topics as a ROS 2 node.
 ROS2 = Service("ros2", "syrepoe.services.ros2.service", "the stack as a ROS 2 node on rmw_zenoh's wire format",
                subscribes=("arm/camera", "arm/joints", "perception/observation", "reasoner/state"),
-               queries=("planner/stock",), work_order=False, recorded=False, required=False, settings="ros2",
-               script="syrepoe-ros2")
+               queries=("planner/stock",), recorded=False, required=False, settings="ros2", script="syrepoe-ros2")
 ROS2_STACK = STACK.plus(ROS2)
 """The stack with the ROS 2 bridge."""
 

@@ -63,7 +63,11 @@ def commands(wiring: Wiring, extra: Mapping[str, Sequence[str]] | None = None,
     unknown = set(extra or {}) - set(stack.names)
     if unknown:
         raise ValueError(f"no such process in the stack: {', '.join(sorted(unknown))}")
-    return {s.name: [*argv(s, wiring), *(extra or {}).get(s.name, ())] for s in stack.services}
+    takers = stack.where(work_order=True)
+    # the driver sends its work orders to the table's takers; a stack with more (the ROS 2 bridge) says so
+    orders = {stack.driver.name: ["--takers", ",".join(takers)]} if takers != STACK.where(work_order=True) else {}
+    return {s.name: [*argv(s, wiring), *orders.get(s.name, ()), *(extra or {}).get(s.name, ())]
+            for s in stack.services}
 
 
 def argv(service: Service, wiring: Wiring) -> list[str]:

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from syrepoe.run import add_run_options, add_security_options
+from syrepoe.run import add_ros2_option, add_run_options, add_security_options, stack_of
 from syrepoe.shared import planogram
 from syrepoe.shared.config import add_options
 from syrepoe.shared.helptext import HelpFormatter
@@ -129,6 +129,7 @@ def run_store(args: argparse.Namespace) -> int:
             check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
+        stack = stack_of(args)
         tls = prepare_tls(Path(args.tls_dir), args.robot) if args.secure else None
         if args.record is not None:
             check_record_path(Path(args.record))
@@ -153,7 +154,7 @@ def run_store(args: argparse.Namespace) -> int:
     if args.no_memory:
         planner += ["--no-memory"]
     cmds = commands(wiring, {"arm": ["--seed", str(args.seed)], "reasoner": ["--world-models", str(db)],
-                             "planner": planner})
+                             "planner": planner}, stack=stack)
     def say(report: dict[str, Any]) -> None:  # each visit's report as it ends: Ctrl-C loses none
         if args.json:
             print(jsonout.dumps(report), flush=True)
@@ -214,6 +215,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
                      help="the robot (its key expressions' name; default robot1): several robots share a store "
                           "by each running its own shelves (--shelves) with its own --log-dir")
     add_run_options(run, "out/store", "store.rrd", "shelf visit")
+    add_ros2_option(run)
     customers = run.add_argument_group("customers", "what they do to a shelf between two visits (the arm's world)")
     add_options(customers, "arm", only=("customer_takes", "customer_misplace", "customer_interval"))
     add_security_options(run, secure_by_default=False)

@@ -48,7 +48,7 @@ from syrepoe.shared.messages import (
 )
 from syrepoe.shared.node import Inbox, Node, Publisher
 from syrepoe.shared.recording import Recording, at
-from syrepoe.shared.stack import REQUIRED, STACK
+from syrepoe.shared.stack import REQUIRED, STACK, WORK_ORDER_TAKERS
 from syrepoe.shared.wire import WireError, decode
 
 log = logging.getLogger("syrepoe.planner")
@@ -82,6 +82,8 @@ class PlannerConfig:
     # the worlds of the episodes asked for while it stays (planner/stock): seed + episode, SPEC initial
     seed: int = 1
     initial: str | None = None
+    # the services each work order goes to: the table's (a stack with more, say the ROS 2 bridge, says so)
+    takers: tuple[str, ...] = WORK_ORDER_TAKERS
 
 
 @dataclass

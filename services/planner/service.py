@@ -54,7 +54,7 @@ def episodes(node: Node, config: PlannerConfig, journal: PlannerJournal | None =
             try:
                 if first:
                     wait_alive(session, keys, REQUIRED, 30.0, give_up=node.stop)  # SIGTERM ends the wait
-                give_work_order(node, reset, config.recovery_timeout)
+                give_work_order(node, reset, config.recovery_timeout, config.takers)
             except (RuntimeError, TimeoutError) as e:  # this episode cannot run; the next work order may
                 failed = report_of(reset)
                 failed.error = str(e)
@@ -141,7 +141,7 @@ def stay(node: Node, config: PlannerConfig, first: int) -> None:
         log.info("stock request from %s: episode %d", received.message.by, episode)
         order = EpisodeReset(episode, config.seed + episode, config.initial, config.shelf)
         try:
-            give_work_order(node, order, config.recovery_timeout)
+            give_work_order(node, order, config.recovery_timeout, config.takers)
         except (RuntimeError, TimeoutError) as e:
             result = StockResult(episode, False, f"the work order failed: {e}")
         else:
@@ -178,6 +178,10 @@ def parser() -> argparse.ArgumentParser:
                     help="start every episode, a single one too, with a reset: a new world from --seed (or "
                          "--initial) and an empty world model (compose's planner job: each run a new episode)")
     add_seed(ap, "the first episode's seed (with --episodes or --fresh-world), or the store run's (with --store)")
+    ap.add_argument("--takers", type=lambda v: tuple(n for n in v.split(",") if n), default=WORK_ORDER_TAKERS,
+                    metavar="NAMES", help="the services every work order goes to, comma-separated (default the "
+                                          f"table's: {','.join(WORK_ORDER_TAKERS)}; the launcher says which when "
+                                          "its stack has more, e.g. the ROS 2 bridge)")
     ap.add_argument("--initial", help="SPEC of every episode's world (with --episodes or --fresh-world; default: "
                                       "the generator)")
     store = ap.add_argument_group("a store run", "work orders for a store's shelves (the services may start "
@@ -214,7 +218,7 @@ def planner_config(args: argparse.Namespace, shelf: ShelfSpec | None, settings: 
     p, kalman = settings.planner, settings.reasoner.pose_filter == "kalman"
     return PlannerConfig(shelf, p.max_actions, p.step_timeout, resets, args.stay, p.recovery_timeout, args.journal,
                          settings.reasoner.pose_margin, kalman, p.look_again / 1000.0 if kalman else 0.0, args.seed,
-                         args.initial)
+                         args.initial, args.takers)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,8 @@ node's namespace (``/syrepoe/<robot>`` unless ``ros2.namespace`` says otherwise)
 and serves ``stock_shelf`` (std_srvs/srv/Trigger): an episode in a new world, asked of ``syrepoe
 up``'s planner (``planner/stock``), answered when it ends with its success and one line.
 
-Its ROS 2 graph entities are liveliness tokens: the node and one per publisher. It publishes on
+It takes the work orders (``ros2/reset``): a store visit's names its shelf. Its ROS 2 graph
+entities are liveliness tokens: the node and one per publisher. It publishes on
 ROS 2 keys outside the stack's own (``syrepoe/...``) with the session itself: the table's rows
 cover the stack's keys.
 """
@@ -64,6 +65,7 @@ from syrepoe.shared.bus import query_one
 from syrepoe.shared.config import Ros2Settings, StackConfig
 from syrepoe.shared.messages import (
     CameraFrame,
+    EpisodeReset,
     JointTrajectory,
     Observation,
     ReasonerState,
@@ -96,7 +98,7 @@ TOPICS: tuple[tuple[str, type, QoS], ...] = (
 @dataclass(frozen=True)
 class Ros2Config:
     """The bridge's settings (``[ros2]``), the robot's name (the default namespace) and the shelf
-    (for the objects' size; None until one is given)."""
+    (for the objects' size; None: the first work order's, as at a store run)."""
 
     settings: Ros2Settings
     robot: str
@@ -207,6 +209,8 @@ class Ros2Bridge:
         self.inbox = node.subscribe(keys.camera, CameraFrame)
         node.subscribe(keys.observation, Observation, self.inbox)
         node.subscribe(keys.topic("arm/joints"), JointTrajectory, self.inbox)
+        node.requests(keys.reset("ros2"), EpisodeReset, self.inbox)  # the work order: the shelf (a store visit)
+        self.shelf = config.shelf
         node.subscribe(keys.topic("reasoner/state"), ReasonerState, self.inbox)
         s = config.settings
         self.ros_node = NodeName(s.domain_id, config.namespace, s.node_name, str(node.session.info.zid()))
@@ -215,9 +219,13 @@ class Ros2Bridge:
                            for k, (name, t, qos) in enumerate(TOPICS)}
         self.stock_shelf = StockShelf(node, self.ros_node, len(TOPICS) + 1, s.stock_timeout)
 
-    def handle(self, received: Received[CameraFrame | JointTrajectory | Observation | ReasonerState]) -> None:
+    def handle(self, received: Received[CameraFrame | EpisodeReset | JointTrajectory | Observation | ReasonerState]
+               ) -> None:
         m = received.message
-        shelf = self.config.shelf
+        if isinstance(m, EpisodeReset):  # answered by the node (the order echoed)
+            self.shelf = m.shelf or self.config.shelf
+            return
+        shelf = self.shelf
         if isinstance(m, JointTrajectory):
             publisher = self.publishers["joint_states"]
             if publisher.wanted:

@@ -183,3 +183,52 @@ def test_stock_shelf_called_as_a_ros2_client_calls_it_runs_an_episode(tmp_path: 
         if session is not None:
             session.close()
         stack.stop()
+
+
+def test_a_store_visit_is_bridged_with_its_shelf(tmp_path: Path) -> None:
+    """At a store run the services start without a shelf; the bridge takes its work order too (the
+    launcher tells the planner it is one of the takers) and publishes the visit's shelf: the poses
+    at its product's half height, the beliefs its product's size."""
+    kb = tmp_path / "kb.ttl"
+    imported = subprocess.run([sys.executable, "-m", "syrepoe.cli", "store", "import",
+                               str(Path(__file__).resolve().parents[2] / "examples/store/planogram.csv"), "--out",
+                               str(kb)], capture_output=True, text=True, timeout=120, check=False)
+    assert imported.returncode == 0, imported.stderr
+    wiring = Wiring(f"tcp/127.0.0.1:{free_port()}", journal_dir=tmp_path)
+    cmds = commands(wiring, {"arm": ["--seed", "1"], "reasoner": ["--world-models", str(tmp_path / "models")],
+                             "planner": ["--store", str(kb), "--visits", "1", "--seed", "1", "--shelves",
+                                         "dairy_butter"]}, stack=ROS2_STACK)
+    at = cmds["planner"].index("--takers")
+    assert cmds["planner"][at + 1] == "haptics,perception,reasoner,arm,ros2"
+    planner = {"planner": cmds.pop("planner")}
+    samples: queue.Queue[tuple[str, bytes]] = queue.Queue()
+    stack = Supervisor(cmds, tmp_path, watched=list(cmds), on_give_up=lambda: None)
+    driver = Supervisor(planner, tmp_path, watched=[], on_give_up=lambda: None)
+    session = None
+    store = get_typestore(Stores.ROS2_JAZZY)
+    try:
+        stack.start()
+        session = open_client(wiring.router)
+        session.declare_subscriber(f"0{NAMESPACE}/**", lambda s: samples.put((str(s.key_expr), s.payload.to_bytes())))
+        wait_alive(session, Keys(), [*REQUIRED, "ros2"], timeout=60)
+        driver.start()
+        out = driver.procs["planner"].stdout
+        assert out is not None
+        report = json.loads(out.readline())
+        assert report["success"] and report["shelf"] == "dairy_butter", report
+        poses: list[Any] = []
+        boxes: list[Any] = []
+        while not boxes:
+            key, payload = samples.get(timeout=30)
+            message: Any = store.deserialize_cdr(payload, key.split("/")[-2].replace("::msg::dds_::", "/msg/")[:-1])
+            if "/detections/" in key:
+                poses += message.poses
+            elif "/world_model/" in key:
+                boxes = [m for m in message.markers if m.ns == "beliefs"]
+        assert poses and all(p.position.z == pytest.approx(0.03) for p in poses)  # butter: 6 cm tall
+        assert all((b.scale.x, b.scale.y, b.scale.z) == pytest.approx((0.1, 0.12, 0.06)) for b in boxes)
+    finally:
+        if session is not None:
+            session.close()
+        driver.stop()
+        stack.stop()
