@@ -27,13 +27,16 @@ import json
 import platform
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
+import zenoh
 from tqdm import tqdm
 
 from bench.stats import ROOT, percentile, run_episodes, run_main
+from syrepoe.processes import free_port
 from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.kinematic import KinematicArm
 from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
@@ -116,6 +119,41 @@ def fresh_first(rows: int, depth: int, seeds: range, logs: Path, *extra: str) ->
     return out
 
 
+class RosListener(threading.Thread):
+    """A Zenoh client subscribed to every ROS 2 key of domain 0 on the router at ``port`` (which
+    it waits for: the episodes' launcher starts it), counting what it hears, until :meth:`stop`."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.port, self.samples, self.bytes = port, 0, 0
+        self.done = threading.Event()
+
+    def heard(self, sample: zenoh.Sample) -> None:
+        self.samples += 1
+        self.bytes += len(sample.payload)
+
+    def run(self) -> None:
+        config = zenoh.Config()
+        config.insert_json5("mode", '"client"')
+        config.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{self.port}"]))
+        while not self.done.is_set():
+            try:
+                session = zenoh.open(config)
+                break
+            except zenoh.ZError:  # the router is not up yet
+                self.done.wait(0.05)
+        else:
+            return
+        subscriber = session.declare_subscriber("0/**", self.heard)
+        self.done.wait()
+        subscriber.undeclare()
+        session.close()
+
+    def stop(self) -> None:
+        self.done.set()
+        self.join(timeout=10)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=100, help="episodes per shelf, both ways (default 100)")
@@ -123,8 +161,11 @@ def main() -> None:
     ap.add_argument("--sizes", default="2x5", help="shelves, rows x depth, comma-separated (default 2x5)")
     ap.add_argument("--first-seed", type=int, default=1, help="the first seed (default 1)")
     ap.add_argument("--ros2", action="store_true", help="the stack with the ROS 2 bridge (its cost)")
+    ap.add_argument("--ros2-subscriber", action="store_true",
+                    help="with --ros2: a subscriber to every ROS 2 topic on the stack's router, as RViz would be "
+                         "(the bridge then encodes and sends everything)")
     args = ap.parse_args()
-    extra = ("--ros2",) if args.ros2 else ()
+    extra: tuple[str, ...] = ("--ros2",) if args.ros2 else ()
     print(f"# decisions, {args.episodes} episodes per shelf (seeds from {args.first_seed}), {args.fresh} fresh "
           f"stacks{'; with the ROS 2 bridge' if args.ros2 else ''}; {platform.machine()}, "
           f"Python {platform.python_version()}")
@@ -137,9 +178,22 @@ def main() -> None:
         seeds = range(args.first_seed, args.first_seed + args.episodes)
         local = in_process(rows, depth, seeds)
         logs = ROOT / "out/bench-decisions" / size
+        listener = None
+        if args.ros2 and args.ros2_subscriber:
+            port = free_port()
+            listener = RosListener(port)
+            listener.start()
         began = time.perf_counter()
-        reports, _ = run_episodes(rows, depth, seeds, logs, *extra, timeout_per_episode=60)
+        try:
+            reports, _ = run_episodes(rows, depth, seeds, logs, *extra, *(
+                ("--port", str(listener.port)) if listener else ()), timeout_per_episode=60)
+        finally:
+            if listener is not None:
+                listener.stop()
         rate = len(reports) / (time.perf_counter() - began)  # the stack's start-up included
+        if listener is not None:
+            print(f"# the subscriber heard {listener.samples} ROS 2 samples, {listener.bytes / 1e6:.1f} MB",
+                  file=sys.stderr)
         across = [float(d) for r in reports for d in r["decision_ms"]]  # type: ignore[attr-defined]
         fresh = fresh_first(rows, depth, range(args.first_seed, args.first_seed + args.fresh), logs / "fresh", *extra)
         lp50, ap50 = percentile(local, 0.5), percentile(across, 0.5)

@@ -101,6 +101,19 @@ CONFIG = Topic("*/config", (ServiceConfig,), "the configuration a service runs w
 RESET = Topic("*/reset", (EpisodeReset,), "the work order (a queryable, echoed when done), planner -> service")
 
 
+# The ROS 2 keys (rmw_zenoh's, services/ros2): the bridge's topics and service under its default
+# namespace on any domain, tf's, and the ROS 2 graph's liveliness tokens; ``{robot}`` is the
+# robot's namespace segment (ros2_name).
+ROS2_DATA = ("*/syrepoe/{robot}/**", "*/tf/**", "*/tf_static/**")
+ROS2_GRAPH = "@ros2_lv/*/**"
+Ros2Use = Literal["", "bridge", "viewer"]
+
+
+def ros2_name(robot: str) -> str:
+    """A robot's name as a ROS 2 name segment (letters, digits and ``_``: ``-`` becomes ``_``)."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", robot)
+
+
 @dataclass(frozen=True)
 class Access:
     """What one role may do on its robot's keys, by topic (the key after
@@ -114,6 +127,7 @@ class Access:
     queries: tuple[str, ...] = ()
     token: bool = True
     watches: bool = True
+    ros2: Ros2Use = ""  # on the ROS 2 keys: publish and serve them (the bridge) or see them (a viewer)
 
     def allows(self, use: Use, topic: str) -> bool:
         """Whether ``topic`` is one this role ``use``\\ s."""
@@ -149,6 +163,14 @@ class Access:
         if self.watches:
             rules += [(["declare_liveliness_subscriber", "liveliness_query"], "ingress", [f"{prefix}/alive/*"]),
                       (["liveliness_token", "reply"], "egress", [f"{prefix}/alive/*"])]
+        if self.ros2:
+            data = [k.format(robot=ros2_name(prefix.split("/")[1])) for k in ROS2_DATA]
+            to, back = ("ingress", "egress") if self.ros2 == "bridge" else ("egress", "ingress")
+            rules += [(["put", "declare_queryable", "reply"] if self.ros2 == "bridge" else ["put"], to, data),
+                      (["declare_subscriber", "query"] if self.ros2 == "bridge" else ["declare_subscriber"], back,
+                       data),
+                      (["liveliness_token", "reply"], to, [ROS2_GRAPH]),
+                      (["declare_liveliness_subscriber", "liveliness_query"], back, [ROS2_GRAPH])]
         return rules
 
 
@@ -183,6 +205,7 @@ class Service:
     router: bool = False
     settings: str | None = None
     script: str | None = None
+    ros2: Ros2Use = ""  # what it does on the ROS 2 keys (the bridge: publishes and serves them)
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
@@ -199,12 +222,13 @@ class Service:
 
     def access(self) -> Access:
         """Its row: its topics, and its own ones served."""
-        return Access(self.publishes, self.subscribes, (*self.serves, *self.own_topics), self.queries)
+        return Access(self.publishes, self.subscribes, (*self.serves, *self.own_topics), self.queries,
+                      ros2=self.ros2)
 
 
 # A Rerun bridge, a dashboard, a health check: sees everything, commands nothing (a reset is a query: no).
 OBSERVER = Access(subscribes=("**",), queries=("reasoner/state", "arm/ground_truth", "*/stats", "*/config"),
-                  token=False)
+                  token=False, ros2="viewer")
 
 
 @dataclass(frozen=True)
@@ -304,7 +328,8 @@ STACK = Stack((
 # The ROS 2 bridge, started only when asked (``--ros2``): the stack's topics as a ROS 2 node.
 ROS2 = Service("ros2", "syrepoe.services.ros2.service", "the stack as a ROS 2 node on rmw_zenoh's wire format",
                subscribes=("arm/camera", "arm/joints", "perception/observation", "reasoner/state"),
-               queries=("planner/stock",), recorded=False, required=False, settings="ros2", script="syrepoe-ros2")
+               queries=("planner/stock",), recorded=False, required=False, settings="ros2", script="syrepoe-ros2",
+               ros2="bridge")
 ROS2_STACK = STACK.plus(ROS2)
 """The stack with the ROS 2 bridge."""
 

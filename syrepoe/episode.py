@@ -25,6 +25,7 @@ from syrepoe.run import (
     add_security_options,
     default_start,
     drive,
+    secure_rows,
     stack_of,
     write_settings,
 )
@@ -82,8 +83,8 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
                   connect: str | None) -> int:
     """The episodes of ``syrepoe episode`` on one stack (see :func:`run_episode`)."""
     try:
-        stack = stack_of(args)
-        tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
+        stack = stack_of(args, settings)
+        tls = prepare_tls(Path(args.tls_dir), stack=stack) if args.secure else None
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -98,7 +99,7 @@ def _run_episodes(args: argparse.Namespace, settings: StackConfig, shelf: ShelfS
     watched = record is not None or connect is not None
     wiring = Wiring(f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}", rows=shelf.rows,
                     depth=shelf.row_capacity, peer_listen=None if args.via_router or tls else "tcp/127.0.0.1:0",
-                    tls=tls, config=log_dir / "stack.toml",
+                    tls=tls, access=None if tls is None else secure_rows(stack, log_dir), config=log_dir / "stack.toml",
                     recording=(recording_id, None if record is None else parts) if watched else None,
                     connect=connect, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]

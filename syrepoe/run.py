@@ -66,19 +66,28 @@ def add_ros2_option(ap: argparse.ArgumentParser) -> None:
     """``--ros2``: the ROS 2 bridge started with the stack (its settings: ``[ros2]``)."""
     ap.add_argument("--ros2", action="store_true",
                     help="also start the ROS 2 bridge (syrepoe-ros2): the camera, the detections and the world "
-                         "model as ROS 2 topics on rmw_zenoh's wire format (settings: [ros2], see docs/ros2.md); "
-                         "not with --secure yet")
+                         "model as ROS 2 topics on rmw_zenoh's wire format (settings: [ros2], see docs/ros2.md)")
 
 
-def stack_of(args: argparse.Namespace) -> Stack:
+def stack_of(args: argparse.Namespace, settings: StackConfig) -> Stack:
     """The stack a run starts: with the ROS 2 bridge under ``--ros2``. ValueError for ``--ros2``
-    with ``--secure``: the router's rows of access cover the stack's own keys, not ROS 2's."""
+    with ``--secure`` and a namespace of its own (``ros2.namespace``): the router's rows of access
+    allow the bridge's default namespace only (shared/stack.py, ROS2_DATA)."""
     if not getattr(args, "ros2", False):
         return STACK
-    if getattr(args, "secure", False):
-        raise ValueError("--ros2 and --secure: the secure router allows each process only the stack's own keys, "
-                         "and the bridge publishes on ROS 2's; run the bridge with --insecure for now")
+    if getattr(args, "secure", False) and settings.ros2.namespace:
+        raise ValueError(f"--ros2 and --secure with ros2.namespace {settings.ros2.namespace!r}: the secure router "
+                         "allows the bridge its default namespace only (/syrepoe/<robot>); leave ros2.namespace "
+                         "empty, or run with --insecure")
     return ROS2_STACK
+
+
+def secure_rows(stack: Stack, log_dir: Path) -> Path | None:
+    """The rows of access of a stack other than the built-in one, written for its router (None for
+    the built-in one: the router knows its rows)."""
+    from syrepoe.shared.security import write_access
+
+    return None if stack is STACK else write_access(log_dir / "access.json", stack.access)
 
 
 SENSING = ("pose_noise", "miss_rate", "spurious_rate", "false_trigger_rate")

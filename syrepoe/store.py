@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from syrepoe.run import add_ros2_option, add_run_options, add_security_options, stack_of
+from syrepoe.run import add_ros2_option, add_run_options, add_security_options, secure_rows, stack_of
 from syrepoe.shared import planogram
 from syrepoe.shared.config import add_options
 from syrepoe.shared.helptext import HelpFormatter
@@ -129,8 +129,8 @@ def run_store(args: argparse.Namespace) -> int:
             check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
-        stack = stack_of(args)
-        tls = prepare_tls(Path(args.tls_dir), args.robot) if args.secure else None
+        stack = stack_of(args, settings)
+        tls = prepare_tls(Path(args.tls_dir), args.robot, stack) if args.secure else None
         if args.record is not None:
             check_record_path(Path(args.record))
     except ValueError as e:  # KnowledgeBaseError and ConfigError are ones
@@ -146,6 +146,7 @@ def run_store(args: argparse.Namespace) -> int:
     parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
     wiring = Wiring(f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}", robot=args.robot,
+                    access=None if tls is None else secure_rows(stack, log_dir),
                     peer_listen=None if tls else "tcp/127.0.0.1:0", tls=tls, config=config, journal_dir=log_dir,
                     recording=(recording_id, parts) if record is not None else None)
     planner = ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed)]

@@ -16,6 +16,7 @@ from syrepoe.run import (
     add_sensing_options,
     default_start,
     last_line,
+    secure_rows,
     stack_of,
     write_settings,
 )
@@ -43,13 +44,14 @@ def run_up(args: argparse.Namespace) -> int:
         check_port_free(args.port)
         log_dir = make_log_dir(Path(args.log_dir))
         config = write_settings(settings, log_dir)  # the one file every process reads
-        stack = stack_of(args)
-        tls = prepare_tls(Path(args.tls_dir)) if args.secure else None
+        stack = stack_of(args, settings)
+        tls = prepare_tls(Path(args.tls_dir), stack=stack) if args.secure else None
     except ValueError as e:  # ConfigError is one
         print(f"error: {e}", file=sys.stderr)
         return 2
     router = f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port}"
     wiring = Wiring(router, rows=shelf.rows, depth=shelf.row_capacity, tls=tls,
+                    access=None if tls is None else secure_rows(stack, log_dir),
                     config=config, journal_dir=log_dir)
     initial = [] if args.random else ["--initial", args.initial]
     cmds = commands(wiring, {"arm": ["--seed", str(args.seed), *initial],

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import logging
 import queue
-import re
 import sys
 import threading
 from collections.abc import Callable
@@ -75,7 +74,7 @@ from syrepoe.shared.messages import (
 )
 from syrepoe.shared.node import Node, Received
 from syrepoe.shared.service import serve, service_parser
-from syrepoe.shared.stack import ROS2_STACK
+from syrepoe.shared.stack import ROS2_STACK, ros2_name
 from syrepoe.shared.wire import WireError
 from syrepoe.shared.wire import encode as encode_message
 
@@ -107,7 +106,7 @@ class Ros2Config:
     @property
     def namespace(self) -> str:
         """``ros2.namespace``, or ``/syrepoe/<robot>`` (a ROS 2 name takes no ``-``: ``_`` instead)."""
-        return self.settings.namespace or f"/syrepoe/{re.sub(r'[^A-Za-z0-9_]', '_', self.robot)}"
+        return self.settings.namespace or f"/syrepoe/{ros2_name(self.robot)}"
 
 
 class RosPublisher:

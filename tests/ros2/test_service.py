@@ -15,14 +15,17 @@ import pytest
 import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-from syrepoe.processes import Wiring, commands, free_port
+from syrepoe.processes import Wiring, commands, free_port, prepare_tls
 from syrepoe.services.arm.worlds.camera import shelf_pose
 from syrepoe.services.ros2.rmw_zenoh import attachment, gid_of, read_attachment
 from syrepoe.services.ros2.service import TOPICS
 from syrepoe.shared.bus import open_client, wait_alive
 from syrepoe.shared.keys import Keys
+from syrepoe.shared.messages import ArmCommand
+from syrepoe.shared.security import Credentials, identity, write_access
 from syrepoe.shared.shelves import grid_shelf
 from syrepoe.shared.stack import REQUIRED, ROS2_STACK
+from syrepoe.shared.wire import encode
 from syrepoe.supervisor import Supervisor
 from tests.ros2.test_interfaces import typestore
 from tests.ros2.test_rmw_zenoh import graph_cache_reads
@@ -130,11 +133,66 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         stack.stop()
 
 
-def test_the_bridge_is_refused_with_the_secure_router_saying_why() -> None:
-    done = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--ros2", "--secure"], capture_output=True,
-                          text=True, timeout=60)
+def test_a_namespace_of_its_own_is_refused_with_the_secure_router_saying_why() -> None:
+    done = subprocess.run([sys.executable, "-m", "syrepoe.cli", "episode", "--ros2", "--secure", "--set",
+                           "ros2.namespace=/store/aisle3"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
-    assert "--ros2 and --secure: the secure router allows each process only the stack's own keys" in done.stderr
+    assert "the secure router allows the bridge its default namespace only (/syrepoe/<robot>)" in done.stderr
+
+
+def test_the_bridge_in_a_secure_stack_is_allowed_its_rows_only(tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """Mutual TLS and the router's access control with the bridge's own identity: an observer (a
+    viewer's rows on the ROS 2 keys) hears its topics and sees its graph; the bridge's identity may
+    not command the arm (the router drops it)."""
+    monkeypatch.setenv("RUST_LOG", "error,zenoh::net::routing::interceptor::access_control=trace")
+    tls = prepare_tls(tmp_path / "tls", stack=ROS2_STACK)
+    assert (tls / "robot1.ros2.crt").exists()
+    wiring = Wiring(f"tls/127.0.0.1:{free_port()}", rows=2, depth=3, tls=tls,
+                    access=write_access(tmp_path / "access.json", ROS2_STACK.access), journal_dir=tmp_path)
+    cmds = commands(wiring, {"arm": ["--seed", "1", "--initial", ".xx,x.."]}, stack=ROS2_STACK)
+    planner = {"planner": cmds.pop("planner")}
+    states: queue.Queue[bytes] = queue.Queue()
+    stack = Supervisor(cmds, tmp_path, watched=list(cmds), on_give_up=lambda: None)
+    driver = Supervisor(planner, tmp_path, watched=[], on_give_up=lambda: None)
+    observer = bridge = None
+    try:
+        stack.start()
+        observer = open_client(wiring.router, credentials=Credentials(identity("robot1", "observer"), tls))
+        observer.declare_subscriber(f"0{NAMESPACE}/shelf_state/**", lambda s: states.put(s.payload.to_bytes()))
+        wait_alive(observer, Keys(), [*REQUIRED, "ros2"], timeout=60)
+        tokens = [str(r.ok.key_expr) for r in observer.liveliness().get("@ros2_lv/0/**", timeout=10)
+                  if r.ok is not None]
+        assert any("/NN/" in t for t in tokens) and any("/SS/" in t for t in tokens)
+        # the bridge's identity, past its own node's checks, straight to the router: denied
+        bridge = open_client(wiring.router, credentials=Credentials(identity("robot1", "ros2"), tls))
+        bridge.put(Keys().command, encode(ArmCommand(99, "observe")))
+        driver.start()
+        out = driver.procs["planner"].stdout
+        assert out is not None
+        report = json.loads(out.readline())
+        assert report["success"], report
+        store = get_typestore(Stores.ROS2_JAZZY)
+        done = False
+        while not done:
+            state: Any = store.deserialize_cdr(states.get(timeout=30), "std_msgs/msg/String")
+            done = json.loads(state.data)["done"]
+        assert "action 99" not in (tmp_path / "arm.log").read_text()
+        log = (tmp_path / "router.log").read_text()
+        assert "unauthorized to Put (ingress) on syrepoe/robot1/shelf1/arm/command" in log
+        # (the router's trace names every kind of message it would deny on a key: only the bridge's own
+        # uses of the ROS 2 keys matter, and none of them is denied)
+        bridge_denied = [line for line in log.splitlines() if "CertCommonName(robot1.ros2)" in line and any(
+            use in line for use in ("unauthorized to Put (ingress) on 0/",
+                                    "unauthorized to Declare/Undeclare Queryable (ingress) on 0/",
+                                    "unauthorized to Declare/Undeclare Liveliness Token (ingress) on @ros2_lv"))]
+        assert not bridge_denied, bridge_denied[:3]
+    finally:
+        for session in (observer, bridge):
+            if session is not None:
+                session.close()
+        driver.stop()
+        stack.stop()
 
 
 def test_stock_shelf_called_as_a_ros2_client_calls_it_runs_an_episode(tmp_path: Path) -> None:
