@@ -30,9 +30,10 @@ def _syrepoe(*args: str) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="module")
 def episode(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """The main job's episode (scripts/main.sh: the paper's partly full shelf), its log folder and report."""
+    """The main job's episode (scripts/main.sh: the paper's partly full shelf, the PyBullet world), its
+    log folder and report."""
     logs = tmp_path_factory.mktemp("episode")
-    done = _syrepoe("episode", "--json", "--no-record", "--log-dir", str(logs))
+    done = _syrepoe("episode", "--world", "pybullet", "--json", "--no-record", "--log-dir", str(logs))
     assert done.returncode == 0, done.stderr
     return logs, json.loads(done.stdout)
 
@@ -66,6 +67,9 @@ def test_the_episode_exported_reads_back_completely(episode: tuple[Path, dict[st
     beliefs = sorted((o["x"], o["y"]) for o in report["world_model"]["objects"])
     assert [c for b in boxes for c in b] == pytest.approx([c for b in beliefs for c in b], abs=1e-4)
     assert max(stamps) / 1e9 <= report["simulation"]["sim_time"] + 1.0  # over the episode's (simulated) time
+    # the Panda's joints through every motion, positions and torques
+    joints = by_topic[f"{NS}/joint_states"]
+    assert len(joints) > 100 and all(len(j.position) == len(j.effort) == 7 for j in joints)
     # Foxglove's decoder reads every message too, from the schemas the bag carries
     with (out / "bag_0.mcap").open("rb") as f:
         decoded = [(channel.topic, message) for _, channel, _, message in
