@@ -75,8 +75,8 @@ MUTANTS = (
            "( Method == nothing -> place_noise(S), VX is S**2, VY = VX", ("tests/reasoner/test_pose_filter.py",),
            "a placed object is as certain as the arm (reasoner.place_noise)"),
     Mutant("shared/stack.py", 'queries=("reasoner/state", "arm/ground_truth", "*/stats", "*/config"),\n'
-           "                  token=False)", 'queries=("reasoner/state", "arm/ground_truth", "*/reset", "*/stats", '
-           '"*/config"),\n                  token=False)', ("tests/shared/test_security.py",),
+           '                  token=False, ros2="viewer")', 'queries=("reasoner/state", "arm/ground_truth", "*/reset", '
+           '"*/stats", "*/config"),\n                  token=False, ros2="viewer")', ("tests/shared/test_security.py",),
            "the observer sees everything and commands nothing (no reset)"),
     Mutant("shared/bus.py", '    c.insert_json5("transport/unicast/open_timeout", "3000")\n    no_shared_memory(c)\n',
            '    c.insert_json5("transport/unicast/open_timeout", "3000")\n', ("tests/stack/test_episode.py",),
