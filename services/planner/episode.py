@@ -27,11 +27,13 @@ from syrepoe.services.planner.orders import describe_order
 from syrepoe.services.planner.policy import (
     Attempt,
     attempt_of,
+    front_object_id,
     look_first,
     model_signature,
     next_command,
     placed_object,
     probe_command,
+    step_in_words,
 )
 from syrepoe.shared.bus import query_one, query_stats, timed_out, wait_alive
 from syrepoe.shared.config import DEFAULTS
@@ -45,6 +47,7 @@ from syrepoe.shared.messages import (
     Reconciled,
     ServiceConfig,
     ShelfSpec,
+    WorldModelState,
 )
 from syrepoe.shared.node import Inbox, Node, Publisher
 from syrepoe.shared.recording import Recording, at
@@ -219,26 +222,36 @@ class Episode:
             plan: list[str] = []
             if probe is not None:
                 nxt: ArmCommand | None = probe
-                log.info("the reasoner says done with %d of %d objects: %s to check", sum(
-                    r.count for r in state.state.rows), shelf.capacity, "a fresh image" if probe.action == "observe"
-                    else f"a push of row {probe.row}")
+                known = sum(r.count for r in state.state.rows)
+                tested = front_object_id(state.state, shelf, probe.row)
+                why = (f"the reasoner says done with {known} of {shelf.capacity} objects: "
+                       + ("a fresh image to check" if probe.action == "observe" else
+                          f"a push of row {probe.row} (its front object {tested}) tests whether it takes more"))
+                log.info("%s", why)
             else:
                 nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan, avoid)
+                why = _why(nxt, plan, state.state, shelf)
             if nxt is None:
                 raise EpisodeFailed("no action can change the shelf, yet the reasoner does not report it done")
             if nxt.action == "observe":
                 observed_on = signature
-                log.info("every action left failed on this world model: a fresh image")
+                why = "every action left failed on this world model: a fresh image"
+                log.info("%s", why)
             elif (look := look_first(state.state, shelf, nxt, looks, config.look_again, placed)) is not None:
                 log.info("the front object of row %d is not yet known well enough to %s: a fresh image first",
                          nxt.row, nxt.action)
+                front = next(o for o in state.state.objects if o.id == front_object_id(state.state, shelf, nxt.row))
+                why = (f"a fresh image first: row {nxt.row}'s front object {front.id} is known across to "
+                       f"{1000 * (front.sigma or (0.0, 0.0))[0]:.1f} mm, more than planner.look_again "
+                       f"({1000 * config.look_again:.1f} mm), before it is "
+                       + ("pushed" if nxt.action == "push" else "hidden by a place"))
                 nxt, observed_on = look, None  # not a fresh image after failures: no sign of being stuck
             previous = state.state
             self.cmd = nxt
             log.info("action %d: %s row %d", nxt.action_id, nxt.action, nxt.row)
             self.send(nxt)
             if rec is not None:
-                show_decision(rec, nxt, plan, state.t)
+                show_decision(rec, nxt, plan, state.t, why)
             state = self.await_state()
         self.report.done_reported = True
         if rec is not None:
@@ -319,16 +332,30 @@ def run_episode(node: Node, config: PlannerConfig, alive_timeout: float | None =
     return Episode(node, config, journal, resume, order, settings).run(alive_timeout)
 
 
-def show_decision(rec: Recording, cmd: ArmCommand, plan: list[str], t: float) -> None:
-    """A decision in the log, and its whole plan as a document (the log's line is one step)."""
+def _why(cmd: ArmCommand | None, plan: list[str], state: WorldModelState, shelf: ShelfSpec) -> str:
+    """Why the policy chose ``cmd``, in words: the reasoner's suggestion, or the plan's first step."""
+    if cmd is None or cmd.action == "observe":
+        return ""
+    if cmd.action == "push_sideways":
+        return (f"the reasoner suggests it (thesis Eq. 3.2): the object at ({cmd.x:.3f}, {cmd.y:.3f}) is off its "
+                f"row's centre by {-cmd.dx * 1000:+.0f} mm")
+    step = step_in_words(plan[0]) if plan else f"{cmd.action} row {cmd.row}"
+    front = front_object_id(state, shelf, cmd.row) if cmd.action == "push" else None
+    return (step + (f", its front object {front}" if front else "")
+            + f": the first of {len(plan)} steps of an optimal plan")
+
+
+def show_decision(rec: Recording, cmd: ArmCommand, plan: list[str], t: float, why: str = "") -> None:
+    """A decision in the log with why it was taken (in words), and its whole plan as a document,
+    each step in words beside its PDDL (the log's line is one step)."""
     import rerun as rr
 
     at(rec, cmd.action_id, t)
-    why = "the reasoner suggests it (thesis Eq. 3.2)" if cmd.action == "push_sideways" else (
-        f"the first of {len(plan)} steps of an optimal plan")
     where = f"row {cmd.row}" if cmd.action != "push_sideways" else f"at ({cmd.x:.3f}, {cmd.y:.3f}) by {cmd.dx:+.3f} m"
-    rec.log("log", rr.TextLog(f"decision {cmd.action_id}: {cmd.action} {where}: {why}", level=rr.TextLogLevel.INFO))
-    steps = "\n".join(f"{i}. `{step}`" for i, step in enumerate(plan, start=1)) or "(no plan: a suggested push)"
+    rec.log("log", rr.TextLog(f"decision {cmd.action_id}: {cmd.action} {where}" + (f": {why}" if why else ""),
+                              level=rr.TextLogLevel.INFO))
+    steps = "\n".join(f"{i}. {step_in_words(step)} (`{step}`)" for i, step in enumerate(plan, start=1)) or (
+        "(no plan: " + (why or "a suggested push") + ")")
     rec.log("plan", rr.TextDocument(f"**Decision {cmd.action_id}**: {cmd.action} {where}\n\n{steps}",
                                     media_type=rr.MediaType.MARKDOWN))
 

@@ -148,6 +148,23 @@ def look_first(state: WorldModelState, shelf: ShelfSpec, cmd: ArmCommand, looks:
 
 def placed_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> str | None:
     """The id of the object a successful place in ``row`` has just put there: the row's front one."""
+    return front_object_id(state, shelf, row)
+
+
+def step_in_words(step: str) -> str:
+    """A step of a row plan in words: ``(push row0 c2 c3)`` is "push row 0's front object one depth
+    back (the row holds 2 of 3)", ``(place row1 c0 c1)`` "place a product in row 1 (it will hold 1)"."""
+    words = step.strip("()").split()
+    if len(words) != 4 or words[0] not in ("place", "push"):
+        return step
+    row, n, m = (w.lstrip("rowc") for w in words[1:])
+    if words[0] == "place":
+        return f"place a product in row {row} (it will hold {m})"
+    return f"push row {row}'s front object one depth back (the row holds {n} of {m})"
+
+
+def front_object_id(state: WorldModelState, shelf: ShelfSpec, row: int) -> str | None:
+    """The id of ``row``'s front object in the model (the one the camera sees), None if none."""
     front = _front_object(state, shelf, row)
     return None if front is None else front.id
 

@@ -13,6 +13,7 @@ from syrepoe.services.planner.policy import (
     next_command,
     placed_object,
     probe_command,
+    step_in_words,
 )
 from syrepoe.shared.messages import ObjectState, RowState, SidewaysPushSuggestion, WorldModelState
 from syrepoe.shared.shelves import knowledge_base_shelf
@@ -108,3 +109,9 @@ def test_a_push_of_a_row_is_aimed_at_that_row_s_front_object() -> None:
     rows = (RowState(0, X0, 3, 3, True, True), RowState(1, X1, 1, 3, True, False))
     cmd = next_command(WorldModelState(objects, rows, False, ()), REAL, 5)
     assert cmd is not None and (cmd.action, cmd.row, cmd.x, cmd.y) == ("push", 1, X1, D / 2 + 0.002)
+
+
+def test_a_plan_step_in_words() -> None:
+    assert step_in_words("(push row0 c2 c3)") == "push row 0's front object one depth back (the row holds 2 of 3)"
+    assert step_in_words("(place row11 c9 c10)") == "place a product in row 11 (it will hold 10)"
+    assert step_in_words("(wait row0)") == "(wait row0)"  # not a step of the row domain: as it is

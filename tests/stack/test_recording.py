@@ -79,6 +79,13 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     assert blocked and all(lvl == "WARN" for lvl, _ in blocked)
     assert max(t for _, t in blocked) < max(t for _, _, t in log)
     assert any(text.startswith("decision") for _, text, _ in log)
+    # each decision says why, in words: the plan's step (its front object named for a push), or the look
+    decisions = [text for _, text, _ in log if text.startswith("decision")]
+    assert any("place a product in row" in d and "steps of an optimal plan" in d for d in decisions), decisions
+    assert any("front object one depth back" in d and ", its front object object_" in d for d in decisions)
+    assert all(": " in d for d in decisions)  # none without its reason
+    plans = [text[0] for b in batches["/plan"] for text in b.column("TextDocument:text").to_pylist()]
+    assert any("(`(place row" in p and "place a product in row" in p for p in plans), plans[:2]
     # the end: done, every row 3/3, each object's state in words, markers linked to objects
     assert "DONE" in last["/world_model/done"].column("Points2D:labels").to_pylist()[-1][0]  # type: ignore[attr-defined]
     assert all("3/3" in r for r in last["/world_model/rows"].column("Points2D:labels").to_pylist()[-1])  # type: ignore[attr-defined]
