@@ -81,6 +81,24 @@ def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, a
         labels=[o.id for o in state.objects], show_labels=False))
 
 
+def show_inferences(rec: Recording, before: set[str], state: WorldModelState, action_id: int, t: float) -> None:
+    """An inference of hidden objects as an event of the log (the view shows it as a blue fill
+    only): each row's new inferred objects, by id, and the object in front of them."""
+    new = [o for o in state.objects if o.detection == "inference" and o.id not in before]
+    if not new or not state.rows:
+        return
+    at(rec, action_id, t)
+    row_of = {o.id: min(state.rows, key=lambda r: abs(r.x - o.x)).index for o in state.objects}
+    for index in sorted({row_of[o.id] for o in new}):
+        ids = [o.id for o in new if row_of[o.id] == index]
+        lane = sorted((o for o in state.objects if row_of[o.id] == index), key=lambda o: o.y)
+        front = lane[0].id if lane and lane[0].id not in ids else None
+        rec.log("log", rr.TextLog(
+            f"inferred {len(ids)} hidden object{'s' if len(ids) > 1 else ''} in row {index}"
+            + (f" behind {front}" if front else "") + f" (a blocked push closed the lane): {', '.join(ids)}",
+            level=rr.TextLogLevel.INFO))
+
+
 def show_reconciliation(rec: Recording, verdicts: list[Reconciled], action_id: int, t: float) -> None:
     """A store visit's reconciliation in the log, when the observation after action ``action_id``
     (at ``t``) made it: what became of the stored beliefs (a warning for each dropped one, with

@@ -84,6 +84,9 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     assert any("place a product in row" in d and "steps of an optimal plan" in d for d in decisions), decisions
     assert any("front object one depth back" in d and ", its front object object_" in d for d in decisions)
     assert all(": " in d for d in decisions)  # none without its reason
+    # the hidden carton's inference is an event of its own, by id and row
+    assert any(text.startswith("inferred 1 hidden object in row ") and "(a blocked push closed the lane)" in text
+               for _, text, _ in log), [t for _, t, _ in log if "infer" in t]
     plans = [text[0] for b in batches["/plan"] for text in b.column("TextDocument:text").to_pylist()]
     assert any("(`(place row" in p and "place a product in row" in p for p in plans), plans[:2]
     # the end: done, every row 3/3, each object's state in words, markers linked to objects
