@@ -48,6 +48,19 @@ def show_world_model(rec: Recording, shelf: ShelfSpec, state: WorldModelState, a
         centers=centres, half_sizes=[[w / 2 - GAP, d / 2 - GAP]] * len(centres), radii=0.0015,
         colors=[BORDER_BLOCKED if o.manipulable is False else BORDER_FREE for o in state.objects],
         labels=[o.id for o in state.objects], show_labels=False))
+    # what a selected object shows beside its box (per instance): who it is and what the model
+    # knows of it, in the shelf's own frame (the view's is flipped)
+    rec.log("world_model/objects/border", rr.AnyValues(
+        object=[o.id for o in state.objects],
+        detection=[DETECTION_WORDS[o.detection] for o in state.objects],
+        manipulable=["unknown" if o.manipulable is None else "yes" if o.manipulable else "no (blocked)"
+                     for o in state.objects],
+        pose_on_shelf_mm=[f"x {1000 * o.x:.1f}, y {1000 * o.y:.1f}" for o in state.objects],
+        sd_mm=["unknown" if o.sigma is None else f"{1000 * o.sigma[0]:.1f} across, {1000 * o.sigma[1]:.1f} deep"
+               for o in state.objects],
+        existence=[float(o.existence) for o in state.objects],
+        last_detected_s=[float(o.t) for o in state.objects],
+        marker=[f"m{markers[o.id]}" if o.id in markers else "none" for o in state.objects]))
     # the pose's uncertainty: a box of two standard deviations each side of the mean (about 95%
     # per axis), labelled with the probability that the object is there when it is below 1
     uncertain = [(c, o) for c, o in zip(centres, state.objects, strict=True) if o.sigma is not None]

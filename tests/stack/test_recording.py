@@ -95,9 +95,14 @@ def test_episode_leaves_one_merged_recording(tmp_path: Path) -> None:
     states = last["/world_model/objects/state"].column("Points2D:labels").to_pylist()[-1]  # type: ignore[attr-defined]
     assert any("inferred" in label for label in states) and any(" m" in label for label in states)
     # the end: the shelf is full, every object blocked (red border); the hidden one was inferred (blue)
-    border = last["/world_model/objects/border"]
+    # selected, an object says who it is and what the model knows of it (per instance)
+    known = [b for b in batches["/world_model/objects/border"] if "object" in b.schema.names][-1]
+    assert sorted(known.column("object").to_pylist()[-1]) == sorted(o["id"] for o in r["world_model"]["objects"])
+    assert set(known.column("manipulable").to_pylist()[-1]) <= {"yes", "no (blocked)", "unknown"}
+    assert all("across" in v or v == "unknown" for v in known.column("sd_mm").to_pylist()[-1])
+    border = [b for b in batches["/world_model/objects/border"] if "Boxes2D:colors" in b.schema.names][-1]
     fill = last["/world_model/objects/fill"]
-    assert border.column("Boxes2D:colors").to_pylist()[-1] == [_rgba(BORDER_BLOCKED)] * 6  # type: ignore[attr-defined]
+    assert border.column("Boxes2D:colors").to_pylist()[-1] == [_rgba(BORDER_BLOCKED)] * 6
     assert _rgba(FILL["inference"]) in fill.column("Boxes2D:colors").to_pylist()[-1]  # type: ignore[attr-defined]
     # each pose's uncertainty: a box of two standard deviations, under half an object; the ones
     # seen again and again are known across to 2 mm (in depth less: a marker's range), the
