@@ -15,16 +15,15 @@ its snapshot on.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from syrepoe.shared.config import DEFAULTS, ConfigError, StackConfig, load
+from syrepoe.shared.messages import CameraFrame, JointTrajectory, Observation, ReasonerState
 
 if TYPE_CHECKING:
-    from syrepoe.services.ros2.bag import BagWriter
-    from syrepoe.shared.messages import ShelfSpec
+    from collections.abc import Callable
 
 SECONDS = 1_000_000_000  # ns
 
@@ -41,6 +40,7 @@ def export(log_dir: Path, out: Path, robot: str = "robot1") -> dict[str, int]:
     from syrepoe.services.arm.worlds import ArmConfig, make_backend
     from syrepoe.services.ros2 import convert
     from syrepoe.services.ros2.bag import BagWriter
+    from syrepoe.services.ros2.rmw_zenoh import fully_qualified
     from syrepoe.services.ros2.service import Ros2Config
 
     if not log_dir.is_dir():
@@ -60,22 +60,20 @@ def export(log_dir: Path, out: Path, robot: str = "robot1") -> dict[str, int]:
     shelf = config.world_shelf()
     namespace = Ros2Config(settings.ros2, robot, shelf).namespace
     bag = BagWriter(out, settings.ros2.distro)
+
+    def write(message: CameraFrame | JointTrajectory | Observation | ReasonerState) -> None:
+        for topic, t, make in convert.bridged(message, shelf):  # what the bridge would have published
+            if (ros := make()) is not None:
+                bag.write(fully_qualified(namespace, topic), ros, _ns(t))
+
     arm = make_backend(config)
     try:
         for e in executed:
             carry_out(arm, e.command, ScriptedHaptics(HapticsHeard(list(e.heard), e.silent)), shelf)
-            frame = arm.frame(e.command.action_id)
-            t = _ns(frame.t)
-            if (static := convert.shelf_transform(frame)) is not None:
-                bag.write("/tf_static", static, t)
-            if (moving := convert.camera_transform(frame)) is not None:
-                bag.write("/tf", moving, t)
-            bag.write(f"{namespace}/camera/image_raw", convert.image(frame), t)
-            bag.write(f"{namespace}/camera/camera_info", convert.camera_info(frame), t)
+            write(arm.frame(e.command.action_id))
             if (joints := arm.joints(e.command.action_id)) is not None:
-                for state, at in zip(convert.joint_states(joints), joints.times, strict=True):
-                    bag.write(f"{namespace}/joint_states", state, _ns(at))
-        _reasoner(log_dir / "reasoner.journal", settings, shelf, namespace, bag)
+                write(joints)
+        _reasoner(log_dir / "reasoner.journal", settings, write)
     finally:
         arm.close()
         bag.close()
@@ -87,53 +85,34 @@ def _settings(log_dir: Path) -> StackConfig:
     return load(path) if path.exists() else DEFAULTS
 
 
-def _reasoner(journal: Path, settings: StackConfig, shelf: ShelfSpec, namespace: str, bag: BagWriter) -> None:
-    """The reasoner's events again, in order, under the run's filter: each observation's poses
-    (``detections``) and the world model after every event (``world_model``, ``shelf_state``)."""
-    from syrepoe.services.reasoner.replay import WorldModelSnapshot
-    from syrepoe.services.reasoner.world_model import PoseFilter, WorldModel, use_pose_filter
-    from syrepoe.services.ros2 import convert
-    from syrepoe.shared.messages import ArmResult, Observation, ReasonerState, ShelfSpec, event_from_dict
+def _reasoner(journal: Path, settings: StackConfig,
+              write: Callable[[Observation | ReasonerState], None]) -> None:
+    """The reasoner's events again, in order, under the run's filter (its replay, as ``syrepoe
+    reasoner replay`` does it): each observation (``detections``) and the world model after every
+    event (``world_model``, ``shelf_state``). ValueError naming the first line it could not apply."""
+    from syrepoe.services.reasoner.replay import ReplayResult, replay_stream
+    from syrepoe.services.reasoner.world_model import PoseFilter, use_pose_filter
+    from syrepoe.shared.messages import ActionResult, ArmResult
 
     if not journal.exists():
         raise ValueError(f"{journal}: not there (the reasoner keeps its journal when started with --journal)")
     use_pose_filter(PoseFilter.of(settings))
-    model: WorldModel | None = None
-    applied = observed = -1
-    t = 0.0
-    for number, line in enumerate(journal.read_text(encoding="utf-8").splitlines(), start=1):
-        if not line.strip():
-            continue
-        raw = json.loads(line)
-        kind = raw.get("type") if isinstance(raw, dict) else None
-        if kind == "shelf":
-            model = WorldModel(ShelfSpec.from_dict(raw), settings.reasoner.pose_margin)
-            continue
-        if kind == "world_model":  # a compacted journal: the model as its snapshot has it, then on
-            snapshot = WorldModelSnapshot.from_dict(raw)
-            model = WorldModel(snapshot.shelf, settings.reasoner.pose_margin)
-            model.restore(snapshot.facts, snapshot.t)
-            applied, observed, t = snapshot.applied, snapshot.observed, snapshot.t or t
-            continue
-        if model is None:
-            raise ValueError(f"{journal}:{number}: an event before any shelf: not a reasoner's journal")
-        if kind == "arm_result":
-            result = ArmResult.from_dict(raw)
-            if result.result is not None:
-                model.apply_action(result.result)
-                t = result.result.t
-            applied = result.action_id
-        else:
-            event = event_from_dict(raw)
-            if not isinstance(event, Observation):
-                continue
-            model.observe(event)
-            t = event.t
-            observed = event.action_id if event.action_id is not None else observed
-            bag.write(f"{namespace}/detections", convert.detections(event, shelf), _ns(t))
-        state = ReasonerState(applied, observed, model.state(), t=t)
-        bag.write(f"{namespace}/world_model", convert.world_model(state, shelf), _ns(t))
-        bag.write(f"{namespace}/shelf_state", convert.shelf_state(state, shelf), _ns(t))
+    t = 0.0  # the episode's clock: the latest event's time
+
+    def applied(result: ReplayResult, event: ArmResult | Observation | ActionResult) -> None:
+        nonlocal t
+        assert result.model is not None
+        action = event.result if isinstance(event, ArmResult) else event
+        if isinstance(action, Observation):
+            write(action)
+        if action is not None:
+            t = action.t
+        write(ReasonerState(result.applied, result.observed, result.model.state(), t=t))
+
+    with journal.open("rb") as stream:
+        done = replay_stream(stream, settings.reasoner.pose_margin, str(journal), each=applied)
+    if done.errors:
+        raise ValueError(f"{done.errors[0]} (the journal's events after it were applied)")
 
 
 def run_export(args: argparse.Namespace) -> int:

@@ -12,13 +12,14 @@ the log is still processed. The log is read a line at a time, within
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from syrepoe.services.reasoner import DEFAULT_POSE_MARGIN
 from syrepoe.services.reasoner.world_model import DEFAULT_LIMITS, InputLimits, ReasonerError, WorldModel
 from syrepoe.shared.messages import (
+    ActionResult,
     ArmResult,
     Count,
     Finite,
@@ -55,6 +56,10 @@ class ReplayResult:
     events: int = 0     # events applied since the model was started (a snapshot counts its own)
 
 
+Applied = Callable[[ReplayResult, ArmResult | Observation | ActionResult], None]
+"""Told of each event a replay applied: the result so far (its model as it is then) and the event."""
+
+
 def _shelf_by_name(d: dict[str, object], where: str) -> ShelfSpec:
     # {"type": "shelf", "name": N} alone names a knowledge-base shelf.
     name = d.get("name")
@@ -70,10 +75,12 @@ def replay(lines: Iterable[str], pose_margin: float = DEFAULT_POSE_MARGIN, sourc
 
 
 def replay_stream(stream: BinaryIO, pose_margin: float = DEFAULT_POSE_MARGIN, source: str = "events",
-                  limits: InputLimits = DEFAULT_LIMITS) -> ReplayResult:
+                  limits: InputLimits = DEFAULT_LIMITS,
+                  each: Applied | None = None) -> ReplayResult:
     """:func:`replay` of a byte stream, read a line at a time (a log of any size in bounded memory):
-    a line longer than ``limits.max_line`` or not UTF-8 is an error of its own."""
-    return _replay(_read_lines(stream, limits.max_line), pose_margin, source, limits)
+    a line longer than ``limits.max_line`` or not UTF-8 is an error of its own. ``each(result,
+    event)``: called after every observation and action result applied (the model as it is then)."""
+    return _replay(_read_lines(stream, limits.max_line), pose_margin, source, limits, each)
 
 
 def _read_lines(stream: BinaryIO, max_line: int) -> Iterator[tuple[int, str | None, str | None]]:
@@ -93,7 +100,8 @@ def _read_lines(stream: BinaryIO, max_line: int) -> Iterator[tuple[int, str | No
 
 
 def _replay(lines: Iterable[tuple[int, str | None, str | None]], pose_margin: float, source: str,
-            limits: InputLimits) -> ReplayResult:
+            limits: InputLimits,
+            each: Applied | None = None) -> ReplayResult:
     result = ReplayResult(model=None)
     for number, line, problem in lines:
         where = f"{source}:{number}"
@@ -126,11 +134,15 @@ def _replay(lines: Iterable[tuple[int, str | None, str | None]], pose_margin: fl
                     result.model.apply_action(event.result)
                 result.applied = max(result.applied, event.action_id)
                 result.events += 1
+                if each is not None:
+                    each(result, event)
             else:
                 result.model.apply(event)  # type: ignore[arg-type]  # a whole event or none of it
                 if isinstance(event, Observation) and event.action_id is not None:
                     result.observed = max(result.observed, event.action_id)
                 result.events += 1
+                if each is not None:
+                    each(result, event)  # type: ignore[arg-type]  # an observation or an action result
         except json.JSONDecodeError as e:
             result.errors.append(f"{where}: not JSON: {e.msg} at column {e.colno}")
         except RecursionError:

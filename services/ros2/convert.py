@@ -9,8 +9,11 @@ in the image), the frame of the image and its intrinsics.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+from collections.abc import Callable
+from typing import Any
 
 from syrepoe.services.ros2.interfaces import (
     CameraInfo,
@@ -74,12 +77,37 @@ def camera_transform(frame: CameraFrame) -> TFMessage | None:
     return TFMessage([_transform(Time.of(frame.t), SHELF_FRAME, CAMERA_FRAME, frame.camera_pose)])
 
 
-def joint_states(joints: JointTrajectory) -> list[JointState]:
-    """Each sample of an action's joints as a JointState at its time (what the world does not
+def joint_state(joints: JointTrajectory, i: int) -> JointState:
+    """Sample ``i`` of an action's joints as a JointState at its time (what the world does not
     model stays empty: the kinematic world's positions)."""
-    names = list(joints.names)
-    return [JointState(Header(Time.of(t)), names, list(joints.positions[i]) if joints.positions else [], [],
-                       list(joints.efforts[i]) if joints.efforts else []) for i, t in enumerate(joints.times)]
+    return JointState(Header(Time.of(joints.times[i])), list(joints.names),
+                      list(joints.positions[i]) if joints.positions else [], [],
+                      list(joints.efforts[i]) if joints.efforts else [])
+
+
+Bridged = tuple[str, float, Callable[[], Any]]
+"""A ROS 2 message the bridge publishes: its topic as :data:`syrepoe.services.ros2.service.TOPICS`
+names it, its time (s), and how to make it (None: the world did not say, say a camera's pose).
+Made only when asked for: a message nobody hears is never built nor encoded."""
+
+
+def bridged(message: CameraFrame | JointTrajectory | Observation | ReasonerState, shelf: ShelfSpec | None
+            ) -> list[Bridged]:
+    """What the bridge publishes for one message of the stack (the live bridge and an exported bag
+    alike); the poses and the beliefs need the shelf's object size: none without a shelf."""
+    if isinstance(message, JointTrajectory):
+        return [("joint_states", t, functools.partial(joint_state, message, i)) for i, t in enumerate(message.times)]
+    if isinstance(message, CameraFrame):
+        return [("/tf_static", message.t, functools.partial(shelf_transform, message)),
+                ("/tf", message.t, functools.partial(camera_transform, message)),
+                ("camera/image_raw", message.t, functools.partial(image, message)),
+                ("camera/camera_info", message.t, functools.partial(camera_info, message))]
+    if shelf is None:
+        return []
+    if isinstance(message, Observation):
+        return [("detections", message.t, functools.partial(detections, message, shelf))]
+    return [("world_model", message.t, functools.partial(world_model, message, shelf)),
+            ("shelf_state", message.t, functools.partial(shelf_state, message, shelf))]
 
 
 def detections(observation: Observation, shelf: ShelfSpec) -> PoseArray:

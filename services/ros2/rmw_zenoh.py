@@ -63,6 +63,11 @@ DEFAULT_QOS = QoS()
 LATCHED_QOS = QoS(durability=Durability.TRANSIENT_LOCAL, depth=1)  # /tf_static, as tf2 declares it
 
 
+def fully_qualified(namespace: str, relative: str) -> str:
+    """A relative topic or service name in ``namespace``; an absolute one (``/tf``) as it is."""
+    return relative if relative.startswith("/") else f"{namespace.rstrip('/')}/{relative}"
+
+
 def mangle(name: str) -> str:
     """A name as a single key segment: every ``/`` becomes ``%``."""
     return name.replace("/", "%")
@@ -109,7 +114,7 @@ class NodeName:
 
     def fully_qualified(self, relative: str) -> str:
         """A relative topic or service name in this node's namespace; an absolute one as it is."""
-        return relative if relative.startswith("/") else f"{self.namespace.rstrip('/')}/{relative}"
+        return fully_qualified(self.namespace, relative)
 
     def _head(self, entity_id: int, kind: str) -> str:
         return "/".join((ADMIN_SPACE, str(self.domain), self.zid, str(self.node_id), str(entity_id), kind,

@@ -30,7 +30,6 @@ import logging
 import queue
 import sys
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -80,7 +79,8 @@ from syrepoe.shared.wire import encode as encode_message
 
 log = logging.getLogger("syrepoe.ros2")
 
-# (relative topic name, ROS 2 type): what the node publishes, in the order of its entity ids
+# (topic name, relative to the namespace unless absolute; ROS 2 type; QoS): what the node
+# publishes, in the order of its entity ids
 TOPICS: tuple[tuple[str, type, QoS], ...] = (
     ("joint_states", JointState, DEFAULT_QOS),
     ("camera/image_raw", Image, DEFAULT_QOS),
@@ -208,9 +208,9 @@ class Ros2Bridge:
         self.inbox = node.subscribe(keys.camera, CameraFrame)
         node.subscribe(keys.observation, Observation, self.inbox)
         node.subscribe(keys.topic("arm/joints"), JointTrajectory, self.inbox)
+        node.subscribe(keys.topic("reasoner/state"), ReasonerState, self.inbox)
         node.requests(keys.reset("ros2"), EpisodeReset, self.inbox)  # the work order: the shelf (a store visit)
         self.shelf = config.shelf
-        node.subscribe(keys.topic("reasoner/state"), ReasonerState, self.inbox)
         s = config.settings
         self.ros_node = NodeName(s.domain_id, config.namespace, s.node_name, str(node.session.info.zid()))
         self.node_token: Any = node.session.liveliness().declare_token(self.ros_node.node_token())
@@ -224,30 +224,10 @@ class Ros2Bridge:
         if isinstance(m, EpisodeReset):  # answered by the node (the order echoed)
             self.shelf = m.shelf or self.config.shelf
             return
-        shelf = self.shelf
-        if isinstance(m, JointTrajectory):
-            publisher = self.publishers["joint_states"]
-            if publisher.wanted:
-                for state in convert.joint_states(m):
-                    publisher.put(state)
-        elif isinstance(m, CameraFrame):
-            self._send("/tf_static", lambda: convert.shelf_transform(m))
-            self._send("/tf", lambda: convert.camera_transform(m))
-            self._send("camera/image_raw", lambda: convert.image(m))
-            self._send("camera/camera_info", lambda: convert.camera_info(m))
-        elif shelf is None:
-            return  # poses and beliefs need the objects' size: nothing to say of them yet
-        elif isinstance(m, Observation):
-            self._send("detections", lambda: convert.detections(m, shelf))
-        else:
-            self._send("world_model", lambda: convert.world_model(m, shelf))
-            self._send("shelf_state", lambda: convert.shelf_state(m, shelf))
-
-    def _send(self, topic: str, make: Callable[[], Any]) -> None:
-        """``make()``'s message on ``topic``, if anyone listens and there is one."""
-        publisher = self.publishers[topic]
-        if publisher.wanted and (message := make()) is not None:
-            publisher.put(message)
+        for topic, _, make in convert.bridged(m, self.shelf):
+            publisher = self.publishers[topic]
+            if publisher.wanted and (message := make()) is not None:  # made only if anyone listens
+                publisher.put(message)
 
     def close(self) -> None:
         self.stock_shelf.undeclare()
