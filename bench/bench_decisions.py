@@ -41,8 +41,9 @@ from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.kinematic import KinematicArm
 from syrepoe.services.haptics.detector import BlockDetector, DetectorConfig
 from syrepoe.services.perception.aruco import MarkerPerception
-from syrepoe.services.planner.policy import look_first, next_command, placed_object
+from syrepoe.services.planner.policy import front_object, look_first, next_command
 from syrepoe.services.reasoner.world_model import WorldModel
+from syrepoe.shared.bus import open_client
 from syrepoe.shared.config import DEFAULTS
 from syrepoe.shared.messages import ActionResult, ArmCommand, Observation, PlaceResult, SidewaysPushResult
 from syrepoe.shared.shelves import grid_shelf
@@ -74,8 +75,8 @@ def in_process(rows: int, depth: int, seeds: range) -> list[float]:
             model.observe(Observation(frame.t, seen.poses, action_id))
             state = model.state()
             if cmd is not None and cmd.action == "place" and isinstance(result, PlaceResult) and result.success \
-                    and (new := placed_object(state, shelf, cmd.row)) is not None:
-                placed.add(new)
+                    and (new := front_object(state, shelf, cmd.row)) is not None:
+                placed.add(new.id)
             cmd = None if state.done else next_command(state, shelf, action_id + 1)
             if cmd is not None:  # as the planner does (episode.py): a look first at an uncertain front object
                 cmd = look_first(state, shelf, cmd, looks, LOOK_AGAIN, placed) or cmd
@@ -133,16 +134,9 @@ class RosListener(threading.Thread):
         self.bytes += len(sample.payload)
 
     def run(self) -> None:
-        config = zenoh.Config()
-        config.insert_json5("mode", '"client"')
-        config.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{self.port}"]))
-        while not self.done.is_set():
-            try:
-                session = zenoh.open(config)
-                break
-            except zenoh.ZError:  # the router is not up yet
-                self.done.wait(0.05)
-        else:
+        try:  # the stack's own client set-up, retrying until its router is up
+            session = open_client(f"tcp/127.0.0.1:{self.port}", timeout=120.0, give_up=self.done)
+        except ConnectionError:
             return
         subscriber = session.declare_subscriber("0/**", self.heard)
         self.done.wait()

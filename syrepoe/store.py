@@ -146,7 +146,7 @@ def run_store(args: argparse.Namespace) -> int:
     parts = fresh_parts(log_dir)
     recording_id = f"syrepoe-store-{uuid.uuid4()}"
     wiring = Wiring(f"{'tls' if tls else 'tcp'}/127.0.0.1:{args.port or free_port()}", robot=args.robot,
-                    access=None if tls is None else secure_rows(stack, log_dir),
+                    access=secure_rows(stack, log_dir, tls),
                     peer_listen=None if tls else "tcp/127.0.0.1:0", tls=tls, config=config, journal_dir=log_dir,
                     recording=(recording_id, parts) if record is not None else None)
     planner = ["--store", str(args.store), "--visits", str(args.visits), "--seed", str(args.seed)]

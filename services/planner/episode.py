@@ -27,11 +27,10 @@ from syrepoe.services.planner.orders import describe_order
 from syrepoe.services.planner.policy import (
     Attempt,
     attempt_of,
-    front_object_id,
+    front_object,
     look_first,
     model_signature,
     next_command,
-    placed_object,
     probe_command,
     step_in_words,
 )
@@ -210,8 +209,8 @@ class Episode:
             _result_of(self.cmd, self.results, self.commands, self.report, self.heard, self.journal)
             signature = model_signature(state.state)
             if self.cmd.action == "place" and self.report.actions and self.report.actions[-1]["result"] == "success" \
-                    and (new := placed_object(state.state, shelf, self.cmd.row)) is not None:
-                placed.add(new)
+                    and (new := front_object(state.state, shelf, self.cmd.row)) is not None:
+                placed.add(new.id)  # what a place put in a row is the row's front object
             if self.report.actions and self.cmd.action != "observe" and self.report.actions[-1]["result"] == "failed":
                 failed[attempt_of(self.cmd, previous)] = signature  # not again until the model changes
             elif self.cmd.action == "observe" and self.cmd.action_id > 0 and signature == observed_on \
@@ -223,10 +222,11 @@ class Episode:
             if probe is not None:
                 nxt: ArmCommand | None = probe
                 known = sum(r.count for r in state.state.rows)
-                tested = front_object_id(state.state, shelf, probe.row)
+                tested = front_object(state.state, shelf, probe.row)
                 why = (f"the reasoner says done with {known} of {shelf.capacity} objects: "
                        + ("a fresh image to check" if probe.action == "observe" else
-                          f"a push of row {probe.row} (its front object {tested}) tests whether it takes more"))
+                          f"a push of row {probe.row} (its front object {tested and tested.id}) tests whether it "
+                          "takes more"))
                 log.info("%s", why)
             else:
                 nxt = next_command(state.state, shelf, self.cmd.action_id + 1, plan, avoid)
@@ -240,7 +240,8 @@ class Episode:
             elif (look := look_first(state.state, shelf, nxt, looks, config.look_again, placed)) is not None:
                 log.info("the front object of row %d is not yet known well enough to %s: a fresh image first",
                          nxt.row, nxt.action)
-                front = next(o for o in state.state.objects if o.id == front_object_id(state.state, shelf, nxt.row))
+                front = front_object(state.state, shelf, nxt.row)
+                assert front is not None  # look_first looked at it
                 why = (f"a fresh image first: row {nxt.row}'s front object {front.id} is known across to "
                        f"{1000 * (front.sigma or (0.0, 0.0))[0]:.1f} mm, more than planner.look_again "
                        f"({1000 * config.look_again:.1f} mm), before it is "
@@ -340,8 +341,8 @@ def _why(cmd: ArmCommand | None, plan: list[str], state: WorldModelState, shelf:
         return (f"the reasoner suggests it (thesis Eq. 3.2): the object at ({cmd.x:.3f}, {cmd.y:.3f}) is off its "
                 f"row's centre by {-cmd.dx * 1000:+.0f} mm")
     step = step_in_words(plan[0]) if plan else f"{cmd.action} row {cmd.row}"
-    front = front_object_id(state, shelf, cmd.row) if cmd.action == "push" else None
-    return (step + (f", its front object {front}" if front else "")
+    front = front_object(state, shelf, cmd.row) if cmd.action == "push" else None
+    return (step + (f", its front object {front.id}" if front else "")
             + f": the first of {len(plan)} steps of an optimal plan")
 
 

@@ -85,13 +85,13 @@ def next_command(state: WorldModelState, shelf: ShelfSpec, action_id: int,
 def _push_front(state: WorldModelState, shelf: ShelfSpec, action_id: int, row: int) -> ArmCommand | None:
     """A push of ``row``'s front object (the nearest the front of those in its lane) by one object
     depth; None when the model has no object in that row."""
-    front = _front_object(state, shelf, row)
+    front = front_object(state, shelf, row)
     if front is None:
         return None
     return ArmCommand(action_id, "push", row=row, x=front.x, y=front.y, distance=shelf.object_type.depth)
 
 
-def _front_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> ObjectState | None:
+def front_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> ObjectState | None:
     """The object of ``row``'s lane nearest the front (the one the camera sees); None if none."""
     in_row = [o for o in state.objects if abs(o.x - shelf.row_centre(row)) < shelf.row_pitch / 2]
     return min(in_row, key=lambda o: o.y) if in_row else None
@@ -137,18 +137,13 @@ def look_first(state: WorldModelState, shelf: ShelfSpec, cmd: ArmCommand, looks:
     most ``LOOKS_PER_OBJECT`` per object (``looks``, updated here); None: go ahead with ``cmd``."""
     if sigma <= 0 or cmd.action not in ("place", "push"):
         return None
-    front = _front_object(state, shelf, cmd.row)
+    front = front_object(state, shelf, cmd.row)
     if front is None or front.sigma is None or front.sigma[0] <= sigma or front.id in placed:
         return None
     if looks.get(front.id, 0) >= LOOKS_PER_OBJECT:
         return None
     looks[front.id] = looks.get(front.id, 0) + 1
     return ArmCommand(cmd.action_id, "observe", row=cmd.row)
-
-
-def placed_object(state: WorldModelState, shelf: ShelfSpec, row: int) -> str | None:
-    """The id of the object a successful place in ``row`` has just put there: the row's front one."""
-    return front_object_id(state, shelf, row)
 
 
 def step_in_words(step: str) -> str:
@@ -161,12 +156,6 @@ def step_in_words(step: str) -> str:
     if words[0] == "place":
         return f"place a product in row {row} (it will hold {m})"
     return f"push row {row}'s front object one depth back (the row holds {n} of {m})"
-
-
-def front_object_id(state: WorldModelState, shelf: ShelfSpec, row: int) -> str | None:
-    """The id of ``row``'s front object in the model (the one the camera sees), None if none."""
-    front = _front_object(state, shelf, row)
-    return None if front is None else front.id
 
 
 def _attempt(step: str) -> Attempt:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Sequence
 
 import pytest
 
@@ -169,7 +170,8 @@ def test_generator_follows_the_thesis_and_is_deterministic() -> None:
     assert 4.5 < mean < 5.5  # 50% of 10 grid poses
 
 
-def _rotation_of(q: tuple[float, ...]) -> list[list[float]]:
+def rotation_of(q: Sequence[float]) -> list[list[float]]:
+    """The rotation matrix of the unit quaternion ``q`` = (x, y, z, w)."""
     x, y, z, w = q
     return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
             [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -184,7 +186,7 @@ def test_a_frame_says_where_the_camera_and_the_shelf_are(pitch: float) -> None:
     camera = PinholeCamera(position=(0.1, -0.5, 0.2), pitch=pitch)
     pose = pose7(camera.position, camera.rotation())
     assert pose[:3] == (0.1, -0.5, 0.2)
-    assert [v for row in _rotation_of(pose[3:]) for v in row] == pytest.approx(
+    assert [v for row in rotation_of(pose[3:]) for v in row] == pytest.approx(
         camera.rotation().T.ravel().tolist(), abs=1e-9)
     shelf = REAL
     frame = KinematicArm(ArmConfig(shelf, None, 1)).frame(0)

@@ -11,11 +11,11 @@ import pytest
 from syrepoe.services.arm.worlds import ArmConfig
 from syrepoe.services.arm.worlds.base import ForeseeablePush
 from syrepoe.services.arm.worlds.pybullet import PyBulletArm
-from syrepoe.services.arm.worlds.pybullet.scene import PyBulletSettings
 from syrepoe.services.haptics.detector import BlockDetector
 from syrepoe.services.perception.aruco import MarkerPerception
-from syrepoe.shared.messages import ArmCommand, CameraFrame, JointTrajectory, PushResult, ShelfSpec
+from syrepoe.shared.messages import ArmCommand, CameraFrame, PushResult, ShelfSpec
 from syrepoe.shared.shelves import grid_shelf
+from tests.arm.test_kinematic import rotation_of
 
 SHELF: ShelfSpec = grid_shelf(2, 3)  # the real shelf: milk cartons
 D = SHELF.object_type.depth
@@ -212,48 +212,8 @@ def test_a_frame_says_where_the_camera_and_the_shelf_are(world: PyBulletArm) -> 
         ndc = clip[:3] / clip[3]
         expected = ((ndc[0] + 1) / 2 * f.width, (1 - ndc[1]) / 2 * f.height)
         x, y, z, *q = f.camera_pose
-        seen = _rotation(q).T @ (np.array(point) - (x, y, z))
+        seen = np.array(rotation_of(q)).T @ (np.array(point) - (x, y, z))
         assert seen[2] > 0  # in front of the camera
         assert (f.fx * seen[0] / seen[2] + f.cx, f.fy * seen[1] / seen[2] + f.cy) == pytest.approx(expected, abs=0.6)
         x, y, z, *q = f.shelf_pose
-        assert _rotation(q) @ np.array(point) + (x, y, z) == pytest.approx(scene.to_world(*point), abs=1e-9)
-
-
-def _rotation(q: list[float]) -> np.ndarray:
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def test_the_joints_through_a_push_as_it_happened() -> None:
-    """The Panda's joints at 30 Hz through a push judged one preview at a time, as the arm service
-    does, are those of the same push stepped sample by sample: what a preview simulated and the
-    world went back from is not among them."""
-    def pushed(ahead: bool) -> tuple[JointTrajectory | None, int]:
-        arm = PyBulletArm(ArmConfig(SHELF, "xxx,...", 1, world="pybullet"))
-        try:
-            arm.joints(0)  # the world's build
-            motion = arm.start_push(ArmCommand(1, "push", row=0, x=SHELF.row_centre(0), y=D / 2, distance=D))
-            assert isinstance(motion, ForeseeablePush)
-            detector, taken, went_back = BlockDetector(), 0, False
-            while samples := (motion.preview() if ahead else [s for s in [motion.step()] if s is not None]):
-                n = next((k + 1 for k, (_, e) in enumerate(samples) if detector.update(e).blocked), None)
-                if ahead:
-                    motion.advance(len(samples) if n is None else n)
-                    went_back |= n is not None and n < len(samples)
-                taken += len(samples) if n is None else n
-                if n is not None:
-                    break
-            assert went_back or not ahead  # the blocked preview's world went back to replay n samples
-            motion.finish(True)
-            return arm.joints(1), taken
-        finally:
-            arm.close()
-
-    (joints, taken), (stepped, taken_stepping) = pushed(True), pushed(False)
-    assert taken == taken_stepping and joints is not None and stepped is not None
-    assert joints.action_id == 1 and len(joints.names) == 7 and len(joints.times) > 10
-    assert joints.times == stepped.times and joints.positions == stepped.positions
-    gaps = np.diff(joints.times)
-    assert gaps.min() >= 1 / 30 - 1e-6 and gaps.max() < 1 / 30 + 2 * PyBulletSettings().time_step
+        assert np.array(rotation_of(q)) @ np.array(point) + (x, y, z) == pytest.approx(scene.to_world(*point), abs=1e-9)

@@ -8,10 +8,10 @@ import msgspec
 from syrepoe.services.planner.policy import (
     LOOKS_PER_OBJECT,
     attempt_of,
+    front_object,
     look_first,
     model_signature,
     next_command,
-    placed_object,
     probe_command,
     step_in_words,
 )
@@ -91,7 +91,7 @@ def test_an_uncertain_front_object_is_looked_at_again_before_it_is_pushed_or_hid
     assert look_first(s, REAL, push, {}, 0.004) is None  # a model that gives no uncertainty
     assert look_first(vague, REAL, push, {}, 0.0) is None
     assert look_first(vague, REAL, push, {}, 0.004, placed={front.id}) is None  # where the arm put it
-    assert placed_object(vague, REAL, 0) == front.id and placed_object(vague, REAL, 1) is None
+    assert front_object(vague, REAL, 0) == vague.objects[0] and front_object(vague, REAL, 1) is None
     # one object in the second slot, the front free: the place hides it
     behind = msgspec.structs.replace(vague, objects=(msgspec.structs.replace(vague.objects[0], y=1.5 * D),),
                                      rows=(RowState(0, X0, 1, 3, False, False), RowState(1, X1, 0, 3, False, False)))
