@@ -25,7 +25,7 @@ from syrepoe.shared import jsonout
 from syrepoe.shared.bus import answer, reset_services, wait_alive
 from syrepoe.shared.config import StackConfig
 from syrepoe.shared.messages import EpisodeReset, ShelfSpec, StockRequest, StockResult
-from syrepoe.shared.node import Node
+from syrepoe.shared.node import Inbox, Node
 from syrepoe.shared.options import add_seed, add_store_visits
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.stack import REQUIRED, WORK_ORDER_TAKERS
@@ -112,6 +112,10 @@ def run(node: Node, config: PlannerConfig) -> int:
     journal = None if config.journal is None else PlannerJournal(config.journal)
     resume = None if journal is None else journal.read()
     ok = resume is None or all(resume.reported.values())
+    # a planner that stays takes stock requests from the start: one asked for while the first
+    # episodes run waits for them (declared only after them, a call right after the first report
+    # found no one to answer it)
+    requests = node.requests(node.keys.topic("planner/stock"), StockRequest) if config.stay else None
     try:
         for report in episodes(node, config, journal, resume):
             print(jsonout.dumps(asdict(report)), file=sys.stdout, flush=True)
@@ -119,18 +123,18 @@ def run(node: Node, config: PlannerConfig) -> int:
     finally:
         if journal is not None:
             journal.close()
-    if config.stay:
-        stay(node, config, first=max(1, len(config.resets)))
+    if requests is not None:
+        stay(node, config, requests, first=max(1, len(config.resets)))
     node.close()
     return 0 if ok else 1
 
 
-def stay(node: Node, config: PlannerConfig, first: int) -> None:
-    """Until ``node.stop``: every stock request (``planner/stock``) is an episode, numbered from
-    ``first``, in a new world (seed ``config.seed`` + its number, or ``config.initial``), its report
-    printed as the others are and its result the answer. One at a time: a request that comes
-    during an episode waits for it (Zenoh holds the asker's query until its timeout)."""
-    requests = node.requests(node.keys.topic("planner/stock"), StockRequest)
+def stay(node: Node, config: PlannerConfig, requests: Inbox[StockRequest], first: int) -> None:
+    """Until ``node.stop``: every stock request (``planner/stock``, in ``requests``) is an episode,
+    numbered from ``first``, in a new world (seed ``config.seed`` + its number, or
+    ``config.initial``), its report printed as the others are and its result the answer. One at a
+    time: a request that comes during an episode waits for it (Zenoh holds the asker's query until
+    its timeout)."""
     node.ready()
     episode = first
     settings: dict[str, dict[str, object]] = {}

@@ -30,6 +30,7 @@ import logging
 import queue
 import sys
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -183,14 +184,17 @@ class StockShelf:
             call.reply_err(f"stock_shelf: {e}".encode())
             return
         log.info("stock_shelf: call %d: asking the planner for an episode", seq)
+        asked = time.monotonic()
         try:
             result = query_one(self.node.session, self.node.keys.topic("planner/stock"), StockResult,
                                self.timeout, encode_message(StockRequest("ros2")))
         except WireError as e:
             result = None
             log.warning("stock_shelf: the planner's answer: %s", e)
-        response = (TriggerResponse(False, f"no episode: the planner did not answer within {self.timeout:g} s "
-                                           "(is it syrepoe up's, which stays?)") if result is None
+        waited = time.monotonic() - asked
+        silent = (f"the planner did not answer within {self.timeout:g} s" if waited >= 0.9 * self.timeout else
+                  "no planner takes stock requests (syrepoe up's does: it stays after its episode)")
+        response = (TriggerResponse(False, f"no episode: {silent}") if result is None
                     else TriggerResponse(result.success, f"episode {result.episode}: {result.message}"))
         call.reply(self.key, encode(response), attachment=attachment(seq, caller))
 

@@ -55,6 +55,15 @@ def test_an_episode_seen_as_ros2_topics(tmp_path: Path) -> None:
         wait_alive(session, Keys(), [*REQUIRED, "ros2"], timeout=60)  # every service up: nothing missed from here
         replies = session.liveliness().get("@ros2_lv/0/**", timeout=10)
         tokens = [str(r.ok.key_expr) for r in replies if r.ok is not None]
+        # no planner takes stock requests yet (and this one will not stay): a call fails at once, saying so
+        service = next(t for t in tokens if "/SS/" in t).split("/")
+        key = f"0{NAMESPACE}/stock_shelf/{service[-3]}/{service[-2]}"
+        (answer,) = list(session.get(key, payload=b"\x00\x01\x00\x00\x00",
+                                     attachment=attachment(1, bytes(16)), timeout=30))
+        assert answer.ok is not None
+        refused: Any = typestore().deserialize_cdr(answer.ok.payload.to_bytes(), "std_srvs/srv/Trigger_Response")
+        assert not refused.success and refused.message == (
+            "no episode: no planner takes stock requests (syrepoe up's does: it stays after its episode)")
         driver.start()  # the episode begins
         out = driver.procs["planner"].stdout
         assert out is not None
