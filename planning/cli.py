@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 from syrepoe.planning import returncodes
 
 if TYPE_CHECKING:
+    from syrepoe.planning.grounding import Task
     from syrepoe.planning.solver import PlanResult
 
 SEARCHES = ("astar", "gbfs", "lazy-gbfs", "lama", "bfs")
@@ -72,15 +73,17 @@ class OutOfTime(BaseException):
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Adds ``plan``."""
     p = sub.add_parser("plan", help="solve a PDDL planning problem (STRIPS, typing, negative preconditions, "
-                       "action costs)", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       "action costs, and ADL: quantifiers, disjunctions, conditional effects, derived predicates)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("domain", type=Path, help="domain file")
     p.add_argument("problem", type=Path, help="problem file")
     p.add_argument("--search", choices=SEARCHES, default="astar",
                    help="astar (default; optimal with an admissible heuristic), gbfs (eager greedy best-first), "
                         "lazy-gbfs, lama (LAMA's first search: lazy greedy on h^FF and the landmark count with "
                         "preferred operators; --heuristic does not apply), bfs (breadth-first)")
-    p.add_argument("--heuristic", choices=HEURISTICS, default="lmcut",
-                   help="lmcut (default, admissible: LM-cut), hmax (admissible), blind (admissible), hadd, hff")
+    p.add_argument("--heuristic", choices=HEURISTICS,
+                   help="lmcut (default, admissible: LM-cut; on a task with conditional effects, which it does not "
+                        "handle, the default is hmax), hmax (admissible), blind (admissible), hadd, hff")
     p.add_argument("--plan-file", type=Path, help="also write the plan to this file")
     p.add_argument("--no-decompose", action="store_true",
                    help="search the whole task at once instead of its independent sub-tasks")
@@ -119,6 +122,8 @@ def _solve(args: argparse.Namespace, texts: list[str], start: float,
                       "and the plan is as short as it can be (PDDL 2.1; Fast Downward does the same)",
                       file=sys.stderr)
             task = ground(domain, problem)
+            if (why := _heuristic(args, task)) is not None:
+                return returncodes.SEARCH_UNSUPPORTED, f"unsupported: --heuristic {args.heuristic}: {why}"
             phase = "search"
             if entering is not None:
                 entering(phase)
@@ -137,6 +142,24 @@ def _solve(args: argparse.Namespace, texts: list[str], start: float,
                                                    "(over Python's recursion limit)")
     except (SearchTimeout, OutOfTime):
         return _out_of_time(args, phase)
+
+
+def _heuristic(args: argparse.Namespace, task: Task) -> str | None:
+    """Sets ``args.heuristic`` (LM-cut unless given, or h^max where LM-cut cannot be used, said on
+    standard error); why the one given cannot be used, or None."""
+    from syrepoe.planning.heuristics import unsupported
+
+    if args.search == "lama":  # its own heuristics
+        args.heuristic = args.heuristic or "lmcut"
+        return None
+    if args.heuristic is not None:
+        return unsupported(args.heuristic, task)
+    args.heuristic = "lmcut"
+    if (why := unsupported("lmcut", task)) is not None:
+        print(f"note: {why}: the search uses h^max instead (admissible too: the plan is still optimal)",
+              file=sys.stderr)
+        args.heuristic = "hmax"
+    return None
 
 
 def _out_of_time(args: argparse.Namespace, phase: str) -> tuple[int, str]:
@@ -260,7 +283,7 @@ def run(args: argparse.Namespace) -> int:
         return code
     result = outcome
     if args.statistics:
-        print(f"; search {args.search}, heuristic {args.heuristic}; components {result.components}; expanded "
+        print(f"; search {args.search}, heuristic {result.heuristic}; components {result.components}; expanded "
               f"{result.expanded}, generated {result.generated}, evaluated {result.evaluated}; search time "
               f"{result.seconds:.4f} s, total time {time.perf_counter() - start:.4f} s"
               + ("; optimal" if result.optimal else ""), file=sys.stderr)

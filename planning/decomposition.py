@@ -22,7 +22,10 @@ def _find(parent: list[int], x: int) -> int:
 
 
 def decompose(task: Task) -> list[tuple[Task, list[int]]]:
-    """The independent sub-tasks, each with the indices of its actions in ``task``."""
+    """The independent sub-tasks, each with the indices of its actions in ``task`` (the task itself
+    if it has conditional effects or derived facts: an axiom ties what its body mentions)."""
+    if not task.simple:
+        return [(task, list(range(len(task.actions))))]
     n = len(task.facts)
     parent = list(range(n))
     for a in task.actions:

@@ -1,20 +1,74 @@
-"""Grounding: from a PDDL domain and problem to a STRIPS task over bitmask states.
+"""Grounding: from a PDDL domain and problem to a ground task over bitmask states.
 
 Parameters are bound by joining the action's static preconditions (predicates no
 action changes) with the initial facts, the rest by type; relaxed reachability from
 the initial state then drops actions that can never apply. A state is an int whose
 bit i is fact i.
+
+The ADL fragment is compiled as Fast Downward's translator does: quantifiers are expanded
+over the (finite) objects of their types, static atoms and equalities evaluated, and what is
+left of a condition brought to disjunctive normal form; a precondition's disjuncts become
+actions of their own (of the same name), an effect condition's disjuncts effects of their own.
+A condition whose normal form would be too large (over :data:`DNF_LIMIT` disjuncts) is
+compiled to new derived predicates (``new-axiom@N``) instead. Conditional effects stay
+conditional (:class:`CondEffect`) unless their condition is implied by the precondition, or
+only says that the atom they add is absent (or the atom they delete present). Derived
+predicates' rules become ground axioms, evaluated layer by layer (stratified) after every
+action (:meth:`Task.derive`).
 """
 
 from __future__ import annotations
 
+import functools
+import itertools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
+from typing import Any, Union
 
-from syrepoe.planning.pddl import Action, Atom, Domain, Problem, costs_apply, either_parts
+from syrepoe.planning.pddl import (
+    Action,
+    And,
+    Atom,
+    Axiom,
+    Domain,
+    Formula,
+    Literal,
+    PddlError,
+    Problem,
+    Quantified,
+    costs_apply,
+    either_parts,
+    split_literals,
+)
 
 Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
+DNF_LIMIT = 16  # disjuncts: a condition with more becomes derived predicates
+
+
+@dataclass(frozen=True)
+class CondEffect:
+    """A conditional effect of a ground action: if ``pos`` holds and nothing of ``neg`` does in the
+    state the action applies in, ``add`` and ``delete`` (masks; the ``*_facts`` their bits)."""
+
+    pos: int
+    neg: int
+    add: int
+    delete: int
+    pos_facts: tuple[int, ...]
+    add_facts: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class RelaxedAction:
+    """What the delete relaxation sees of an action, one of its conditional effects (its
+    precondition and the effect's condition) or an axiom (cost 0; ``origin`` -1). ``origin``: the
+    ground action's index."""
+
+    pre_facts: tuple[int, ...]
+    add_facts: tuple[int, ...]
+    cost: int
+    origin: int
 
 
 @dataclass(frozen=True)
@@ -29,6 +83,7 @@ class GroundAction:
     add_facts: tuple[int, ...]
     pre_neg_facts: tuple[int, ...] = ()
     delete_facts: tuple[int, ...] = ()
+    effects: tuple[CondEffect, ...] = ()  # conditional effects (ADL)
 
 
 @dataclass
@@ -43,12 +98,64 @@ class Task:
     uses_action_costs: bool
     goal_reachable: bool = True
     goal_facts: tuple[int, ...] = field(default=())
+    # the ground axioms, layer by layer (stratified): (head's bit, body's positive facts, its negative ones)
+    axioms: tuple[tuple[tuple[int, int, int], ...], ...] = ()
+    derived: int = 0  # the derived facts: recomputed from the others in every state
+    axiom_facts: tuple[tuple[int, tuple[int, ...]], ...] = ()  # (head, body's positive facts), for the relaxation
 
     def is_goal(self, state: int) -> bool:
         return state & self.goal == self.goal and not state & self.goal_neg
 
     def unit_cost(self) -> bool:
         return all(a.cost == 1 for a in self.actions)
+
+    @functools.cached_property
+    def simple(self) -> bool:
+        """STRIPS: no conditional effects and no derived facts (a successor is one mask operation)."""
+        return not self.axioms and not any(a.effects for a in self.actions)
+
+    @functools.cached_property
+    def conditional(self) -> bool:
+        """Some action has a conditional effect."""
+        return any(a.effects for a in self.actions)
+
+    def apply(self, state: int, ai: int) -> int:
+        """The state after action ``ai`` in ``state``: its effects whose conditions hold there (the
+        deletes first, then the adds), then the derived facts again."""
+        a = self.actions[ai]
+        add, delete = a.add, a.delete
+        for e in a.effects:
+            if state & e.pos == e.pos and not state & e.neg:
+                add |= e.add
+                delete |= e.delete
+        nxt = (state & ~delete) | add
+        return self.derive(nxt) if self.axioms else nxt
+
+    def derive(self, state: int) -> int:
+        """``state`` with its derived facts computed afresh from the others: each layer's axioms to a
+        fixpoint, a layer's negated facts all of lower layers (the stratification)."""
+        s = state & ~self.derived
+        for layer in self.axioms:
+            changed = True
+            while changed:
+                changed = False
+                for head, pos, neg in layer:
+                    if not s & head and s & pos == pos and not s & neg:
+                        s |= head
+                        changed = True
+        return s
+
+    @functools.cached_property
+    def relaxed(self) -> list[RelaxedAction]:
+        """The delete relaxation's actions: each action, each conditional effect (with its action's
+        precondition) and each axiom (cost 0). Negative conditions are left out."""
+        out = [RelaxedAction(a.pre_facts, a.add_facts, a.cost, i) for i, a in enumerate(self.actions)]
+        for i, a in enumerate(self.actions):
+            for e in a.effects:
+                if e.add_facts:
+                    out.append(RelaxedAction(tuple(sorted({*a.pre_facts, *e.pos_facts})), e.add_facts, a.cost, i))
+        out.extend(RelaxedAction(body, (head,), 0, -1) for head, body in self.axiom_facts)
+        return out
 
 
 def _subtypes(domain: Domain) -> dict[str, set[str]]:
@@ -67,8 +174,11 @@ def _subtypes(domain: Domain) -> dict[str, set[str]]:
 
 
 def ground(domain: Domain, problem: Problem) -> Task:
-    """Grounds ``problem``; the result's actions are the relaxed-reachable ones."""
+    """Grounds ``problem``; the result's actions are the relaxed-reachable ones. PddlError if the
+    derived predicates are not stratified (one depends on its own negation)."""
     fluent = {a.predicate for act in domain.actions for a in (*act.add, *act.delete)}
+    fluent |= {a.predicate for act in domain.actions for e in act.effects for a in (*e.add, *e.delete)}
+    fluent |= domain.derived
     below = _subtypes(domain)
     for act in domain.actions:  # an (either t1 t2) parameter takes the objects of each
         for _, t in act.parameters:
@@ -87,47 +197,75 @@ def ground(domain: Domain, problem: Problem) -> Task:
             for i, v in enumerate(a.args):
                 index.setdefault((a.predicate, i, v), []).append(a.args)
     static_lists = {p: sorted(s) for p, s in static.items()}
+    adl = _Adl(fluent, static, lambda t: objects_of[t] if t in objects_of else sorted(
+        o for o, ot in problem.objects.items() if ot in set().union(*(below[x] for x in either_parts(t)))))
 
-    candidates: list[tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]]] = []
+    candidates: list[_Candidate] = []
     costed = costs_apply(domain, problem)  # no metric: every action costs 1 (the plan's length counts)
     for act in domain.actions:
         compiled = _Compiled(act, fluent, static, problem.values, unit=not costed)
         for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
-            ground_act = compiled.instantiate(binding)
-            if ground_act is not None:
-                candidates.append(ground_act)
-
-    # relaxed reachability (counting positive fluent preconditions)
-    init_fluents = {(a.predicate, *a.args) for a in problem.init if a.predicate in fluent}
-    reached = set(init_fluents)
-    waiting: dict[Fact, list[int]] = {}
-    missing = []
-    queue = list(init_fluents)
-    applicable = []
-    for i, (_, _, pre, _, _, _) in enumerate(candidates):
-        need = [p for p in set(pre) if p not in reached]
-        missing.append(len(need))
-        for p in need:
-            waiting.setdefault(p, []).append(i)
-        if not need:
-            applicable.append(i)
-    done = [False] * len(candidates)
-    while applicable or queue:
-        while applicable:
-            i = applicable.pop()
-            if done[i]:
+            made = compiled.instantiate(binding)
+            if made is None:
                 continue
-            done[i] = True
-            for fact in candidates[i][4]:
-                if fact not in reached:
-                    reached.add(fact)
-                    queue.append(fact)
-        while queue and not applicable:
-            f = queue.pop()
-            for i in waiting.pop(f, ()):
-                missing[i] -= 1
-                if missing[i] == 0:
-                    applicable.append(i)
+            if act.condition is None and not act.effects:
+                candidates.append((*made, []))
+                continue
+            name, cost, pre, pre_neg, add, delete = made
+            # one action per disjunct of the precondition's normal form, of the same name
+            for conj in [[]] if act.condition is None else adl.conjunctions(adl.ground(act.condition, binding)):
+                c_pre = sorted({*pre, *(f for f, pos in conj if pos)})
+                c_neg = sorted({*pre_neg, *(f for f, pos in conj if not pos)})
+                if set(c_pre) & set(c_neg):
+                    continue
+                effects, more_add, more_delete = adl.effects(act, binding, c_pre, c_neg, delete)
+                candidates.append((name, cost, c_pre, c_neg, add + more_add, delete + more_delete, effects))
+    for ax in domain.axioms:
+        adl.axiom(ax, fluent, static, static_lists, index, objects_of, below, obj_type, problem.values)
+
+    # The goal: its literals, and (ADL) its other conditions as one conjunction or a new derived fact
+    goal_ok = True
+    goal_atoms: list[Fact] = []
+    goal_neg_atoms: list[Fact] = []
+    for lit in problem.goal:
+        a = lit.atom
+        fact = (a.predicate, *a.args)
+        if a.predicate == "=":
+            goal_ok &= (a.args[0] == a.args[1]) == lit.positive
+        elif a.predicate not in fluent:
+            goal_ok &= (a in problem.init) == lit.positive
+        else:
+            (goal_atoms if lit.positive else goal_neg_atoms).append(fact)
+    if problem.goal_condition is not None:
+        conjs = adl.conjunctions(adl.ground(problem.goal_condition, {}))
+        if not conjs:
+            goal_ok = False
+        elif len(conjs) == 1:
+            goal_atoms += [f for f, pos in conjs[0] if pos]
+            goal_neg_atoms += [f for f, pos in conjs[0] if not pos]
+        else:
+            head: Fact = ("new-axiom@goal",)
+            adl.axioms.extend((head, conj) for conj in conjs)
+            goal_atoms.append(head)
+    derived_predicates = domain.derived | {head[0] for head, _ in adl.axioms}
+    level = _strata(adl.axioms, derived_predicates)
+
+    # relaxed reachability (counting positive fluent preconditions) over the actions, their
+    # conditional effects (with the action's precondition) and the axioms
+    init_fluents = {(a.predicate, *a.args) for a in problem.init if a.predicate in fluent}
+    entries: list[tuple[list[Fact], list[Fact]]] = []
+    first_effect: list[int] = []
+    for c in candidates:
+        entries.append((c[2], c[4]))
+        first_effect.append(len(entries))
+        entries.extend((c[2] + e[0], e[2]) for e in c[6])
+    first_axiom = len(entries)
+    entries.extend(([f for f, pos in body if pos], [head]) for head, body in adl.axioms)
+    done = _reachable(entries, init_fluents)
+    reached = set(init_fluents)
+    for i, (_, add) in enumerate(entries):
+        if done[i]:
+            reached.update(add)
 
     ordered = sorted(reached)
     facts = [f"({' '.join(a)})" for a in ordered]
@@ -140,33 +278,260 @@ def ground(domain: Domain, problem: Problem) -> Task:
         return to_mask(indices(atoms))
 
     actions = []
-    for i, (name, cost, pre, pre_neg, add, delete) in enumerate(candidates):
-        if not done[i]:
+    for i, (name, cost, pre, pre_neg, add, delete, effects) in enumerate(candidates):
+        if not done[first_effect[i] - 1]:  # its own entry, before its effects'
             continue
         pre_i, add_i, neg_i = indices(pre), indices(add), indices(pre_neg)
         del_i = tuple(f for f in indices(delete) if f not in add_i)  # add after delete: an atom both stays
+        conditional = []
+        for j, (c_pos, c_neg, e_add, e_del) in enumerate(effects):
+            e_add_i, e_del_i = indices(e_add), indices(e_del)
+            if done[first_effect[i] + j] and (e_add_i or e_del_i):
+                pos_i = indices(c_pos)
+                conditional.append(CondEffect(to_mask(pos_i), mask(c_neg), to_mask(e_add_i), to_mask(e_del_i), pos_i,
+                                              e_add_i))
         actions.append(GroundAction(name=name, cost=cost, pre=to_mask(pre_i), pre_neg=to_mask(neg_i),
                                     add=to_mask(add_i), delete=to_mask(del_i), pre_facts=pre_i, add_facts=add_i,
-                                    pre_neg_facts=neg_i, delete_facts=del_i))
-    # The goal: positive static literals must hold initially, negative ones must not.
-    goal_ok = True
-    goal_atoms: list[Fact] = []
-    goal_neg_atoms: list[Fact] = []
-    for lit in problem.goal:
-        a = lit.atom
-        fact = (a.predicate, *a.args)
-        if a.predicate not in fluent:
-            holds = a in problem.init
-            goal_ok &= holds == lit.positive
-        elif lit.positive:
-            goal_ok &= fact in reached
-            goal_atoms.append(fact)
-        else:
-            goal_neg_atoms.append(fact)
+                                    pre_neg_facts=neg_i, delete_facts=del_i, effects=tuple(conditional)))
+    layers: dict[int, list[tuple[int, int, int]]] = {}
+    axiom_facts: list[tuple[int, tuple[int, ...]]] = []
+    for k, (head, body) in enumerate(adl.axioms):
+        if done[first_axiom + k]:
+            pos_i = indices([f for f, pos in body if pos])
+            layers.setdefault(level[head[0]], []).append((1 << bit[head], to_mask(pos_i),
+                                                          mask([f for f, pos in body if not pos])))
+            axiom_facts.append((bit[head], pos_i))
+    goal_ok &= all(f in reached for f in goal_atoms)
     goal = mask(goal_atoms)
-    return Task(facts=facts, actions=actions, init=mask(list(init_fluents)), goal=goal,
+    task = Task(facts=facts, actions=actions, init=mask(list(init_fluents)), goal=goal,
                 goal_neg=mask(goal_neg_atoms), uses_action_costs=costed, goal_reachable=goal_ok,
-                goal_facts=bits(goal))
+                goal_facts=bits(goal), axioms=tuple(tuple(layers[k]) for k in sorted(layers)),
+                derived=mask([f for f in ordered if f[0] in derived_predicates]), axiom_facts=tuple(axiom_facts))
+    if task.axioms:
+        task.init = task.derive(task.init)
+    return task
+
+
+# (name, cost, precondition, negative precondition, add, delete, conditional effects), in facts
+_Candidate = tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact],
+                   list[tuple[list[Fact], list[Fact], list[Fact], list[Fact]]]]
+
+
+def _reachable(entries: list[tuple[list[Fact], list[Fact]]], init: set[Fact]) -> list[bool]:
+    """Which of ``entries`` (positive conditions, adds) the delete relaxation reaches from ``init``."""
+    reached = set(init)
+    waiting: dict[Fact, list[int]] = {}
+    missing = []
+    queue = list(init)
+    applicable = []
+    for i, (pre, _) in enumerate(entries):
+        need = [p for p in set(pre) if p not in reached]
+        missing.append(len(need))
+        for p in need:
+            waiting.setdefault(p, []).append(i)
+        if not need:
+            applicable.append(i)
+    done = [False] * len(entries)
+    while applicable or queue:
+        while applicable:
+            i = applicable.pop()
+            if done[i]:
+                continue
+            done[i] = True
+            for fact in entries[i][1]:
+                if fact not in reached:
+                    reached.add(fact)
+                    queue.append(fact)
+        while queue and not applicable:
+            f = queue.pop()
+            for i in waiting.pop(f, ()):
+                missing[i] -= 1
+                if missing[i] == 0:
+                    applicable.append(i)
+    return done
+
+
+def _strata(axioms: list[tuple[Fact, list[tuple[Fact, bool]]]], derived: set[str] | frozenset[str]) -> dict[str, int]:
+    """Each derived predicate's layer: at least its positive dependencies', above its negative ones'.
+    PddlError if there is none (a predicate depends on its own negation)."""
+    level = dict.fromkeys(derived, 0)
+    for _ in range(len(level) + 1):
+        changed = False
+        for head, body in axioms:
+            for f, pos in body:
+                if f[0] in level and level[f[0]] + (0 if pos else 1) > level[head[0]]:
+                    level[head[0]] = level[f[0]] + (0 if pos else 1)
+                    changed = True
+        if not changed:
+            return level
+    worst = max(level, key=lambda p: level[p])
+    raise PddlError(f"the derived predicates are not stratified: {worst} depends on its own negation")
+
+
+# a ground condition: True, False, ("lit", fact, positive), ("and", parts) or ("or", parts)
+Ground = Union[bool, tuple[Any, ...]]  # noqa: UP007
+
+
+class _Adl:
+    """The ADL part of the grounding: conditions grounded and normalised, conditional effects, axioms."""
+
+    def __init__(self, fluent: set[str], static: dict[str, set[tuple[str, ...]]],
+                 objects: Callable[[str], list[str]]) -> None:
+        self.fluent, self.static = fluent, static
+        self.objects = functools.cache(objects)
+        self.axioms: list[tuple[Fact, list[tuple[Fact, bool]]]] = []  # (head, body's literals)
+        self._named: dict[Ground, Fact] = {}  # a disjunction made a derived fact, by its ground form
+
+    def ground(self, f: Formula, b: dict[str, str]) -> Ground:
+        """``f`` under the binding ``b``: quantifiers expanded, static atoms and equalities decided
+        (True or False where nothing is left), nested conjunctions and disjunctions flattened."""
+        if isinstance(f, Literal):
+            a = f.atom
+            args = tuple(b.get(x, x) for x in a.args)
+            if a.predicate == "=":
+                return (args[0] == args[1]) == f.positive
+            if a.predicate not in self.fluent:
+                return (args in self.static.get(a.predicate, ())) == f.positive
+            return ("lit", (a.predicate, *args), f.positive)
+        if isinstance(f, Quantified):
+            names = [v for v, _ in f.variables]
+            combos = itertools.product(*(self.objects(t) for _, t in f.variables))
+            return self._join(f.universal, (self.ground(f.body, {**b, **dict(zip(names, c, strict=True))})
+                                            for c in combos))
+        return self._join(isinstance(f, And), (self.ground(x, b) for x in f.parts))
+
+    @staticmethod
+    def _join(conjunction: bool, parts: Iterator[Ground]) -> Ground:
+        kind = "and" if conjunction else "or"
+        out: list[Ground] = []
+        for g in parts:
+            if g is (not conjunction):  # False in a conjunction, True in a disjunction
+                return not conjunction
+            if g is conjunction:
+                continue
+            assert isinstance(g, tuple)
+            if g[0] == kind:
+                out.extend(g[1])
+            else:
+                out.append(g)
+        return conjunction if not out else out[0] if len(out) == 1 else (kind, tuple(out))
+
+    def conjunctions(self, g: Ground) -> list[list[tuple[Fact, bool]]]:
+        """``g`` as a disjunction of conjunctions of literals (none: it never holds), or, past
+        :data:`DNF_LIMIT` disjuncts, one conjunction over new derived facts."""
+        d = self._dnf(g)
+        if d is None:
+            d = [self._as_literals(g)]
+        out, seen = [], set()
+        for conj in d:
+            c = sorted(set(conj))
+            held = set(c)
+            if any((f, not pos) in held for f, pos in c):
+                continue
+            key = tuple(c)
+            if key not in seen:
+                seen.add(key)
+                out.append(c)
+        return out
+
+    def _dnf(self, g: Ground) -> list[list[tuple[Fact, bool]]] | None:
+        if g is True:
+            return [[]]
+        if g is False:
+            return []
+        assert isinstance(g, tuple)
+        if g[0] == "lit":
+            return [[(g[1], g[2])]]
+        out: list[list[tuple[Fact, bool]]] = [] if g[0] == "or" else [[]]
+        for part in g[1]:
+            d = self._dnf(part)
+            if d is None:
+                return None
+            out = out + d if g[0] == "or" else [x + y for x in out for y in d]
+            if len(out) > DNF_LIMIT:
+                return None
+        return out
+
+    def _as_literals(self, g: Ground) -> list[tuple[Fact, bool]]:
+        """A conjunction of literals that holds where ``g`` does: each disjunction a new derived fact
+        with one axiom per disjunct (Fast Downward's translator does the same)."""
+        if g is True:
+            return []
+        assert isinstance(g, tuple)
+        if g[0] == "lit":
+            return [(g[1], g[2])]
+        if g[0] == "and":
+            return [lit for part in g[1] for lit in self._as_literals(part)]
+        head = self._named.get(g)
+        if head is None:
+            head = self._named[g] = (f"new-axiom@{len(self._named)}",)
+            self.axioms.extend((head, self._as_literals(part)) for part in g[1])
+        return [(head, True)]
+
+    def effects(self, act: Action, b: dict[str, str], pre: list[Fact], pre_neg: list[Fact],
+                delete: list[Fact]) -> tuple[list[tuple[list[Fact], list[Fact], list[Fact], list[Fact]]], list[Fact],
+                                             list[Fact]]:
+        """The conditional effects of ``act`` under ``b`` with the precondition ``pre``/``pre_neg``
+        (and its plain deletes ``delete``): (condition's facts, its negated facts, adds, deletes) per
+        distinct condition, and the adds and deletes that need none. A condition's literal that the
+        precondition implies is left out, an effect whose condition contradicts it dropped, a
+        delete's condition that its atom hold left out (deleting an absent atom changes nothing), and
+        so an add's that its atom not hold, unless a delete of the atom could happen at once (an add
+        wins over a delete: a toggle would become an add)."""
+        pre_s, neg_s = set(pre), set(pre_neg)
+        literals: list[tuple[Fact, bool, set[Fact], set[Fact]]] = []
+        for e in act.effects:
+            names = [v for v, _ in e.variables]
+            for combo in itertools.product(*(self.objects(t) for _, t in e.variables)):
+                qb = {**b, **dict(zip(names, combo, strict=True))}
+                cond = True if e.condition is None else self.ground(e.condition, qb)
+                if cond is False:
+                    continue
+                changed = [((a.predicate, *(qb.get(x, x) for x in a.args)), True) for a in e.add] + \
+                          [((a.predicate, *(qb.get(x, x) for x in a.args)), False) for a in e.delete]
+                for conj in self.conjunctions(cond):
+                    c_pos = {f for f, pos in conj if pos and f not in pre_s}
+                    c_neg = {f for f, pos in conj if not pos and f not in neg_s}
+                    if c_pos & neg_s or c_neg & pre_s:
+                        continue  # it never happens
+                    literals.extend((fact, is_add, set(c_pos), set(c_neg)) for fact, is_add in changed)
+        deleted = set(delete) | {fact for fact, is_add, _, _ in literals if not is_add}
+        by_condition: dict[tuple[tuple[Fact, ...], tuple[Fact, ...]], tuple[list[Fact], list[Fact]]] = {}
+        adds: list[Fact] = []
+        deletes: list[Fact] = []
+        for fact, is_add, c_pos, c_neg in literals:
+            if not is_add:
+                c_pos.discard(fact)
+            elif fact not in deleted:
+                c_neg.discard(fact)
+            if not c_pos and not c_neg:
+                (adds if is_add else deletes).append(fact)
+                continue
+            entry = by_condition.setdefault((tuple(sorted(c_pos)), tuple(sorted(c_neg))), ([], []))
+            entry[0 if is_add else 1].append(fact)
+        return [(list(k[0]), list(k[1]), v[0], v[1]) for k, v in by_condition.items()], adds, deletes
+
+    def axiom(self, ax: Axiom, fluent: set[str], static: dict[str, set[tuple[str, ...]]],
+              static_lists: dict[str, list[tuple[str, ...]]], index: dict[tuple[str, int, str], list[tuple[str, ...]]],
+              objects_of: dict[str, list[str]], below: dict[str, set[str]], obj_type: dict[str, str],
+              values: dict[tuple[str, ...], int]) -> None:
+        """The ground axioms of a derived predicate's rule ``ax``, bound as an action's parameters are."""
+        literals, rest = split_literals(ax.body)
+        for _, t in ax.parameters:
+            if t not in below:
+                below[t] = set().union(*(below[part] for part in either_parts(t)))
+                objects_of[t] = self.objects(t)
+        rule = Action(f"derived {ax.head.predicate}", ax.parameters, literals, (), (), 0, condition=rest)
+        compiled = _Compiled(rule, fluent, static, values, unit=True)
+        for binding in _bindings(rule, fluent, static_lists, index, objects_of, below, obj_type):
+            made = compiled.instantiate(binding)
+            if made is None:
+                continue
+            _, _, pre, pre_neg, _, _ = made
+            head = (ax.head.predicate, *(binding[v] for v in ax.head.args))
+            body = [(f, True) for f in pre] + [(f, False) for f in pre_neg]
+            for conj in [[]] if rest is None else self.conjunctions(self.ground(rest, binding)):
+                self.axioms.append((head, sorted({*body, *conj})))
 
 
 def to_mask(indices: tuple[int, ...]) -> int:

@@ -2,7 +2,12 @@
 
 Each ``make_*`` returns a function from a state to an estimate, or ``None`` for a
 state from which the relaxed task, and so the task, has no solution (a dead end).
-Negative preconditions and negative goals are ignored by the relaxation.
+Negative preconditions and negative goals are ignored by the relaxation. The relaxation's
+actions are the task's :attr:`~syrepoe.planning.grounding.Task.relaxed` ones: each conditional
+effect an action of its own (with its action's cost), each axiom an action of cost 0.
+LM-cut refuses a task with conditional effects (:func:`unsupported`): its cuts could count one
+action's cost once for each of its effects, and it would no longer be admissible (Fast Downward's
+refuses them too).
 """
 
 from __future__ import annotations
@@ -15,6 +20,17 @@ from syrepoe.planning.grounding import Task, bits
 Heuristic = Callable[[int], float | None]
 ADMISSIBLE = frozenset({"blind", "hmax", "lmcut"})
 NAMES = ("blind", "hmax", "lmcut", "hadd", "hff")
+
+
+class Unsupported(ValueError):
+    """A heuristic that cannot be used on a task (say, LM-cut with conditional effects)."""
+
+
+def unsupported(name: str, task: Task) -> str | None:
+    """Why heuristic ``name`` cannot be used on ``task``, or None."""
+    if name == "lmcut" and task.conditional:
+        return "LM-cut does not handle conditional effects (it would not be admissible)"
+    return None
 
 
 def make_blind(task: Task) -> Heuristic:
@@ -32,16 +48,25 @@ class Relaxed:
 
     def __init__(self, task: Task, unit: bool = False) -> None:
         self.task = task
-        self.action_cost = [1 if unit else a.cost for a in task.actions]  # unit: every action costs 1
+        self.actions = task.relaxed
+        # unit: every action costs 1 (an axiom still 0)
+        self.action_cost = [(1 if a.origin >= 0 else 0) if unit else a.cost for a in self.actions]
+        self.identity = task.simple  # a relaxed action is the task's action of the same index
         n = len(task.facts)
         self.pre_of: list[list[int]] = [[] for _ in range(n)]
         self.no_pre: list[int] = []
-        for i, a in enumerate(task.actions):
+        for i, a in enumerate(self.actions):
             for f in a.pre_facts:
                 self.pre_of[f].append(i)
             if not a.pre_facts:
                 self.no_pre.append(i)
-        self.n_pre = [len(a.pre_facts) for a in task.actions]
+        self.n_pre = [len(a.pre_facts) for a in self.actions]
+
+    def origins(self, used: set[int]) -> set[int]:
+        """The task's actions behind relaxed actions ``used`` (an axiom is none)."""
+        if self.identity:
+            return used
+        return {o for o in (self.actions[i].origin for i in used) if o >= 0}
 
     def costs(self, state: int, additive: bool) -> tuple[list[float], list[int]]:
         """Generalised Dijkstra: fact costs and, per fact, its best supporter (-1: none/initial)."""
@@ -51,7 +76,7 @@ class Relaxed:
         cost = [inf] * n
         supporter = [-1] * n
         remaining = list(self.n_pre)
-        acc = [0.0] * len(task.actions)
+        acc = [0.0] * len(self.actions)
         heap: list[tuple[float, int]] = []
         s, i = state, 0
         while s:
@@ -60,7 +85,7 @@ class Relaxed:
                 heap.append((0.0, i))
             s >>= 1
             i += 1
-        actions = task.actions
+        actions = self.actions
         action_cost = self.action_cost
 
         def fire(ai: int, c: float) -> None:
@@ -93,12 +118,12 @@ class Relaxed:
         return cost, supporter
 
     def relaxed_plan(self, state: int) -> set[int] | None:
-        """The actions of a relaxed plan from ``state`` (h^add's best supporters, back from the goal
-        facts), or None if the relaxed task has no plan (a dead end)."""
+        """The relaxed actions of a relaxed plan from ``state`` (h^add's best supporters, back from
+        the goal facts), or None if the relaxed task has no plan (a dead end)."""
         cost, supporter = self.costs(state, additive=True)
         if any(cost[g] == float("inf") for g in self.task.goal_facts):
             return None
-        actions = self.task.actions
+        actions = self.actions
         used: set[int] = set()
         stack = [g for g in self.task.goal_facts if cost[g] > 0]
         marked = set(stack)
@@ -148,7 +173,7 @@ def make_hff(task: Task) -> Heuristic:
         if task.is_goal(state):
             return 0
         used = r.relaxed_plan(state)
-        return None if used is None else float(sum(actions[ai].cost for ai in used))
+        return None if used is None else float(sum(actions[ai].cost for ai in r.origins(used)))
 
     return h
 
@@ -159,11 +184,14 @@ def make_lmcut(task: Task) -> Heuristic:
     precondition) gives a justification graph; the actions that cross from the part reachable
     from the state into the goal zone (whence the goal is reached for free) are a landmark, a cut:
     every plan uses one of them. Their cheapest cost is added to h and taken off each of them."""
-    n, m = len(task.facts), len(task.actions)
+    if (why := unsupported("lmcut", task)) is not None:
+        raise Unsupported(why)
+    relaxed = task.relaxed  # the actions and the axioms (cost 0)
+    n, m = len(task.facts), len(relaxed)
     init, goal = n, n + 1  # artificial facts: the state's own fact and the goal's
-    pre = [list(a.pre_facts) or [init] for a in task.actions] + [list(task.goal_facts) or [init]]
-    add = [list(a.add_facts) for a in task.actions] + [[goal]]
-    base = [a.cost for a in task.actions] + [0]  # action m: the goal's, from the goal facts to `goal`
+    pre = [list(a.pre_facts) or [init] for a in relaxed] + [list(task.goal_facts) or [init]]
+    add = [list(a.add_facts) for a in relaxed] + [[goal]]
+    base = [a.cost for a in relaxed] + [0]  # action m: the goal's, from the goal facts to `goal`
     pre_of: list[list[int]] = [[] for _ in range(n + 2)]
     achievers: list[list[int]] = [[] for _ in range(n + 2)]
     for a in range(m + 1):

@@ -26,15 +26,16 @@ def landmarks(task: Task) -> int:
     for f in bits(task.init):
         lm[f], reached[f] = 1 << f, True
     pre_of: list[list[int]] = [[] for _ in range(n)]
-    for i, a in enumerate(task.actions):
+    relaxed = task.relaxed  # an action's conditional effects and the axioms are achievers too
+    for i, a in enumerate(relaxed):
         for p in a.pre_facts:
             pre_of[p].append(i)
-    waiting = list(range(len(task.actions)))
-    queued = [True] * len(task.actions)
+    waiting = list(range(len(relaxed)))
+    queued = [True] * len(relaxed)
     while waiting:
         i = waiting.pop()
         queued[i] = False
-        a = task.actions[i]
+        a = relaxed[i]
         if not all(reached[p] for p in a.pre_facts):
             continue
         need = 0
@@ -94,9 +95,10 @@ class PreferredFF:
         task = self.task
         if task.is_goal(state):
             return Evaluation(0.0, frozenset())
-        used = self._relaxed.relaxed_plan(state)
-        if used is None:
+        relaxed_plan = self._relaxed.relaxed_plan(state)
+        if relaxed_plan is None:
             return Evaluation(None, frozenset())
+        used = self._relaxed.origins(relaxed_plan)
         actions = task.actions
         preferred = frozenset(ai for ai in used if state & actions[ai].pre == actions[ai].pre
                               and not state & actions[ai].pre_neg)

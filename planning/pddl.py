@@ -1,24 +1,33 @@
-"""A reader for the STRIPS fragment of PDDL: domains and problems.
+"""A reader for PDDL domains and problems: STRIPS and the ADL fragment.
 
 Supported requirements: :strips, :typing (with ``(either t1 t2 ...)`` types of variables),
-:negative-preconditions, :equality and :action-costs as the planning competitions use it:
-``(increase (total-cost) N)`` with a whole number N or a term of a static function, such as
-``(road-length ?l1 ?l2)``, whose values the problem's :init gives. Anything else is refused by
-name. Syntax errors carry the line and column of the offending token.
+:negative-preconditions, :equality, :action-costs as the planning competitions use it
+(``(increase (total-cost) N)`` with a whole number N or a term of a static function, such as
+``(road-length ?l1 ?l2)``, whose values the problem's :init gives), and the ADL fragment:
+:disjunctive-preconditions (``or``, ``imply``), :existential-preconditions and
+:universal-preconditions (``exists``, ``forall``; :quantified-preconditions both), in
+preconditions, goals and derived predicates' bodies; :conditional-effects (``when`` and
+``forall`` effects); :derived-predicates (``(:derived (p ?x) FORMULA)``, stratified); :adl all
+of these but derived predicates. Formulas are kept in negation normal form (a ``not`` only on an
+atom). Anything else is refused by name. Syntax errors carry the line and column of the
+offending token.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Union
 
-SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing", ":negative-preconditions", ":equality", ":action-costs"})
-KNOWN_UNSUPPORTED = frozenset({
+SUPPORTED_REQUIREMENTS = frozenset({
+    ":strips", ":typing", ":negative-preconditions", ":equality", ":action-costs",
     ":disjunctive-preconditions", ":existential-preconditions", ":universal-preconditions",
-    ":quantified-preconditions", ":conditional-effects", ":adl", ":numeric-fluents", ":fluents",
-    ":object-fluents", ":durative-actions", ":duration-inequalities", ":continuous-effects",
-    ":derived-predicates", ":timed-initial-literals", ":preferences", ":constraints",
+    ":quantified-preconditions", ":conditional-effects", ":adl", ":derived-predicates",
+})
+KNOWN_UNSUPPORTED = frozenset({
+    ":numeric-fluents", ":fluents", ":object-fluents", ":durative-actions", ":duration-inequalities",
+    ":continuous-effects", ":timed-initial-literals", ":preferences", ":constraints",
 })
 
 
@@ -107,15 +116,62 @@ class Literal:
     positive: bool = True
 
 
+Variables = tuple[tuple[str, str], ...]  # (variable, type); a type may be "(either t1 t2)"
+
+
+@dataclass(frozen=True)
+class And:
+    parts: tuple[Formula, ...]
+
+
+@dataclass(frozen=True)
+class Or:
+    parts: tuple[Formula, ...]
+
+
+@dataclass(frozen=True)
+class Quantified:
+    """``(forall VARS BODY)`` (``universal``) or ``(exists VARS BODY)``."""
+
+    universal: bool
+    variables: Variables
+    body: Formula
+
+
+Formula = Union[Literal, And, Or, Quantified]  # noqa: UP007 (a recursive alias needs Union)
+
+
+@dataclass(frozen=True)
+class Effect:
+    """A conditional or universal effect: for every binding of ``variables`` (a ``forall``) in which
+    ``condition`` holds before the action (None: always), ``add`` and ``delete``."""
+
+    variables: Variables
+    condition: Formula | None
+    add: tuple[Atom, ...]
+    delete: tuple[Atom, ...]
+
+
+@dataclass(frozen=True)
+class Axiom:
+    """A derived predicate's rule: ``head`` (over ``parameters``) holds in a state where ``body`` does."""
+
+    head: Atom
+    parameters: Variables
+    body: Formula
+
+
 @dataclass(frozen=True)
 class Action:
     name: str
-    parameters: tuple[tuple[str, str], ...]  # (variable, type); a type may be "(either t1 t2)"
-    precondition: tuple[Literal, ...]
+    parameters: Variables
+    precondition: tuple[Literal, ...]  # the precondition's literals (all of it, in STRIPS) ...
     add: tuple[Atom, ...]
     delete: tuple[Atom, ...]
     cost: int  # the constant part of the cost
     cost_terms: tuple[Atom, ...] = ()  # static function terms added to it, e.g. (road-length ?l1 ?l2)
+    condition: Formula | None = None  # ... and its other conjuncts (or, exists, forall), ADL
+    effects: tuple[Effect, ...] = ()  # conditional and universal effects, ADL
 
     def cost_of(self, binding: dict[str, str], values: dict[tuple[str, ...], int]) -> int | None:
         """The ground cost for ``binding``; None if a function term has no value (FD: not applicable)."""
@@ -143,6 +199,12 @@ class Domain:
     actions: list[Action]
     uses_action_costs: bool = False
     functions: dict[str, tuple[str, ...]] = field(default_factory=dict)  # static functions (costs): name -> types
+    axioms: list[Axiom] = field(default_factory=list)  # the derived predicates' rules
+
+    @property
+    def derived(self) -> frozenset[str]:
+        """The derived predicates (those with an axiom)."""
+        return frozenset(a.head.predicate for a in self.axioms)
 
     def is_type(self, t: str) -> bool:
         """A declared type, or an (either ...) of declared types."""
@@ -168,10 +230,11 @@ class Problem:
     domain_name: str
     objects: dict[str, str]
     init: set[Atom]
-    goal: tuple[Literal, ...]
+    goal: tuple[Literal, ...]  # the goal's literals ...
     metric: bool = False
     unsupported_init: list[str] = field(default_factory=list)
     values: dict[tuple[str, ...], int] = field(default_factory=dict)  # (function, arg, ...) -> its value
+    goal_condition: Formula | None = None  # ... and its other conjuncts (or, exists, forall), ADL
 
 
 def costs_apply(domain: Domain, problem: Problem) -> bool:
@@ -258,6 +321,43 @@ class _Reader:
             return out
         return [node]
 
+    def formula(self, node: SExpr, scope: dict[str, str], check: Callable[[SExpr, Atom, dict[str, str]], None],
+                is_type: Callable[[str], bool], negated: bool = False) -> Formula:
+        """A condition in negation normal form: ``and``, ``or``, ``not``, ``imply``, ``forall``,
+        ``exists``, atoms and ``(= a b)``; ``scope``: the variables it may use (variable -> type);
+        ``check``: raises for an atom that is not declared or uses what it may not."""
+        lst = self.lst(node, "a condition")
+        if not lst:
+            return And(())  # the empty conjunction: true
+        h = self.head(lst)
+        if h in ("and", "or"):
+            parts = tuple(self.formula(x, scope, check, is_type, negated) for x in lst[1:])
+            return And(parts) if (h == "and") != negated else Or(parts)
+        if h == "not":
+            if len(lst) != 2:
+                raise self.err(node, "(not ...) takes one condition")
+            return self.formula(lst[1], scope, check, is_type, not negated)
+        if h == "imply":
+            if len(lst) != 3:
+                raise self.err(node, "(imply A B) takes two conditions")
+            a = self.formula(lst[1], scope, check, is_type, not negated)
+            b = self.formula(lst[2], scope, check, is_type, negated)
+            return And((a, b)) if negated else Or((a, b))
+        if h in ("forall", "exists"):
+            if len(lst) != 3:
+                raise self.err(node, f"expected ({h} (VARIABLE - TYPE ...) CONDITION)")
+            variables = tuple(self.typed_list(self.lst(lst[1], "a variable list"), variables=True))
+            for v, t in variables:
+                if not is_type(t):
+                    raise self.err(lst[1], f"{v}: unknown type {t!r}")
+            body = self.formula(lst[2], {**scope, **dict(variables)}, check, is_type, negated)
+            return Quantified((h == "forall") != negated, variables, body)
+        if h == "when":
+            raise self.err(node, "(when ...) is an effect, not a condition")
+        lit = self.literal(node)
+        check(node, lit.atom, scope)
+        return lit if not negated else Literal(lit.atom, not lit.positive)
+
     def literal(self, node: SExpr) -> Literal:
         lst = self.lst(node, "a literal")
         h = self.head(lst)
@@ -265,9 +365,6 @@ class _Reader:
             if len(lst) != 2:
                 raise self.err(node, "(not ...) takes one atom")
             return Literal(self.atom(lst[1]), positive=False)
-        if h in ("or", "imply", "exists", "forall", "when"):
-            raise self.err(node, f"({h} ...) is not supported (STRIPS conjunctions of literals only)",
-                           UnsupportedFeature)
         if h in ("<", ">", "<=", ">=", "increase", "decrease", "assign"):
             raise self.err(node, f"numeric expression ({h} ...) is not supported", UnsupportedFeature)
         return Literal(self.atom(node))
@@ -279,6 +376,23 @@ def _first_token(node: SExpr | None) -> Token | None:
             return None
         node = node[0]
     return node
+
+
+def split_literals(f: Formula) -> tuple[tuple[Literal, ...], Formula | None]:
+    """A condition as its top-level conjunction's literals and the rest (None: nothing else)."""
+    parts: list[Formula] = []
+
+    def flatten(g: Formula) -> None:
+        if isinstance(g, And):
+            for x in g.parts:
+                flatten(x)
+        else:
+            parts.append(g)
+
+    flatten(f)
+    literals = tuple(x for x in parts if isinstance(x, Literal))
+    rest = [x for x in parts if not isinstance(x, Literal)]
+    return literals, None if not rest else rest[0] if len(rest) == 1 else And(tuple(rest))
 
 
 def _sections(r: _Reader, top: SExpr, kind: str) -> tuple[str, list[list[SExpr]]]:
@@ -305,6 +419,8 @@ def parse_domain(text: str, source: str = "domain.pddl") -> Domain:
     name, sections = _sections(r, parse_sexpr(text, source), "domain")
     d = Domain(name=name, requirements=frozenset({":strips"}), types={"object": "object"}, constants={},
                predicates={}, actions=[])
+    actions: list[list[SExpr]] = []  # read once every section before them is (derived predicates, too)
+    derived: list[list[SExpr]] = []
     for s in sections:
         key = s[0].text  # type: ignore[union-attr]
         if key == ":requirements":
@@ -350,12 +466,41 @@ def parse_domain(text: str, source: str = "domain.pddl") -> Domain:
                     continue
                 d.functions[fname] = tuple(t for _, t in r.typed_list(fl[1:], variables=True))
         elif key == ":action":
-            d.actions.append(_action(r, s, d))
-        elif key in (":derived", ":durative-action", ":constraints"):
+            actions.append(s)
+        elif key == ":derived":
+            derived.append(s)
+        elif key in (":durative-action", ":constraints"):
             raise r.err(s, f"{key} is not supported", UnsupportedFeature)
         else:
             raise r.err(s, f"unknown domain section {key}")
+    d.axioms = [_axiom(r, s, d) for s in derived]
+    d.actions = [_action(r, s, d) for s in actions]
     return d
+
+
+def _axiom(r: _Reader, s: list[SExpr], d: Domain) -> Axiom:
+    """``(:derived (p ?x - t ...) BODY)``: a rule of a declared predicate, over its head's variables."""
+    if len(s) != 3:
+        raise r.err(s, "expected (:derived (PREDICATE ?x ...) CONDITION)")
+    head = r.lst(s[1], "the derived predicate's head (p ?x ...)")
+    pname = r.name(head[0] if head else s[1], "a predicate name")
+    if pname not in d.predicates:
+        raise r.err(s[1], f"derived predicate {pname!r} is not declared in :predicates")
+    params = r.typed_list(head[1:], variables=True)
+    declared = d.predicates[pname]
+    if len(params) != len(declared):
+        raise r.err(s[1], f"derived predicate {pname} takes {len(declared)} arguments, its head has {len(params)}")
+    # a head variable without a type takes the predicate's declared one
+    params = [(v, declared[i] if t == "object" else t) for i, (v, t) in enumerate(params)]
+    if len({v for v, _ in params}) != len(params):
+        raise r.err(s[1], f"derived predicate {pname}: a variable appears twice in the head")
+    where = f"derived predicate {pname}"
+
+    def check(node: SExpr, atom: Atom, scope: dict[str, str]) -> None:
+        _check_atom(r, node, atom, d, set(scope), where, allow_equality=True)
+
+    body = r.formula(s[2], dict(params), check, d.is_type)
+    return Axiom(Atom(pname, tuple(v for v, _ in params)), tuple(params), body)
 
 
 def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
@@ -372,18 +517,50 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
     for _, t in params:
         if not d.is_type(t):
             raise r.err(fields[":parameters"], f"action {name}: unknown type {t!r}")
-    variables = {v for v, _ in params}
-    pre_nodes = r.conjunction(fields.get(":precondition", []), "a precondition")
-    pre = tuple(r.literal(x) for x in pre_nodes)
-    for node, lit in zip(pre_nodes, pre, strict=True):
-        _check_atom(r, node, lit.atom, d, variables, name, allow_equality=True)
+    derived = d.derived
+    where = f"action {name}"
+
+    def check_condition(node: SExpr, atom: Atom, scope: dict[str, str]) -> None:
+        _check_atom(r, node, atom, d, set(scope), where, allow_equality=True)
+
+    def check_effect(node: SExpr, atom: Atom, scope: dict[str, str]) -> None:
+        _check_atom(r, node, atom, d, set(scope), where, allow_equality=False)
+        if atom.predicate in derived:
+            raise r.err(node, f"action {name}: {atom.predicate} is a derived predicate: no action may change it")
+
+    pre, condition = split_literals(r.formula(fields.get(":precondition", []), dict(params), check_condition,
+                                              d.is_type))
     add: list[Atom] = []
     delete: list[Atom] = []
+    effects: list[Effect] = []
     cost = 0 if d.uses_action_costs else 1
     cost_terms: list[Atom] = []  # several (increase (total-cost) ...) effects add up
-    for e in r.conjunction(fields.get(":effect", []), "an effect"):
+
+    def effect(e: SExpr, variables: Variables, cond: Formula | None) -> None:
         el = r.lst(e, "an effect")
+        if not el:
+            return
         h = r.head(el)
+        scope = {**dict(params), **dict(variables)}
+        if h == "and":
+            for part in el[1:]:
+                effect(part, variables, cond)
+            return
+        if h == "forall":
+            if len(el) != 3:
+                raise r.err(e, "expected (forall (?x - TYPE ...) EFFECT)")
+            more = tuple(r.typed_list(r.lst(el[1], "a variable list"), variables=True))
+            for v, t in more:
+                if not d.is_type(t):
+                    raise r.err(el[1], f"action {name}: {v}: unknown type {t!r}")
+            effect(el[2], (*variables, *more), cond)
+            return
+        if h == "when":
+            if len(el) != 3:
+                raise r.err(e, "expected (when CONDITION EFFECT)")
+            c = r.formula(el[1], scope, check_condition, d.is_type)
+            effect(el[2], variables, c if cond is None else And((cond, c)))
+            return
         if h == "increase":
             target = el[1] if len(el) == 3 else None
             amount = el[2] if len(el) == 3 else None
@@ -393,44 +570,53 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
                             UnsupportedFeature)
             if not d.uses_action_costs:
                 raise r.err(e, f"action {name}: (total-cost) is not declared in the domain's :functions")
+            if variables or cond is not None:
+                raise r.err(e, "a cost inside (forall ...) or (when ...) is not supported (Fast Downward's "
+                               "translator refuses it too)", UnsupportedFeature)
+            nonlocal cost
             if isinstance(amount, Token) and amount.text.isdigit():
                 cost += int(amount.text)
             elif isinstance(amount, list) and amount and isinstance(amount[0], Token) \
                     and amount[0].text in d.functions:
                 cost_terms.append(r.atom(amount, "a function term"))
-                _check_atom(r, amount, cost_terms[-1], d, variables, name, allow_equality=False, declared=d.functions)
+                _check_atom(r, amount, cost_terms[-1], d, set(scope), where, allow_equality=False,
+                            declared=d.functions)
             else:
                 raise r.err(e, "the cost must be a whole number or a term of a declared function, such as "
                                "(road-length ?from ?to)", UnsupportedFeature)
-        elif h == "not":
-            delete.append(r.atom(el[1] if len(el) == 2 else e, "an atom to delete"))
-            _check_atom(r, e, delete[-1], d, variables, name, allow_equality=False)
-        elif h in ("forall", "when", "assign", "decrease", "scale-up", "scale-down"):
+            return
+        if h in ("assign", "decrease", "scale-up", "scale-down"):
             raise r.err(e, f"({h} ...) effects are not supported", UnsupportedFeature)
+        negative = h == "not"
+        atom = r.atom(el[1] if negative and len(el) == 2 else e, "an atom to delete" if negative else "an atom")
+        check_effect(e, atom, scope)
+        if variables or cond is not None:
+            effects.append(Effect(variables, cond, () if negative else (atom,), (atom,) if negative else ()))
         else:
-            add.append(r.atom(e))
-            _check_atom(r, e, add[-1], d, variables, name, allow_equality=False)
-    return Action(name, params, pre, tuple(add), tuple(delete), cost, tuple(cost_terms))
+            (delete if negative else add).append(atom)
+
+    effect(fields.get(":effect", []), (), None)
+    return Action(name, params, pre, tuple(add), tuple(delete), cost, tuple(cost_terms), condition, tuple(effects))
 
 
 def _check_atom(r: _Reader, where: SExpr | None, a: Atom, d: Domain, variables: set[str], action: str,
                 allow_equality: bool, declared: dict[str, tuple[str, ...]] | None = None) -> None:
-    """An atom (or, with ``declared`` the domain's functions, a function term) of an action: declared,
-    with its arity, over the action's parameters and the domain's constants."""
+    """An atom (or, with ``declared`` the domain's functions, a function term) of ``action`` (say,
+    "action move"): declared, with its arity, over ``variables`` and the domain's constants."""
     declared = d.predicates if declared is None else declared
     if a.predicate == "=" and allow_equality:
         if len(a.args) != 2:
-            raise r.err(where, f"action {action}: (= a b) takes two terms")
+            raise r.err(where, f"{action}: (= a b) takes two terms")
     elif a.predicate not in declared:
-        raise r.err(where, f"action {action}: undeclared predicate {a.predicate!r}")
+        raise r.err(where, f"{action}: undeclared predicate {a.predicate!r}")
     elif len(a.args) != len(declared[a.predicate]):
-        raise r.err(where, f"action {action}: {a} has {len(a.args)} arguments, "
+        raise r.err(where, f"{action}: {a} has {len(a.args)} arguments, "
                            f"{a.predicate} takes {len(declared[a.predicate])}")
     for arg in a.args:
         if arg.startswith("?") and arg not in variables:
-            raise r.err(where, f"action {action}: {arg} is not a parameter")
+            raise r.err(where, f"{action}: {arg} is not a parameter or a quantified variable")
         if not arg.startswith("?") and arg not in d.constants:
-            raise r.err(where, f"action {action}: {arg!r} is not a constant of the domain")
+            raise r.err(where, f"{action}: {arg!r} is not a constant of the domain")
 
 
 def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Problem:
@@ -481,21 +667,30 @@ def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Pr
                 a = r.atom(f, "an initial fact")
                 if a.predicate not in domain.predicates:
                     raise r.err(f, f"undeclared predicate {a.predicate!r}")
+                if a.predicate in domain.derived:
+                    raise r.err(f, f"{a.predicate} is a derived predicate: its rules say where it holds, not :init")
                 for arg in a.args:
                     if arg not in p.objects:
                         raise r.err(f, f"{arg!r} is not an object of the problem")
                 p.init.add(a)
         elif key == ":goal":
-            goal = []
-            for g in r.conjunction(s[1] if len(s) > 1 else [], "the goal"):
-                lit = r.literal(g)
-                if lit.atom.predicate not in domain.predicates:
-                    raise r.err(g, f"undeclared predicate {lit.atom.predicate!r}")
-                for arg in lit.atom.args:
-                    if arg not in p.objects:
-                        raise r.err(g, f"{arg!r} is not an object of the problem")
-                goal.append(lit)
-            p.goal = tuple(goal)
+            def check_goal(node: SExpr, atom: Atom, scope: dict[str, str]) -> None:
+                if atom.predicate == "=":
+                    if len(atom.args) != 2:
+                        raise r.err(node, "(= a b) takes two terms")
+                elif atom.predicate not in domain.predicates:
+                    raise r.err(node, f"undeclared predicate {atom.predicate!r}")
+                elif len(atom.args) != len(domain.predicates[atom.predicate]):
+                    raise r.err(node, f"{atom} has {len(atom.args)} arguments, {atom.predicate} takes "
+                                      f"{len(domain.predicates[atom.predicate])}")
+                for arg in atom.args:
+                    if arg.startswith("?") and arg not in scope:
+                        raise r.err(node, f"{arg} is not a quantified variable")
+                    if not arg.startswith("?") and arg not in p.objects:
+                        raise r.err(node, f"{arg!r} is not an object of the problem")
+
+            p.goal, p.goal_condition = split_literals(
+                r.formula(s[1] if len(s) > 1 else [], {}, check_goal, domain.is_type))
             goal_seen = True
         elif key == ":metric":
             words = [x.text for x in s[1:] if isinstance(x, Token)]

@@ -55,19 +55,22 @@ def search(task: Task, algorithm: str = "astar", heuristic: str = "lmcut",
         raise ValueError(f"unknown search {algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
     if not task.goal_reachable:
         return SearchResult(None, 0.0, optimal=False, unsolvable=True, seconds=time.perf_counter() - start)
-    h = heuristics.make(heuristic, task)
+    h = heuristics.make(heuristic, task) if algorithm in ("astar", "gbfs", "lazy-gbfs") else None
     succ = SuccessorGenerator(task).successors
     if algorithm == "bfs":
         r = _bfs(task, succ, deadline)
         r.optimal = r.plan is not None and task.unit_cost()
     elif algorithm == "astar":
+        assert h is not None
         r = _astar(task, succ, h, deadline)
         r.optimal = r.plan is not None and heuristic in heuristics.ADMISSIBLE
     elif algorithm == "gbfs":
+        assert h is not None
         r = _gbfs(task, succ, h, deadline)
     elif algorithm == "lama":
         r = _lama(task, succ, deadline)
     else:
+        assert h is not None
         r = _lazy_gbfs(task, succ, h, deadline)
     r.seconds = time.perf_counter() - start
     return r
@@ -87,7 +90,7 @@ def _visit(task: Task, parent: int, ai: int, closed: set[int], parents: dict[int
         state = task.init
     else:
         a = task.actions[ai]
-        state = (parent & ~a.delete) | a.add
+        state = (parent & ~a.delete) | a.add if task.simple else task.apply(parent, ai)
     if state in closed:
         return None
     closed.add(state)

@@ -30,6 +30,7 @@ class PlanResult:
     generated: int
     evaluated: int
     seconds: float
+    heuristic: str = ""  # the one the search used
 
     def sas_plan(self) -> str:
         """The plan as Fast Downward writes ``sas_plan``."""
@@ -43,7 +44,7 @@ def solve_task(task: Task, algorithm: str = DEFAULT_SEARCH, heuristic: str = DEF
     """Searches a ground task, one independent sub-task at a time unless ``decomposed`` is False."""
     start = time.perf_counter()
     stats = PlanResult(plan=None, cost=0, optimal=False, unsolvable=False, general_cost=task.uses_action_costs,
-                       components=0, expanded=0, generated=0, evaluated=0, seconds=0.0)
+                       components=0, expanded=0, generated=0, evaluated=0, seconds=0.0, heuristic=heuristic)
     if not task.goal_reachable:  # a goal fact no action can reach
         stats.unsolvable = True
         stats.seconds = time.perf_counter() - start

@@ -96,9 +96,13 @@ class SuccessorGenerator:
     def successors(self, state: int) -> list[tuple[int, int]]:
         """(action index, next state) for every applicable action, in action order (the searches'
         tie-breaking depends on the order: it is the one of a scan of every action)."""
-        actions = self.task.actions
+        task = self.task
+        actions = task.actions
         out = []
-        for i in (self.applicable(state) if self._scan else sorted(self.applicable(state))):
+        order = self.applicable(state) if self._scan else sorted(self.applicable(state))
+        if not task.simple:  # conditional effects or derived facts (ADL)
+            return [(i, task.apply(state, i)) for i in order]
+        for i in order:
             a = actions[i]
             out.append((i, (state & ~a.delete) | a.add))
         return out

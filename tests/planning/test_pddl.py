@@ -40,9 +40,11 @@ def test_syntax_errors_have_line_and_column(text: str, where: str, message: str)
 
 
 @pytest.mark.parametrize(("text", "message"), [
-    (GOOD.replace(":strips", ":strips :conditional-effects"), "requirement :conditional-effects is not supported"),
-    (GOOD.replace(":precondition (p)", ":precondition (or (p) (q))"), "(or ...) is not supported"),
-    (GOOD.replace(":effect (and (q)", ":effect (and (when (p) (q))"), "(when ...) effects are not supported"),
+    (GOOD.replace(":strips", ":strips :durative-actions"), "requirement :durative-actions is not supported"),
+    (GOOD.replace(":effect (and (q)", ":effect (and (assign (f) 1)"), "(assign ...) effects are not supported"),
+    (GOOD.replace(":strips", ":strips :action-costs").replace("(:predicates", "(:functions (total-cost))\n(:predicates")
+     .replace(":effect (and (q)", ":effect (and (when (p) (increase (total-cost) 2))"),
+     "a cost inside (forall ...) or (when ...) is not supported"),
 ])
 def test_unsupported_features_are_named(text: str, message: str) -> None:
     with pytest.raises(UnsupportedFeature, match=message.replace("(", r"\(").replace(")", r"\)")):
