@@ -489,6 +489,9 @@ def _no_shelf(session: zenoh.Session, keys: Keys) -> str | None:
     return None
 
 
+SETTINGS_TIMEOUT = 10.0  # s a service may take to say its configuration
+
+
 def _settings(session: zenoh.Session, keys: Keys) -> dict[str, dict[str, object]]:
     """The configuration of every service, as it answers on ``<service>/config``: those of the
     table, and any other whose liveliness token is up (a service added to the stack), asked of
@@ -496,7 +499,10 @@ def _settings(session: zenoh.Session, keys: Keys) -> dict[str, dict[str, object]
     names = set(STACK.where(router=False))
     names |= {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in session.liveliness().get(keys.alive_all, timeout=2.0)
               if r.ok is not None}
-    asked = [session.get(keys.config(name), timeout=2.0) for name in sorted(names - set(STACK.where(router=True)))]
+    # a query ends when every queryable has answered: the long bound costs only while one is slow (the
+    # recorder runs at nice 10: on two busy cores its answer once took over 2 s, and the report lacked it)
+    asked = [session.get(keys.config(name), timeout=SETTINGS_TIMEOUT)
+             for name in sorted(names - set(STACK.where(router=True)))]
     out: dict[str, dict[str, object]] = {}
     for replies in asked:
         for reply in replies:
