@@ -12,7 +12,8 @@ actions of their own (of the same name), an effect condition's disjuncts effects
 A condition whose normal form would be too large (over :data:`DNF_LIMIT` disjuncts) is
 compiled to new derived predicates (``new-axiom@N``) instead. Conditional effects stay
 conditional (:class:`CondEffect`) unless their condition is implied by the precondition, or
-only says that the atom they add is absent (or the atom they delete present). Derived
+only says that the atom they delete is present (or that the atom they add is absent, where the
+action cannot delete it too). Derived
 predicates' rules become ground axioms, evaluated layer by layer (stratified) after every
 action (:meth:`Task.derive`).
 """
@@ -20,7 +21,6 @@ action (:meth:`Task.derive`).
 from __future__ import annotations
 
 import functools
-import itertools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
@@ -30,16 +30,16 @@ from syrepoe.planning.pddl import (
     Action,
     And,
     Atom,
-    Axiom,
     Domain,
     Formula,
     Literal,
-    PddlError,
     Problem,
     Quantified,
+    assignments,
     costs_apply,
     either_parts,
     split_literals,
+    strata,
 )
 
 Fact = tuple[str, ...]  # a ground atom: (predicate, arg, ...)
@@ -110,14 +110,14 @@ class Task:
         return all(a.cost == 1 for a in self.actions)
 
     @functools.cached_property
-    def simple(self) -> bool:
-        """STRIPS: no conditional effects and no derived facts (a successor is one mask operation)."""
-        return not self.axioms and not any(a.effects for a in self.actions)
-
-    @functools.cached_property
     def conditional(self) -> bool:
         """Some action has a conditional effect."""
         return any(a.effects for a in self.actions)
+
+    @functools.cached_property
+    def simple(self) -> bool:
+        """STRIPS: no conditional effects and no derived facts (a successor is one mask operation)."""
+        return not self.axioms and not self.conditional
 
     def apply(self, state: int, ai: int) -> int:
         """The state after action ``ai`` in ``state``: its effects whose conditions hold there (the
@@ -180,12 +180,19 @@ def ground(domain: Domain, problem: Problem) -> Task:
     fluent |= {a.predicate for act in domain.actions for e in act.effects for a in (*e.add, *e.delete)}
     fluent |= domain.derived
     below = _subtypes(domain)
-    for act in domain.actions:  # an (either t1 t2) parameter takes the objects of each
-        for _, t in act.parameters:
+    objects_of: dict[str, list[str]] = {}
+
+    def objects(t: str) -> list[str]:
+        """The objects a variable of type ``t`` takes (of an (either t1 t2), those of each)."""
+        if t not in objects_of:
             if t not in below:
                 below[t] = set().union(*(below[part] for part in either_parts(t)))
-    objects_of: dict[str, list[str]] = {t: sorted(o for o, ot in problem.objects.items() if ot in below[t])
-                                        for t in below}
+            objects_of[t] = sorted(o for o, ot in problem.objects.items() if ot in below[t])
+        return objects_of[t]
+
+    for params in [act.parameters for act in domain.actions] + [ax.parameters for ax in domain.axioms]:
+        for _, t in params:  # the bindings read objects_of and below directly
+            objects(t)
     obj_type = problem.objects
     static: dict[str, set[tuple[str, ...]]] = {}
     index: dict[tuple[str, int, str], list[tuple[str, ...]]] = {}
@@ -197,31 +204,39 @@ def ground(domain: Domain, problem: Problem) -> Task:
             for i, v in enumerate(a.args):
                 index.setdefault((a.predicate, i, v), []).append(a.args)
     static_lists = {p: sorted(s) for p, s in static.items()}
-    adl = _Adl(fluent, static, lambda t: objects_of[t] if t in objects_of else sorted(
-        o for o, ot in problem.objects.items() if ot in set().union(*(below[x] for x in either_parts(t)))))
+    adl = _Adl(fluent, static, objects)
+
+    def instances(act: Action, unit: bool) -> Iterator[tuple[dict[str, str], _Made, list[tuple[Fact, bool]]]]:
+        """Each binding of ``act``'s parameters that its static literals allow, with its ground
+        literals, once per disjunct of the rest of its condition (ADL)."""
+        compiled = _Compiled(act, fluent, static, problem.values, unit=unit)
+        for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
+            made = compiled.instantiate(binding)
+            if made is not None:
+                for conj in [[]] if act.condition is None else adl.conjunctions(adl.ground(act.condition, binding)):
+                    yield binding, made, conj
 
     candidates: list[_Candidate] = []
     costed = costs_apply(domain, problem)  # no metric: every action costs 1 (the plan's length counts)
     for act in domain.actions:
-        compiled = _Compiled(act, fluent, static, problem.values, unit=not costed)
-        for binding in _bindings(act, fluent, static_lists, index, objects_of, below, obj_type):
-            made = compiled.instantiate(binding)
-            if made is None:
+        plain = act.condition is None and not act.effects
+        # one action per disjunct of the precondition's normal form, of the same name
+        for binding, (name, cost, pre, pre_neg, add, delete), conj in instances(act, unit=not costed):
+            if plain:
+                candidates.append((name, cost, pre, pre_neg, add, delete, []))
                 continue
-            if act.condition is None and not act.effects:
-                candidates.append((*made, []))
+            c_pre = sorted({*pre, *(f for f, pos in conj if pos)})
+            c_neg = sorted({*pre_neg, *(f for f, pos in conj if not pos)})
+            if set(c_pre) & set(c_neg):
                 continue
-            name, cost, pre, pre_neg, add, delete = made
-            # one action per disjunct of the precondition's normal form, of the same name
-            for conj in [[]] if act.condition is None else adl.conjunctions(adl.ground(act.condition, binding)):
-                c_pre = sorted({*pre, *(f for f, pos in conj if pos)})
-                c_neg = sorted({*pre_neg, *(f for f, pos in conj if not pos)})
-                if set(c_pre) & set(c_neg):
-                    continue
-                effects, more_add, more_delete = adl.effects(act, binding, c_pre, c_neg, delete)
-                candidates.append((name, cost, c_pre, c_neg, add + more_add, delete + more_delete, effects))
-    for ax in domain.axioms:
-        adl.axiom(ax, fluent, static, static_lists, index, objects_of, below, obj_type, problem.values)
+            effects, more_add, more_delete = adl.effects(act, binding, c_pre, c_neg, delete)
+            candidates.append((name, cost, c_pre, c_neg, add + more_add, delete + more_delete, effects))
+    for ax in domain.axioms:  # each rule's ground axioms, bound as an action's parameters are
+        literals, rest = split_literals(ax.body)
+        rule = Action(f"derived {ax.head.predicate}", ax.parameters, literals, (), (), 0, condition=rest)
+        for binding, (_, _, pre, pre_neg, _, _), conj in instances(rule, unit=True):
+            fact = (ax.head.predicate, *(binding[v] for v in ax.head.args))
+            adl.axioms.append((fact, sorted({*((f, True) for f in pre), *((f, False) for f in pre_neg), *conj})))
 
     # The goal: its literals, and (ADL) its other conditions as one conjunction or a new derived fact
     goal_ok = True
@@ -248,7 +263,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
             adl.axioms.extend((head, conj) for conj in conjs)
             goal_atoms.append(head)
     derived_predicates = domain.derived | {head[0] for head, _ in adl.axioms}
-    level = _strata(adl.axioms, derived_predicates)
+    level = strata(((head[0], f[0], pos) for head, body in adl.axioms for f, pos in body), derived_predicates)
 
     # relaxed reachability (counting positive fluent preconditions) over the actions, their
     # conditional effects (with the action's precondition) and the axioms
@@ -261,11 +276,7 @@ def ground(domain: Domain, problem: Problem) -> Task:
         entries.extend((c[2] + e[0], e[2]) for e in c[6])
     first_axiom = len(entries)
     entries.extend(([f for f, pos in body if pos], [head]) for head, body in adl.axioms)
-    done = _reachable(entries, init_fluents)
-    reached = set(init_fluents)
-    for i, (_, add) in enumerate(entries):
-        if done[i]:
-            reached.update(add)
+    done, reached = _reachable(entries, init_fluents)
 
     ordered = sorted(reached)
     facts = [f"({' '.join(a)})" for a in ordered]
@@ -312,13 +323,16 @@ def ground(domain: Domain, problem: Problem) -> Task:
     return task
 
 
-# (name, cost, precondition, negative precondition, add, delete, conditional effects), in facts
+# an action's ground parts before the ADL ones: (name, cost, precondition, negative precondition, add, delete)
+_Made = tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]]
+# and with its conditional effects: (condition's facts, its negated facts, adds, deletes) each
 _Candidate = tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact],
                    list[tuple[list[Fact], list[Fact], list[Fact], list[Fact]]]]
 
 
-def _reachable(entries: list[tuple[list[Fact], list[Fact]]], init: set[Fact]) -> list[bool]:
-    """Which of ``entries`` (positive conditions, adds) the delete relaxation reaches from ``init``."""
+def _reachable(entries: list[tuple[list[Fact], list[Fact]]], init: set[Fact]) -> tuple[list[bool], set[Fact]]:
+    """Which of ``entries`` (positive conditions, adds) the delete relaxation reaches from ``init``,
+    and the facts it reaches."""
     reached = set(init)
     waiting: dict[Fact, list[int]] = {}
     missing = []
@@ -348,24 +362,7 @@ def _reachable(entries: list[tuple[list[Fact], list[Fact]]], init: set[Fact]) ->
                 missing[i] -= 1
                 if missing[i] == 0:
                     applicable.append(i)
-    return done
-
-
-def _strata(axioms: list[tuple[Fact, list[tuple[Fact, bool]]]], derived: set[str] | frozenset[str]) -> dict[str, int]:
-    """Each derived predicate's layer: at least its positive dependencies', above its negative ones'.
-    PddlError if there is none (a predicate depends on its own negation)."""
-    level = dict.fromkeys(derived, 0)
-    for _ in range(len(level) + 1):
-        changed = False
-        for head, body in axioms:
-            for f, pos in body:
-                if f[0] in level and level[f[0]] + (0 if pos else 1) > level[head[0]]:
-                    level[head[0]] = level[f[0]] + (0 if pos else 1)
-                    changed = True
-        if not changed:
-            return level
-    worst = max(level, key=lambda p: level[p])
-    raise PddlError(f"the derived predicates are not stratified: {worst} depends on its own negation")
+    return done, reached
 
 
 # a ground condition: True, False, ("lit", fact, positive), ("and", parts) or ("or", parts)
@@ -378,7 +375,7 @@ class _Adl:
     def __init__(self, fluent: set[str], static: dict[str, set[tuple[str, ...]]],
                  objects: Callable[[str], list[str]]) -> None:
         self.fluent, self.static = fluent, static
-        self.objects = functools.cache(objects)
+        self.objects = objects
         self.axioms: list[tuple[Fact, list[tuple[Fact, bool]]]] = []  # (head, body's literals)
         self._named: dict[Ground, Fact] = {}  # a disjunction made a derived fact, by its ground form
 
@@ -394,10 +391,8 @@ class _Adl:
                 return (args in self.static.get(a.predicate, ())) == f.positive
             return ("lit", (a.predicate, *args), f.positive)
         if isinstance(f, Quantified):
-            names = [v for v, _ in f.variables]
-            combos = itertools.product(*(self.objects(t) for _, t in f.variables))
-            return self._join(f.universal, (self.ground(f.body, {**b, **dict(zip(names, c, strict=True))})
-                                            for c in combos))
+            cases = assignments(f.variables, self.objects, b)
+            return self._join(f.universal, (self.ground(f.body, qb) for qb in cases))
         return self._join(isinstance(f, And), (self.ground(x, b) for x in f.parts))
 
     @staticmethod
@@ -481,9 +476,7 @@ class _Adl:
         pre_s, neg_s = set(pre), set(pre_neg)
         literals: list[tuple[Fact, bool, set[Fact], set[Fact]]] = []
         for e in act.effects:
-            names = [v for v, _ in e.variables]
-            for combo in itertools.product(*(self.objects(t) for _, t in e.variables)):
-                qb = {**b, **dict(zip(names, combo, strict=True))}
+            for qb in assignments(e.variables, self.objects, b):
                 cond = True if e.condition is None else self.ground(e.condition, qb)
                 if cond is False:
                     continue
@@ -510,28 +503,6 @@ class _Adl:
             entry = by_condition.setdefault((tuple(sorted(c_pos)), tuple(sorted(c_neg))), ([], []))
             entry[0 if is_add else 1].append(fact)
         return [(list(k[0]), list(k[1]), v[0], v[1]) for k, v in by_condition.items()], adds, deletes
-
-    def axiom(self, ax: Axiom, fluent: set[str], static: dict[str, set[tuple[str, ...]]],
-              static_lists: dict[str, list[tuple[str, ...]]], index: dict[tuple[str, int, str], list[tuple[str, ...]]],
-              objects_of: dict[str, list[str]], below: dict[str, set[str]], obj_type: dict[str, str],
-              values: dict[tuple[str, ...], int]) -> None:
-        """The ground axioms of a derived predicate's rule ``ax``, bound as an action's parameters are."""
-        literals, rest = split_literals(ax.body)
-        for _, t in ax.parameters:
-            if t not in below:
-                below[t] = set().union(*(below[part] for part in either_parts(t)))
-                objects_of[t] = self.objects(t)
-        rule = Action(f"derived {ax.head.predicate}", ax.parameters, literals, (), (), 0, condition=rest)
-        compiled = _Compiled(rule, fluent, static, values, unit=True)
-        for binding in _bindings(rule, fluent, static_lists, index, objects_of, below, obj_type):
-            made = compiled.instantiate(binding)
-            if made is None:
-                continue
-            _, _, pre, pre_neg, _, _ = made
-            head = (ax.head.predicate, *(binding[v] for v in ax.head.args))
-            body = [(f, True) for f in pre] + [(f, False) for f in pre_neg]
-            for conj in [[]] if rest is None else self.conjunctions(self.ground(rest, binding)):
-                self.axioms.append((head, sorted({*body, *conj})))
 
 
 def to_mask(indices: tuple[int, ...]) -> int:
@@ -651,7 +622,7 @@ class _Compiled:
         self.delete = [_fact_maker(a) for a in act.delete]
         self.params = [v for v, _ in act.parameters]
 
-    def instantiate(self, b: dict[str, str]) -> tuple[str, int, list[Fact], list[Fact], list[Fact], list[Fact]] | None:
+    def instantiate(self, b: dict[str, str]) -> _Made | None:
         """The ground action for binding ``b``, or None when a static or equality precondition fails."""
         for x, y, positive in self.equalities:
             if (b.get(x, x) == b.get(y, y)) != positive:

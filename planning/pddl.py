@@ -15,8 +15,9 @@ offending token.
 
 from __future__ import annotations
 
+import itertools
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -309,17 +310,13 @@ class _Reader:
             args.append(a.text)
         return Atom(pred, tuple(args))
 
-    def conjunction(self, node: SExpr, what: str) -> list[SExpr]:
-        lst = self.lst(node, what)
-        if not lst:
-            return []
-        h = self.head(lst)
-        if h == "and":
-            out: list[SExpr] = []
-            for part in lst[1:]:
-                out.extend(self.conjunction(part, what))
-            return out
-        return [node]
+    def quantified(self, node: SExpr, is_type: Callable[[str], bool]) -> Variables:
+        """A ``forall``'s or ``exists``'s variables, ``(?x ?y - TYPE ...)``, each of a declared type."""
+        variables = tuple(self.typed_list(self.lst(node, "a variable list"), variables=True))
+        for v, t in variables:
+            if not is_type(t):
+                raise self.err(node, f"{v}: unknown type {t!r}")
+        return variables
 
     def formula(self, node: SExpr, scope: dict[str, str], check: Callable[[SExpr, Atom, dict[str, str]], None],
                 is_type: Callable[[str], bool], negated: bool = False) -> Formula:
@@ -346,10 +343,7 @@ class _Reader:
         if h in ("forall", "exists"):
             if len(lst) != 3:
                 raise self.err(node, f"expected ({h} (VARIABLE - TYPE ...) CONDITION)")
-            variables = tuple(self.typed_list(self.lst(lst[1], "a variable list"), variables=True))
-            for v, t in variables:
-                if not is_type(t):
-                    raise self.err(lst[1], f"{v}: unknown type {t!r}")
+            variables = self.quantified(lst[1], is_type)
             body = self.formula(lst[2], {**scope, **dict(variables)}, check, is_type, negated)
             return Quantified((h == "forall") != negated, variables, body)
         if h == "when":
@@ -376,6 +370,42 @@ def _first_token(node: SExpr | None) -> Token | None:
             return None
         node = node[0]
     return node
+
+
+def strata(dependencies: Iterable[tuple[str, str, bool]], derived: Iterable[str]) -> dict[str, int]:
+    """Each derived predicate's layer, from its rules' ``dependencies`` (head, a predicate of the
+    body, whether it appears positive): at least the layer of what it depends on, above that of
+    what it negates. PddlError if there is none (a predicate depends on its own negation)."""
+    level = dict.fromkeys(derived, 0)
+    edges = {(head, p, positive) for head, p, positive in dependencies if p in level}
+    for _ in range(len(level) + 1):
+        changed = False
+        for head, p, positive in edges:
+            if level[p] + (0 if positive else 1) > level[head]:
+                level[head] = level[p] + (0 if positive else 1)
+                changed = True
+        if not changed:
+            return level
+    worst = max(level, key=lambda q: level[q])
+    raise PddlError(f"the derived predicates are not stratified: {worst} depends on its own negation")
+
+
+def assignments(variables: Variables, objects: Callable[[str], list[str]],
+                base: dict[str, str] | None = None) -> Iterator[dict[str, str]]:
+    """``base`` (a binding) extended with every assignment of ``variables``, each to one of its type's
+    ``objects(type)``: a quantifier's or a ``forall`` effect's cases."""
+    names = [v for v, _ in variables]
+    for combo in itertools.product(*(objects(t) for _, t in variables)):
+        yield {**(base or {}), **dict(zip(names, combo, strict=True))}
+
+
+def literals_of(f: Formula) -> list[Literal]:
+    """Every literal of ``f``, wherever it stands."""
+    if isinstance(f, Literal):
+        return [f]
+    if isinstance(f, Quantified):
+        return literals_of(f.body)
+    return [lit for x in f.parts for lit in literals_of(x)]
 
 
 def split_literals(f: Formula) -> tuple[tuple[Literal, ...], Formula | None]:
@@ -549,11 +579,7 @@ def _action(r: _Reader, s: list[SExpr], d: Domain) -> Action:
         if h == "forall":
             if len(el) != 3:
                 raise r.err(e, "expected (forall (?x - TYPE ...) EFFECT)")
-            more = tuple(r.typed_list(r.lst(el[1], "a variable list"), variables=True))
-            for v, t in more:
-                if not d.is_type(t):
-                    raise r.err(el[1], f"action {name}: {v}: unknown type {t!r}")
-            effect(el[2], (*variables, *more), cond)
+            effect(el[2], (*variables, *r.quantified(el[1], d.is_type)), cond)
             return
         if h == "when":
             if len(el) != 3:
@@ -624,6 +650,7 @@ def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Pr
     r = _Reader(source)
     name, sections = _sections(r, parse_sexpr(text, source), "problem")
     p = Problem(name=name, domain_name="", objects=dict(domain.constants), init=set(), goal=())
+    derived = domain.derived
     goal_seen = False
     for s in sections:
         key = s[0].text  # type: ignore[union-attr]
@@ -667,7 +694,7 @@ def parse_problem(text: str, domain: Domain, source: str = "problem.pddl") -> Pr
                 a = r.atom(f, "an initial fact")
                 if a.predicate not in domain.predicates:
                     raise r.err(f, f"undeclared predicate {a.predicate!r}")
-                if a.predicate in domain.derived:
+                if a.predicate in derived:
                     raise r.err(f, f"{a.predicate} is a derived predicate: its rules say where it holds, not :init")
                 for arg in a.args:
                     if arg not in p.objects:

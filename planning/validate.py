@@ -9,10 +9,22 @@ a fixpoint, layer by layer), and checks other planners' plans too.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
-from syrepoe.planning.pddl import And, Atom, Axiom, Domain, Formula, Literal, Problem, Quantified, costs_apply
+from syrepoe.planning.pddl import (
+    And,
+    Atom,
+    Axiom,
+    Domain,
+    Formula,
+    Literal,
+    Problem,
+    Quantified,
+    assignments,
+    costs_apply,
+    literals_of,
+    strata,
+)
 
 
 @dataclass
@@ -40,10 +52,8 @@ class _World:
             a = Atom(f.atom.predicate, tuple(b.get(x, x) for x in f.atom.args))
             return ((a.args[0] == a.args[1]) if a.predicate == "=" else a in state) == f.positive
         if isinstance(f, Quantified):
-            names = [v for v, _ in f.variables]
-            combos = itertools.product(*(self.objects(t) for _, t in f.variables))
             test = all if f.universal else any
-            return test(self.holds(f.body, state, {**b, **dict(zip(names, c, strict=True))}) for c in combos)
+            return test(self.holds(f.body, state, qb) for qb in assignments(f.variables, self.objects, b))
         if isinstance(f, And):
             return all(self.holds(x, state, b) for x in f.parts)
         return any(self.holds(x, state, b) for x in f.parts)
@@ -56,9 +66,7 @@ class _World:
             while changed:
                 changed = False
                 for ax in layer:
-                    names = [v for v, _ in ax.parameters]
-                    for combo in itertools.product(*(self.objects(t) for _, t in ax.parameters)):
-                        b = dict(zip(names, combo, strict=True))
+                    for b in assignments(ax.parameters, self.objects):
                         head = Atom(ax.head.predicate, tuple(b[x] for x in ax.head.args))
                         if head not in state and self.holds(ax.body, state, b):
                             state.add(head)
@@ -66,28 +74,10 @@ class _World:
         return state
 
 
-def _literals(f: Formula) -> list[Literal]:
-    if isinstance(f, Literal):
-        return [f]
-    if isinstance(f, Quantified):
-        return _literals(f.body)
-    return [lit for x in f.parts for lit in _literals(x)]
-
-
 def _layers(axioms: list[Axiom]) -> list[list[Axiom]]:
-    """The rules by layer: a rule above those of every derived predicate its body negates."""
-    derived = {a.head.predicate for a in axioms}
-    level = dict.fromkeys(derived, 0)
-    for _ in range(len(level) + 1):
-        changed = False
-        for ax in axioms:
-            for lit in _literals(ax.body):
-                p = lit.atom.predicate
-                if p in level and level[p] + (0 if lit.positive else 1) > level[ax.head.predicate]:
-                    level[ax.head.predicate] = level[p] + (0 if lit.positive else 1)
-                    changed = True
-        if not changed:
-            break
+    """The rules by layer (:func:`~syrepoe.planning.pddl.strata`), lowest first."""
+    level = strata(((ax.head.predicate, lit.atom.predicate, lit.positive) for ax in axioms
+                    for lit in literals_of(ax.body)), {ax.head.predicate for ax in axioms})
     return [[ax for ax in axioms if level[ax.head.predicate] == k] for k in sorted(set(level.values()))]
 
 
@@ -130,9 +120,7 @@ def validate(domain: Domain, problem: Problem, plan: list[str]) -> Validation:
         deleted = {g(a, binding) for a in act.delete}
         added = {g(a, binding) for a in act.add}
         for e in act.effects:  # each in the state before the action
-            names = [v for v, _ in e.variables]
-            for combo in itertools.product(*(world.objects(t) for _, t in e.variables)):
-                b = {**binding, **dict(zip(names, combo, strict=True))}
+            for b in assignments(e.variables, world.objects, binding):
                 if e.condition is None or world.holds(e.condition, state, b):
                     deleted |= {g(a, b) for a in e.delete}
                     added |= {g(a, b) for a in e.add}
