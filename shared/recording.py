@@ -268,6 +268,22 @@ def add_args(ap: argparse.ArgumentParser) -> None:
                          "rerun+http://127.0.0.1:9876/proxy")
 
 
+def stream_to(recording_id: str, path: Path | None, connect: str | None) -> rr.RecordingStream:
+    """A stream of the run's recording ``recording_id`` to the file ``path`` (its folder made) and to
+    the live viewer's gRPC server ``connect``, each if given."""
+    import rerun as rr
+
+    sinks: list[rr.FileSink | rr.GrpcSink] = []
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        sinks.append(rr.FileSink(str(path)))
+    if connect is not None:
+        sinks.append(rr.GrpcSink(connect))
+    stream = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    stream.set_sinks(*sinks)
+    return stream
+
+
 def part_path(folder: Path, service: str) -> Path:
     """The file of a service's part of the recording in ``folder``: ``<service>.rrd``, or after a
     restart ``<service>.<n>.rrd`` (the first free n): a restarted service must not overwrite what

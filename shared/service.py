@@ -22,7 +22,7 @@ from syrepoe.shared.keys import Keys
 from syrepoe.shared.messages import ShelfSpec, Shown
 from syrepoe.shared.node import Node, Publisher
 from syrepoe.shared.options import add_key_names
-from syrepoe.shared.recording import APP_ID, Recording, add_args, local_sink, part_path
+from syrepoe.shared.recording import Recording, add_args, local_sink, part_path, stream_to
 from syrepoe.shared.security import Credentials, identity
 from syrepoe.shared.shelves import KnowledgeBaseError, grid_shelf
 from syrepoe.shared.stack import STACK, Stack
@@ -191,14 +191,6 @@ def open_recording(service: str, args: argparse.Namespace, node: Node) -> Record
         return Recording(ToRecorder(node.publisher(node.keys.record(service), outlives=True)), service, os.getpid())
     if not args.recording_id or not (args.record_dir or args.connect):
         return None
-    import rerun as rr
-
-    sinks: list[rr.FileSink | rr.GrpcSink] = []
-    if args.record_dir:
-        args.record_dir.mkdir(parents=True, exist_ok=True)
-        sinks.append(rr.FileSink(str(part_path(args.record_dir, service))))
-    if args.connect:
-        sinks.append(rr.GrpcSink(args.connect))
-    stream = rr.RecordingStream(APP_ID, recording_id=args.recording_id)
-    stream.set_sinks(*sinks)
+    stream = stream_to(args.recording_id, part_path(args.record_dir, service) if args.record_dir else None,
+                       args.connect or None)
     return Recording(local_sink(stream), service, os.getpid())

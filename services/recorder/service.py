@@ -25,7 +25,7 @@ from syrepoe.shared import argtypes
 from syrepoe.shared.config import StackConfig
 from syrepoe.shared.messages import EpisodeReset, ShelfSpec, Shown, ShownEnd
 from syrepoe.shared.node import Inbox, Node, Received
-from syrepoe.shared.recording import APP_ID, apply, blueprint, part_path, store_blueprint
+from syrepoe.shared.recording import apply, blueprint, part_path, store_blueprint, stream_to
 from syrepoe.shared.service import serve, service_parser
 from syrepoe.shared.stack import RECORDER, STACK
 
@@ -96,17 +96,11 @@ def open_stream(config: RecorderConfig) -> rr.RecordingStream:
     import rerun as rr
 
     rr.set_strict_mode(True)  # a bad component is an error (the message refused, named), not a warning
-    sinks: list[rr.FileSink | rr.GrpcSink] = []
-    if config.out is not None:
-        config.out.parent.mkdir(parents=True, exist_ok=True)
-        path = config.out if not config.out.exists() else part_path(config.out.parent, config.out.stem)
-        if path != config.out:
-            log.warning("%s exists (a restart?): recording into %s", config.out, path)
-        sinks.append(rr.FileSink(str(path)))
-    if config.connect is not None:
-        sinks.append(rr.GrpcSink(config.connect))
-    stream = rr.RecordingStream(APP_ID, recording_id=config.recording_id)
-    stream.set_sinks(*sinks)
+    path = config.out
+    if path is not None and path.exists():
+        path = part_path(path.parent, path.stem)
+        log.warning("%s exists (a restart?): recording into %s", config.out, path)
+    stream = stream_to(config.recording_id, path, config.connect)
     layout = store_blueprint(list(config.shelves), config.scene) if config.shelves else blueprint(config.scene)
     stream.send_blueprint(layout, make_active=True, make_default=True)
     return stream
